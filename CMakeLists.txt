@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(matgraph VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(MATGRAPH_BUILD_TESTS "Build the GoogleTest suite and the test plug-in" ON)
+option(MATGRAPH_BUILD_PYTHON "Build the pybind11 module" ON)
+option(MATGRAPH_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(MATGRAPH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Debian's own interpreter: the one python3-numpy / python3-pytest install into.
+set(MATGRAPH_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter for the module and its tests")
+
+if(MATGRAPH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# Every library is shared: node declarations register themselves from static initialisers, and plug-ins
+# loaded at run time must see the same registry as the executable.
+set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../lib")
+
+find_package(Threads REQUIRED)
+find_package(OpenImageIO CONFIG REQUIRED)
+find_package(OpenColorIO CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(embree 3 CONFIG REQUIRED)
+
+include(cmake/MatgraphHelpers.cmake)
+
+add_subdirectory(graph)
+add_subdirectory(render)
+add_subdirectory(nodes)
+add_subdirectory(apps)
+if(MATGRAPH_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+if(MATGRAPH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MATGRAPH_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

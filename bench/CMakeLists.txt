@@ -1,0 +1,8 @@
+# bench/: benchmarks print figures and write CSV (+ charts via bench/plot.py); never timed unit tests.
+file(GLOB _bench_srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+foreach(_src ${_bench_srcs})
+  get_filename_component(_name ${_src} NAME_WE)
+  add_executable(${_name} ${_src})
+  target_link_libraries(${_name} PRIVATE matgraph_nodes TBB::tbb)
+  target_compile_definitions(${_name} PRIVATE MATGRAPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()

@@ -1,0 +1,91 @@
+// matgraph — graph/evaluator.h
+// Pull evaluation with a result cache. Only the nodes the requested outputs need run; a node's cache key is
+// the hash of its type, its parameters (path parameters include the file's size and mtime) and the keys of
+// its inputs, so after one parameter changes only the nodes downstream of it run again. Independent branches
+// run in parallel; kernels are deterministic, so results do not depend on the thread count.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "graph/document.h"
+
+namespace matgraph {
+
+/// What happened to one node in one evaluation.
+struct NodeReport {
+    std::string id;
+    std::string type;
+    double seconds = 0.0;  ///< kernel time (0 for a cache hit)
+    bool cache_hit = false;
+    bool ran = false;      ///< the kernel was called
+    std::string error;     ///< "" on success; "skipped: ..." when an upstream node failed
+};
+
+/// The evaluation report: per-node times, cache hits and errors.
+struct EvalReport {
+    bool ok = false;
+    bool cancelled = false;
+    std::vector<std::string> errors;  ///< validation problems or node errors, each naming the node
+    std::vector<NodeReport> nodes;    ///< in completion order
+    int kernel_calls = 0;
+    int cache_hits = 0;
+    double seconds = 0.0;
+    /// A human-readable table (one line per node).
+    std::string summary() const;
+};
+
+/// Progress: called after each node finishes (from a worker thread; keep it cheap and thread-safe).
+struct ProgressEvent {
+    int done = 0;
+    int total = 0;
+    const NodeReport* node = nullptr;
+};
+
+struct EvalOptions {
+    int threads = 0;  ///< 0 = all cores; 1 = serial
+    std::function<void(const ProgressEvent&)> progress;
+    const std::atomic<bool>* cancel = nullptr;  ///< set to true to stop before the next node starts
+};
+
+/// Values of the requested outputs, keyed "node.port".
+using EvalResults = std::map<std::string, Value>;
+
+/// Evaluates graphs and keeps the results cache between calls. One evaluation at a time per evaluator.
+class Evaluator {
+public:
+    explicit Evaluator(const Registry& reg = Registry::global());
+
+    /// Evaluates `wanted` ("node.port"; empty = the document's named outputs, or every output of every node
+    /// if it names none). Validates first and runs nothing if the graph is invalid.
+    EvalReport evaluate(const GraphDocument& doc, const std::vector<std::string>& wanted, EvalResults& results,
+                        const EvalOptions& options = {});
+
+    void clear_cache();
+    size_t cache_size() const;
+    /// Cache entries hold every output of a node; the least recently used beyond this count are dropped.
+    void set_cache_capacity(size_t entries) { capacity_ = entries; }
+
+private:
+    struct CacheEntry {
+        std::map<std::string, Value> outputs;
+        uint64_t last_use = 0;
+    };
+    const Registry& reg_;
+    mutable std::mutex mutex_;
+    std::map<uint64_t, CacheEntry> cache_;
+    uint64_t clock_ = 0;
+    size_t capacity_ = 256;
+};
+
+/// Convenience: read a file, apply "node.param=value" settings, evaluate. Errors land in the report.
+EvalReport evaluate_file(const std::filesystem::path& graph_file, const std::vector<std::string>& settings,
+                         const std::vector<std::string>& wanted, EvalResults& results,
+                         const EvalOptions& options = {});
+
+}  // namespace matgraph

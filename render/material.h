@@ -1,0 +1,76 @@
+// matgraph — render/material.h
+// The maps of one material (SPEC section 2) and the material folder on disk. Knows nothing about graphs.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <OpenImageIO/imagebuf.h>
+#include <nlohmann/json.hpp>
+
+namespace matgraph::render {
+
+using ImagePtr = std::shared_ptr<const OIIO::ImageBuf>;
+
+/// A map is an image or, when `image` is null, a constant (one value per channel). Model no more than the
+/// material needs: constants stay constants.
+struct Map {
+    ImagePtr image;
+    std::vector<float> constant;
+
+    Map() = default;
+    explicit Map(std::vector<float> c) : constant(std::move(c)) {}
+    explicit Map(ImagePtr img) : image(std::move(img)) {}
+    bool is_constant() const { return image == nullptr; }
+    int channels() const;
+};
+
+/// The tilt curve T: theta/(pi/2) in [0,1] -> [0,1] (SPEC section 6), by control points.
+struct TiltCurve {
+    std::vector<std::pair<float, float>> points{{0.f, 0.f}, {1.f, 1.f}};
+    bool linear = false;  ///< piecewise linear instead of monotone cubic
+    bool is_identity() const;
+};
+
+/// Material format version written into material.json.
+inline constexpr int kMaterialFormatVersion = 1;
+
+/// All maps of SPEC section 2, in memory: colours linear, data raw, rotation in radians.
+struct Material {
+    Map height{std::vector<float>{0.5f}};                  ///< 1 channel, 0..1
+    Map diffuse{std::vector<float>{0.5f, 0.5f, 0.5f}};     ///< linear RGB albedo
+    Map specular_mask{std::vector<float>{1.0f}};           ///< 1 channel
+    Map fresnel{std::vector<float>{0.04f}};                ///< r0, 1 channel
+    Map index;                                              ///< K channels (K = specular_maps.size()); empty when K == 1
+    std::vector<Map> specular_maps;                         ///< S_k: parabolic RGB maps (linear); at least one
+    Map rotation{std::vector<float>{0.0f}};                 ///< radians, 1 channel
+    TiltCurve tilt;
+    float depth = 0.02f;           ///< height range, in units of the texture's width
+    float specular_scale = 1.0f;
+    float tiling_u = 1.0f, tiling_v = 1.0f;
+    nlohmann::json provenance = nlohmann::json::object();  ///< free-form: graph, source photo, tool version
+
+    /// Every problem that makes the material unusable (mismatched sizes, wrong channel counts, NaN/Inf,
+    /// index channel count != number of specular maps, no specular map). Empty = valid.
+    std::vector<std::string> validate() const;
+};
+
+/// Options for writing a material folder.
+struct SaveOptions {
+    bool sixteen_bit = true;  ///< 16-bit PNG for data maps (height, mask, Fresnel, index); 8-bit otherwise
+};
+
+/// Writes `dir` (material.json + one image per non-constant map: diffuse.png, specular_<k>.png sRGB
+/// 8/16-bit; height/mask/fresnel/index as 16-bit PNG data; rotation as hue-encoded PNG; float maps EXR).
+/// Atomic: everything is written into a sibling temporary folder that then replaces `dir`; on any failure
+/// the old material is untouched. Returns false with a message naming the map and file.
+bool save_material(const Material& m, const std::filesystem::path& dir, std::string& error,
+                   const SaveOptions& options = {});
+/// Reads a material folder. Colour maps are converted to linear, data maps untouched, rotation decoded from
+/// hue. Load then save round-trips every map exactly. False with a message naming the file on failure.
+bool load_material(const std::filesystem::path& dir, Material& out, std::string& error);
+
+}  // namespace matgraph::render

@@ -1,0 +1,76 @@
+// matgraph — render/shading.h
+// A material compiled for shading (like an OCIO processor): float textures ready for bilinear wrapped lookup,
+// the runtime Sobel normal, per-map sampling tables, the tilt LUT. Immutable and thread-safe once built;
+// rebuilt only for what changed.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "render/brdf.h"
+#include "render/material.h"
+
+namespace matgraph::render {
+
+/// A plain float texture (row 0 = top, v up), channels interleaved; constant maps are 1x1.
+struct Texture {
+    int width = 1, height = 1, channels = 1;
+    std::vector<float> pixels;
+    /// Bilinear lookup at (u, v) with wrap (tiling). Writes `channels` floats to out.
+    void sample_wrap(float u, float v, float* out) const;
+    /// Nearest texel value, for tests.
+    const float* texel(int x, int y) const { return &pixels[(size_t(y) * width + x) * channels]; }
+};
+
+/// A specular colour map S_k over the parabolic disc, with a 2-D tabulated distribution for sampling
+/// half vectors proportional to its luminance times the disc-to-solid-angle Jacobian.
+class SpecularMapTable {
+public:
+    explicit SpecularMapTable(const Map& map);
+    /// S_k at the half vector h (local frame, h.z >= 0), bilinear, clamped to the disc's edge.
+    glm::vec3 lookup(const glm::vec3& h) const;
+    /// Samples a half vector; returns its solid-angle pdf in `pdf` (0 if the map is black).
+    glm::vec3 sample_half(const glm::vec2& u, float& pdf) const;
+    /// Solid-angle pdf of sample_half producing h.
+    float pdf_half(const glm::vec3& h) const;
+    /// Integral of luminance(S_k(h)) over the hemisphere of h (for lobe selection).
+    float luminance_integral() const { return integral_; }
+    const Texture& texture() const { return tex_; }
+
+private:
+    Texture tex_;
+    std::vector<float> marginal_cdf_, conditional_cdf_;
+    float integral_ = 0.f;
+};
+
+/// Everything shading needs from a Material.
+class ShadingMaterial {
+public:
+    /// Compiles `m`. False with a message (naming the map) when the material is invalid.
+    static std::shared_ptr<const ShadingMaterial> build(const Material& m, std::string& error);
+
+    /// Eq. 3 at texture coordinate uv (tiling applied). The BRDF points into this object's tables, so it must
+    /// not outlive it.
+    Eq3Brdf brdf_at(const glm::vec2& uv) const;
+    /// Perturbed normal N' (tangent space: T=+u, B=+v, N=+z) from the runtime Sobel normal.
+    glm::vec3 normal_at(const glm::vec2& uv) const;
+    /// Height in 0..1 at uv.
+    float height_at(const glm::vec2& uv) const;
+
+    const Material& material() const { return material_; }
+    const Texture& normal_texture() const { return normal_; }
+    const TiltLut* tilt() const { return tilt_.get(); }
+    const std::vector<std::unique_ptr<SpecularMapTable>>& specular_tables() const { return spec_; }
+
+private:
+    ShadingMaterial() = default;
+    Material material_;
+    Texture height_, normal_, diffuse_, mask_, fresnel_, index_, rotation_cos_sin_;
+    std::vector<std::unique_ptr<SpecularMapTable>> spec_;
+    std::shared_ptr<const TiltLut> tilt_;
+};
+
+}  // namespace matgraph::render

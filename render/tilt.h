@@ -1,0 +1,31 @@
+// matgraph — render/tilt.h
+// The tilt curve (SPEC section 6) as a LUT of the half vector's inclination, with its inverse for sampling.
+#pragma once
+
+#include <vector>
+
+#include "render/material.h"
+
+namespace matgraph::render {
+
+/// Evaluates a curve given by control points (x sorted, in [0,1]): monotone cubic (Fritsch–Carlson) or linear.
+float eval_curve(const std::vector<std::pair<float, float>>& points, bool linear, float x);
+
+/// T(theta) for theta in [0, pi/2], through a LUT of `size` entries (at least 256), and its inverse.
+class TiltLut {
+public:
+    explicit TiltLut(const TiltCurve& curve, int size = 1024);
+    /// Tilted inclination T(theta), radians.
+    float apply(float theta) const;
+    /// theta with T(theta) = theta_t (for a monotone curve; else the first match). Radians.
+    float invert(float theta_t) const;
+    /// dT/dtheta at theta (for the sampling Jacobian).
+    float derivative(float theta) const;
+    bool identity() const { return identity_; }
+
+private:
+    std::vector<float> lut_;  // T over [0, pi/2], uniform in theta
+    bool identity_ = false;
+};
+
+}  // namespace matgraph::render

@@ -1,0 +1,23 @@
+#!/bin/bash
+# Installs every build, test and sample dependency of matgraph from Debian 12's archive.
+# Idempotent: running it again installs nothing new. Needs root (or sudo).
+set -euo pipefail
+SUDO=""
+if [[ $(id -u) != 0 ]]; then SUDO="sudo"; fi
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git
+  libopenimageio-dev openimageio-tools libopencolorio-dev libopenexr-dev libimath-dev
+  libglm-dev libembree-dev libtbb-dev libtinyobjloader-dev
+  libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
+  python3 python3-dev python3-numpy python3-pytest python3-matplotlib
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if (( ${#missing[@]} )); then
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+echo "matgraph dependencies: all installed"

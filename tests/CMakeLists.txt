@@ -1,0 +1,41 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One gtest binary per library folder, so a change to one area relinks one binary.
+# Each test file under tests/<area>/ is picked up automatically.
+function(matgraph_test_binary area)
+  file(GLOB_RECURSE _srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${area}/*.cpp")
+  if(NOT _srcs)
+    return()
+  endif()
+  set(_name matgraph_test_${area})
+  add_executable(${_name} ${_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+  target_include_directories(${_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${_name} PRIVATE matgraph_nodes GTest::gtest GTest::gtest_main TBB::tbb
+                        OpenColorIO::OpenColorIO)
+  target_compile_definitions(${_name} PRIVATE
+    MATGRAPH_TEST_PLUGIN_DIR="$<TARGET_FILE_DIR:matgraph_test_plugin>"
+    MATGRAPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    MATGRAPH_CLI="$<TARGET_FILE:matgraph>")
+  add_dependencies(${_name} matgraph_test_plugin matgraph)
+  gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+endfunction()
+
+# The plug-in the graph tests load through MATGRAPH_PLUGIN_PATH. It lands in its own folder so that the
+# path holds nothing else.
+add_library(matgraph_test_plugin MODULE plugin/test_plugin.cpp)
+target_link_libraries(matgraph_test_plugin PRIVATE matgraph_graph)
+set_target_properties(matgraph_test_plugin PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test_plugins)
+
+foreach(area graph render nodes cli)
+  matgraph_test_binary(${area})
+endforeach()
+
+if(MATGRAPH_BUILD_PYTHON)
+  add_test(NAME python_tests
+           COMMAND ${MATGRAPH_PYTHON} -m pytest -q ${CMAKE_CURRENT_SOURCE_DIR}/python
+           WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+  set_tests_properties(python_tests PROPERTIES
+    ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:matgraph_python>;MATGRAPH_SOURCE_DIR=${PROJECT_SOURCE_DIR};MATGRAPH_TEST_PLUGIN_DIR=${CMAKE_BINARY_DIR}/test_plugins"
+    TIMEOUT 600)
+endif()
