@@ -32,7 +32,7 @@ set(CMAKE_INSTALL_RPATH "$ORIGIN/../lib")
 
 find_package(Threads REQUIRED)
 find_package(OpenImageIO CONFIG REQUIRED)
-find_package(OpenColorIO CONFIG REQUIRED)
+find_package(OpenColorIO CONFIG REQUIRED HINTS /usr/share/cmake)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
@@ -40,6 +40,9 @@ find_package(glm CONFIG REQUIRED)
 find_package(embree 3 CONFIG REQUIRED)
 
 include(cmake/MatgraphHelpers.cmake)
+foreach(_t OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util OpenColorIO::OpenColorIO)
+  matgraph_drop_missing_includes(${_t})
+endforeach()
 
 add_subdirectory(graph)
 add_subdirectory(render)
