@@ -279,7 +279,9 @@ EvalReport Evaluator::evaluate(const GraphDocument& doc, const std::vector<std::
         for (const auto& dep : ready) group.run([&, dep] { run_node(dep); });
     };
 
-    const int threads = options.threads > 0 ? options.threads : tbb::this_task_arena::max_concurrency();
+    // More threads than cores only adds contention (and TBB caps workers anyway).
+    const int cores = tbb::this_task_arena::max_concurrency();
+    const int threads = options.threads > 0 ? std::min(options.threads, cores) : cores;
     tbb::task_arena arena(threads);
     arena.execute([&] {
         for (const auto& [id, count] : pending)

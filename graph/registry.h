@@ -42,8 +42,10 @@ private:
 
 /// Registers a node declaration at static-initialisation time. Use one per node, in the node's file:
 ///   static const matgraph::NodeRegistrar reg([] { return NodeDecl("name", "category", "doc")...; });
+/// or, equivalently, with the declaration itself: `NodeRegistrar reg(NodeDecl(...).input(...)...);`
 struct NodeRegistrar {
     explicit NodeRegistrar(const std::function<NodeDecl()>& make) { Registry::global().add(make()); }
+    explicit NodeRegistrar(NodeDecl decl) { Registry::global().add(std::move(decl)); }
 };
 
 /// The symbol a plug-in library exports.

@@ -11,13 +11,21 @@ function(matgraph_test_binary area)
   set(_name matgraph_test_${area})
   add_executable(${_name} ${_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
   target_include_directories(${_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${_name} PRIVATE matgraph_nodes GTest::gtest GTest::gtest_main TBB::tbb
-                        OpenColorIO::OpenColorIO)
+  # graph/ tests link the graph library alone: they prove it stands without materials or rendering.
+  if(area STREQUAL "graph")
+    target_link_libraries(${_name} PRIVATE matgraph_graph)
+  else()
+    target_link_libraries(${_name} PRIVATE matgraph_nodes OpenColorIO::OpenColorIO)
+  endif()
+  target_link_libraries(${_name} PRIVATE GTest::gtest GTest::gtest_main TBB::tbb)
   target_compile_definitions(${_name} PRIVATE
     MATGRAPH_TEST_PLUGIN_DIR="$<TARGET_FILE_DIR:matgraph_test_plugin>"
     MATGRAPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MATGRAPH_CLI="$<TARGET_FILE:matgraph>")
-  add_dependencies(${_name} matgraph_test_plugin matgraph)
+  add_dependencies(${_name} matgraph_test_plugin)
+  if(area STREQUAL "cli")
+    add_dependencies(${_name} matgraph)
+  endif()
   gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endfunction()
 
