@@ -8,4 +8,4 @@ pybind11_add_module(matgraph_python ${_py_srcs})
 set_target_properties(matgraph_python PROPERTIES OUTPUT_NAME matgraph
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python
                       BUILD_RPATH "$ORIGIN/../lib")
-target_link_libraries(matgraph_python PRIVATE matgraph_nodes)
+target_link_libraries(matgraph_python PRIVATE matgraph_nodes TBB::tbb)
