@@ -1,0 +1,358 @@
+#include "nodes/height/height_ops.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+namespace matgraph::nodes {
+
+namespace {
+
+// Float pixels of an image without a copy when the buffer already is contiguous local float memory.
+struct FloatView {
+    const float* data = nullptr;
+    std::vector<float> storage;
+};
+
+bool view_pixels(const OIIO::ImageBuf& img, FloatView& v, std::string& error, const char* what) {
+    const auto& s = img.spec();
+    if (!img.initialized() || s.width <= 0 || s.height <= 0 || s.nchannels <= 0) {
+        error = std::string(what) + ": the image is empty";
+        return false;
+    }
+    const size_t n = size_t(s.width) * s.height * s.nchannels;
+    if (s.format == OIIO::TypeDesc::FLOAT && img.localpixels() && img.storage() == OIIO::ImageBuf::LOCALBUFFER &&
+        img.pixel_stride() == OIIO::stride_t(sizeof(float) * s.nchannels) &&
+        img.scanline_stride() == OIIO::stride_t(sizeof(float) * s.nchannels * s.width) && s.x == 0 && s.y == 0 &&
+        s.depth == 1) {
+        v.data = static_cast<const float*>(img.localpixels());
+        return true;
+    }
+    v.storage.resize(n);
+    if (!img.get_pixels(img.roi(), OIIO::TypeDesc::FLOAT, v.storage.data())) {
+        error = std::string(what) + ": cannot read pixels: " + img.geterror();
+        return false;
+    }
+    v.data = v.storage.data();
+    return true;
+}
+
+size_t count_non_finite(const float* p, size_t n) {
+    size_t bad = 0;
+    for (size_t i = 0; i < n; ++i) bad += std::isfinite(p[i]) ? 0 : 1;
+    return bad;
+}
+
+OIIO::ImageBuf make_float_image(int w, int h, int c, const std::vector<float>& px,
+                                std::vector<std::string> names = {}) {
+    OIIO::ImageSpec s(w, h, c, OIIO::TypeDesc::FLOAT);
+    if (!names.empty()) s.channelnames = std::move(names);
+    OIIO::ImageBuf img(s, OIIO::InitializePixels::No);
+    std::copy(px.begin(), px.end(), static_cast<float*>(img.localpixels()));
+    return img;
+}
+
+// Neighbour rows/columns of index i and the span (in texels) of the difference between them: 2 inside,
+// 1 at a clamped border (one-sided difference), 0 for a 1-texel dimension.
+struct Neighbours {
+    int m, p;
+    float span;
+};
+inline Neighbours neighbours(int i, int n, Border border) {
+    if (n == 1) return {0, 0, 0.f};
+    if (border == Border::wrap) return {i == 0 ? n - 1 : i - 1, i == n - 1 ? 0 : i + 1, 2.f};
+    const int m = i > 0 ? i - 1 : 0, p = i < n - 1 ? i + 1 : n - 1;
+    return {m, p, float(p - m)};
+}
+
+template <bool Paper>
+inline void store_normal(float nx, float ny, float* o) {
+    if constexpr (Paper) {
+        o[0] = nx;
+        o[1] = ny;
+        o[2] = 1.f - std::sqrt(nx * nx + ny * ny);
+    } else {
+        const float inv = 1.f / std::sqrt(nx * nx + ny * ny + 1.f);
+        o[0] = nx * inv;
+        o[1] = ny * inv;
+        o[2] = inv;
+    }
+}
+
+// nx = cx * gx / span_x, ny = cy * gy / span_y, with gx, gy the unnormalised Sobel sums (weights 1, 2, 1).
+template <bool Paper>
+void sobel_row(const float* up, const float* md, const float* dn, int W, Border border, float cx, float sy,
+               float* out) {
+    auto pixel = [&](int x, int xm, int xp, float sx) {
+        const float gx = (up[xp] - up[xm]) + 2.f * (md[xp] - md[xm]) + (dn[xp] - dn[xm]);
+        const float gy = (dn[xm] + 2.f * dn[x] + dn[xp]) - (up[xm] + 2.f * up[x] + up[xp]);
+        store_normal<Paper>(sx * gx, sy * gy, out + 3 * x);
+    };
+    const float sx_in = cx * 0.5f;
+    for (int x = 1; x < W - 1; ++x) {
+        const float gx = (up[x + 1] - up[x - 1]) + 2.f * (md[x + 1] - md[x - 1]) + (dn[x + 1] - dn[x - 1]);
+        const float gy = (dn[x - 1] + 2.f * dn[x] + dn[x + 1]) - (up[x - 1] + 2.f * up[x] + up[x + 1]);
+        store_normal<Paper>(sx_in * gx, sy * gy, out + 3 * x);
+    }
+    for (int x : {0, W - 1}) {
+        const Neighbours n = neighbours(x, W, border);
+        pixel(x, n.m, n.p, n.span > 0.f ? cx / n.span : 0.f);
+        if (W == 1) break;
+    }
+}
+
+template <bool Paper>
+void sobel_all(const float* hgt, int W, int H, const SobelOptions& o, float* out) {
+    // Per-texel derivative = sum / (4 span); per texture width times W (or H); v runs up, against the rows.
+    const float cx = -o.depth * float(W) / 4.f;
+    const float cy = o.depth * float(H) / 4.f * (o.convention == NormalConvention::directx ? -1.f : 1.f);
+    const int grain = std::max(1, 16384 / std::max(1, W));
+    tbb::parallel_for(tbb::blocked_range<int>(0, H, grain), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y < r.end(); ++y) {
+            const Neighbours n = neighbours(y, H, o.border);
+            const float sy = n.span > 0.f ? cy / n.span : 0.f;
+            sobel_row<Paper>(hgt + size_t(n.m) * W, hgt + size_t(y) * W, hgt + size_t(n.p) * W, W, o.border, cx,
+                             sy, out + size_t(y) * W * 3);
+        }
+    });
+}
+
+// dh/du and dh/dv (per texture width, v up) by the same Sobel stencil, for the convention detector.
+void sobel_gradients(const float* hgt, int W, int H, Border border, std::vector<float>& gu,
+                     std::vector<float>& gv) {
+    gu.assign(size_t(W) * H, 0.f);
+    gv.assign(size_t(W) * H, 0.f);
+    for (int y = 0; y < H; ++y) {
+        const Neighbours ny = neighbours(y, H, border);
+        const float* up = hgt + size_t(ny.m) * W;
+        const float* md = hgt + size_t(y) * W;
+        const float* dn = hgt + size_t(ny.p) * W;
+        for (int x = 0; x < W; ++x) {
+            const Neighbours nx = neighbours(x, W, border);
+            const float gx = (up[nx.p] - up[nx.m]) + 2.f * (md[nx.p] - md[nx.m]) + (dn[nx.p] - dn[nx.m]);
+            const float gy = (dn[nx.m] + 2.f * dn[x] + dn[nx.p]) - (up[nx.m] + 2.f * up[x] + up[nx.p]);
+            gu[size_t(y) * W + x] = nx.span > 0.f ? float(W) * gx / (4.f * nx.span) : 0.f;
+            gv[size_t(y) * W + x] = ny.span > 0.f ? -float(H) * gy / (4.f * ny.span) : 0.f;
+        }
+    }
+}
+
+}  // namespace
+
+bool parse_normal_convention(const std::string& text, NormalConvention& out) {
+    if (text == "opengl") out = NormalConvention::opengl;
+    else if (text == "directx") out = NormalConvention::directx;
+    else return false;
+    return true;
+}
+
+bool parse_sobel_method(const std::string& text, SobelMethod& out) {
+    if (text == "default" || text == "standard") out = SobelMethod::standard;
+    else if (text == "paper") out = SobelMethod::paper;
+    else return false;
+    return true;
+}
+
+void sobel_normal_pixels(const float* height, int w, int h, const SobelOptions& o, std::vector<float>& out) {
+    out.resize(size_t(w) * h * 3);
+    if (o.method == SobelMethod::paper) sobel_all<true>(height, w, h, o, out.data());
+    else sobel_all<false>(height, w, h, o, out.data());
+}
+
+bool sobel_normal(const OIIO::ImageBuf& height, OIIO::ImageBuf& normal, const SobelOptions& o,
+                  std::string& error) {
+    FloatView v;
+    if (!view_pixels(height, v, error, "sobel_normal: input 'height'")) return false;
+    const auto& s = height.spec();
+    if (s.nchannels != 1) {
+        error = "sobel_normal: input 'height' must have 1 channel, got " + std::to_string(s.nchannels) +
+                " (pick one with channel_pick or luminance)";
+        return false;
+    }
+    if (!std::isfinite(o.depth)) {
+        error = "sobel_normal: parameter 'depth' must be finite";
+        return false;
+    }
+    const size_t n = size_t(s.width) * s.height;
+    if (size_t bad = count_non_finite(v.data, n)) {
+        error = "sobel_normal: input 'height' holds " + std::to_string(bad) + " NaN/Inf value(s)";
+        return false;
+    }
+    OIIO::ImageSpec os(s.width, s.height, 3, OIIO::TypeDesc::FLOAT);
+    os.channelnames = {"X", "Y", "Z"};
+    OIIO::ImageBuf img(os, OIIO::InitializePixels::No);
+    float* out = static_cast<float*>(img.localpixels());
+    if (o.method == SobelMethod::paper) sobel_all<true>(v.data, s.width, s.height, o, out);
+    else sobel_all<false>(v.data, s.width, s.height, o, out);
+    normal = std::move(img);
+    return true;
+}
+
+bool normal_encode(const OIIO::ImageBuf& normal, OIIO::ImageBuf& encoded, std::string& error) {
+    FloatView v;
+    if (!view_pixels(normal, v, error, "normal_encode: input 'normal'")) return false;
+    const auto& s = normal.spec();
+    if (s.nchannels != 3) {
+        error = "normal_encode: input 'normal' must have 3 channels, got " + std::to_string(s.nchannels);
+        return false;
+    }
+    std::vector<float> px(size_t(s.width) * s.height * 3);
+    for (size_t i = 0; i < px.size(); ++i) {
+        const float e = v.data[i] * 0.5f + 0.5f;
+        px[i] = std::isfinite(e) ? std::min(1.f, std::max(0.f, e)) : 0.5f;
+    }
+    encoded = make_float_image(s.width, s.height, 3, px, {"R", "G", "B"});
+    return true;
+}
+
+bool normal_decode(const OIIO::ImageBuf& enc, OIIO::ImageBuf& normal, NormalConvention convention,
+                   std::string& error) {
+    FloatView v;
+    if (!view_pixels(enc, v, error, "normal_decode: input 'image'")) return false;
+    const auto& s = enc.spec();
+    if (s.nchannels < 3) {
+        error = "normal_decode: input 'image' needs 3 channels (RGB), got " + std::to_string(s.nchannels);
+        return false;
+    }
+    const size_t n = size_t(s.width) * s.height;
+    std::vector<float> px(n * 3);
+    const float fy = convention == NormalConvention::directx ? -1.f : 1.f;
+    for (size_t i = 0; i < n; ++i) {
+        const float* p = v.data + i * s.nchannels;
+        float x = 2.f * p[0] - 1.f, y = fy * (2.f * p[1] - 1.f), z = 2.f * p[2] - 1.f;
+        const float len = std::sqrt(x * x + y * y + z * z);
+        if (!(len > 1e-6f) || !std::isfinite(len)) x = 0.f, y = 0.f, z = 1.f;
+        else x /= len, y /= len, z /= len;
+        px[3 * i] = x, px[3 * i + 1] = y, px[3 * i + 2] = z;
+    }
+    normal = make_float_image(s.width, s.height, 3, px, {"X", "Y", "Z"});
+    return true;
+}
+
+bool normal_to_height_gradients(const OIIO::ImageBuf& normal, float depth, OIIO::ImageBuf& gradients,
+                                std::string& error) {
+    if (!(std::abs(depth) > 0.f) || !std::isfinite(depth)) {
+        error = "normal_to_height_gradients: depth must be finite and non-zero";
+        return false;
+    }
+    FloatView v;
+    if (!view_pixels(normal, v, error, "normal_to_height_gradients: input 'normal'")) return false;
+    const auto& s = normal.spec();
+    if (s.nchannels != 3) {
+        error = "normal_to_height_gradients: input 'normal' must have 3 channels, got " +
+                std::to_string(s.nchannels);
+        return false;
+    }
+    const size_t n = size_t(s.width) * s.height;
+    std::vector<float> px(n * 2);
+    for (size_t i = 0; i < n; ++i) {
+        const float* p = v.data + 3 * i;
+        const float z = std::max(1e-3f, p[2]);
+        px[2 * i] = std::isfinite(p[0]) ? -p[0] / (depth * z) : 0.f;
+        px[2 * i + 1] = std::isfinite(p[1]) ? -p[1] / (depth * z) : 0.f;
+    }
+    gradients = make_float_image(s.width, s.height, 2, px, {"dhdu", "dhdv"});
+    return true;
+}
+
+double pearson_correlation(const std::vector<float>& a, const std::vector<float>& b) {
+    const size_t n = std::min(a.size(), b.size());
+    if (n == 0) return 0.0;
+    double ma = 0, mb = 0;
+    for (size_t i = 0; i < n; ++i) ma += a[i], mb += b[i];
+    ma /= double(n);
+    mb /= double(n);
+    double sab = 0, saa = 0, sbb = 0;
+    for (size_t i = 0; i < n; ++i) {
+        const double da = a[i] - ma, db = b[i] - mb;
+        sab += da * db, saa += da * da, sbb += db * db;
+    }
+    if (saa <= 0 || sbb <= 0) return 0.0;
+    return sab / std::sqrt(saa * sbb);
+}
+
+bool normal_convention_detect(const OIIO::ImageBuf& normal, const OIIO::ImageBuf& height, ConventionGuess& out,
+                              std::string& error) {
+    FloatView nv, hv;
+    if (!view_pixels(normal, nv, error, "normal_convention_detect: input 'normal'")) return false;
+    if (!view_pixels(height, hv, error, "normal_convention_detect: input 'height'")) return false;
+    const auto& ns = normal.spec();
+    const auto& hs = height.spec();
+    if (ns.nchannels < 3) {
+        error = "normal_convention_detect: input 'normal' needs 3 channels, got " + std::to_string(ns.nchannels);
+        return false;
+    }
+    if (hs.nchannels != 1) {
+        error = "normal_convention_detect: input 'height' must have 1 channel, got " + std::to_string(hs.nchannels);
+        return false;
+    }
+    if (ns.width != hs.width || ns.height != hs.height) {
+        error = "normal_convention_detect: inputs 'normal' and 'height' differ in size";
+        return false;
+    }
+    std::vector<float> gu, gv;
+    sobel_gradients(hv.data, hs.width, hs.height, Border::wrap, gu, gv);
+    const size_t n = gu.size();
+    std::vector<float> nx(n), ny(n);
+    for (size_t i = 0; i < n; ++i) {
+        nx[i] = nv.data[i * ns.nchannels];
+        ny[i] = nv.data[i * ns.nchannels + 1];
+        gu[i] = -gu[i];
+        gv[i] = -gv[i];
+    }
+    out.correlation_x = pearson_correlation(nx, gu);
+    out.correlation_y = pearson_correlation(ny, gv);
+    out.convention = out.correlation_y >= 0 ? NormalConvention::opengl : NormalConvention::directx;
+    out.confident = std::abs(out.correlation_y) >= 0.2 && out.correlation_x >= 0.2;
+    return true;
+}
+
+bool grayscale_to_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const GrayToHeightOptions& o,
+                         std::string& error) {
+    if (!std::isfinite(o.brightness) || !std::isfinite(o.contrast) || o.contrast < -1.f) {
+        error = "grayscale_to_height: brightness must be finite and contrast >= -1";
+        return false;
+    }
+    if (!(o.blur_sigma >= 0.f) || (o.highpass && !(o.highpass_sigma > 0.f))) {
+        error = "grayscale_to_height: blur_sigma must be >= 0 and highpass_sigma > 0";
+        return false;
+    }
+    OIIO::ImageBuf lum;
+    if (!luminance(image, lum, error)) {
+        error = "grayscale_to_height: input 'image': " + error;
+        return false;
+    }
+    const int w = lum.spec().width, h = lum.spec().height;
+    std::vector<float> px(size_t(w) * h);
+    lum.get_pixels(lum.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    if (size_t bad = count_non_finite(px.data(), px.size())) {
+        error = "grayscale_to_height: input 'image' holds " + std::to_string(bad) + " NaN/Inf value(s)";
+        return false;
+    }
+    if (o.highpass) {
+        std::vector<float> low = px;
+        blur_pixels(low, w, h, 1, o.highpass_sigma, o.border);
+        for (size_t i = 0; i < px.size(); ++i) px[i] -= low[i];
+        std::vector<float> sorted = px;
+        const size_t n = sorted.size();
+        const size_t ilo = size_t(0.001 * double(n - 1)), ihi = size_t(0.999 * double(n - 1));
+        std::nth_element(sorted.begin(), sorted.begin() + ilo, sorted.end());
+        const float lo = sorted[ilo];
+        std::nth_element(sorted.begin(), sorted.begin() + ihi, sorted.end());
+        const float hi = sorted[ihi];
+        const float range = hi - lo;
+        for (float& v : px) v = range > 1e-12f ? (v - lo) / range : 0.5f;
+    }
+    if (o.blur_sigma > 0.f) blur_pixels(px, w, h, 1, o.blur_sigma, o.border);
+    const float k = 1.f + o.contrast;
+    for (float& v : px) {
+        v = std::min(1.f, std::max(0.f, (v - 0.5f) * k + 0.5f + o.brightness));
+        if (o.invert) v = 1.f - v;
+    }
+    height = make_float_image(w, h, 1, px, {"Y"});
+    return true;
+}
+
+}  // namespace matgraph::nodes

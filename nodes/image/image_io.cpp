@@ -1,0 +1,330 @@
+#include "nodes/image/image_io.h"
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <system_error>
+#include <vector>
+
+#include <unistd.h>
+
+#include <OpenColorIO/OpenColorIO.h>
+#include <OpenImageIO/imageio.h>
+
+namespace OCIO = OCIO_NAMESPACE;
+namespace fs = std::filesystem;
+
+namespace matgraph::nodes {
+
+namespace {
+
+std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+std::string lower(std::string s) {
+    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+// The sRGB curve as an OCIO transform, so that no config file is needed (OCIO 2.1 ships no built-in
+// configs). Forward decodes: pow((x + 0.055) / 1.055, 2.4) with the linear toe below the breakpoint.
+OCIO::ConstCPUProcessorRcPtr srgb_processor(bool to_linear) {
+    static const auto make = [](bool decode) {
+        auto t = OCIO::ExponentWithLinearTransform::Create();
+        const double gamma[4] = {2.4, 2.4, 2.4, 1.0};
+        const double offset[4] = {0.055, 0.055, 0.055, 0.0};
+        t->setGamma(gamma);
+        t->setOffset(offset);
+        t->setNegativeStyle(OCIO::NEGATIVE_LINEAR);
+        t->setDirection(decode ? OCIO::TRANSFORM_DIR_FORWARD : OCIO::TRANSFORM_DIR_INVERSE);
+        auto config = OCIO::Config::CreateRaw();
+        // The default CPU processor evaluates the curve exactly (no LUT), which the round-trip tests need.
+        return config->getProcessor(t)->getOptimizedCPUProcessor(OCIO::OPTIMIZATION_NONE);
+    };
+    static const OCIO::ConstCPUProcessorRcPtr decode = make(true);
+    static const OCIO::ConstCPUProcessorRcPtr encode = make(false);
+    return to_linear ? decode : encode;
+}
+
+int alpha_channel(const OIIO::ImageSpec& spec) {
+    if (spec.alpha_channel >= 0 && spec.alpha_channel < spec.nchannels) return spec.alpha_channel;
+    if (spec.nchannels == 2 || spec.nchannels == 4) return spec.nchannels - 1;
+    return -1;
+}
+
+// Applies a per-channel OCIO processor to every non-alpha value of the image: the values are packed as RGB
+// triples, so any channel count works (the sRGB curve is the same on every channel).
+bool apply_per_channel(OIIO::ImageBuf& image, const OCIO::ConstCPUProcessorRcPtr& proc, std::string& error) {
+    const OIIO::ImageSpec& spec = image.spec();
+    const int nc = spec.nchannels;
+    const int alpha = alpha_channel(spec);
+    std::vector<float> px(size_t(spec.width) * spec.height * nc);
+    if (!image.get_pixels(image.roi(), OIIO::TypeDesc::FLOAT, px.data())) {
+        error = "cannot read pixels: " + image.geterror();
+        return false;
+    }
+    std::vector<float> packed;
+    packed.reserve(px.size() + 3);
+    for (size_t i = 0; i < px.size(); ++i)
+        if (int(i % nc) != alpha) packed.push_back(px[i]);
+    const size_t n = packed.size();
+    while (packed.size() % 3) packed.push_back(0.f);
+    try {
+        OCIO::PackedImageDesc desc(packed.data(), long(packed.size() / 3), 1, 3);
+        proc->apply(desc);
+    } catch (const OCIO::Exception& e) {
+        error = std::string("OpenColorIO: ") + e.what();
+        return false;
+    }
+    size_t k = 0;
+    for (size_t i = 0; i < px.size() && k < n; ++i)
+        if (int(i % nc) != alpha) px[i] = packed[k++];
+    image.set_pixels(image.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    return true;
+}
+
+// A colour space of the $OCIO config -> its scene_linear role (RGB or RGBA images only).
+bool apply_config_colorspace(OIIO::ImageBuf& image, const std::string& colorspace, std::string& error) {
+    const OIIO::ImageSpec& spec = image.spec();
+    if (spec.nchannels != 3 && spec.nchannels != 4) {
+        error = "colour space '" + colorspace + "' needs an RGB or RGBA image, got " +
+                std::to_string(spec.nchannels) + " channel(s)";
+        return false;
+    }
+    try {
+        OCIO::ConstConfigRcPtr config = OCIO::Config::CreateFromEnv();
+        OCIO::ConstProcessorRcPtr proc = config->getProcessor(colorspace.c_str(), OCIO::ROLE_SCENE_LINEAR);
+        std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+        image.get_pixels(image.roi(), OIIO::TypeDesc::FLOAT, px.data());
+        OCIO::PackedImageDesc desc(px.data(), spec.width, spec.height, spec.nchannels);
+        proc->getDefaultCPUProcessor()->apply(desc);
+        image.set_pixels(image.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    } catch (const OCIO::Exception& e) {
+        error = "colour space '" + colorspace + "': " + e.what() +
+                (std::getenv("OCIO") ? "" : " (no $OCIO config is set; use auto, srgb or linear)");
+        return false;
+    }
+    return true;
+}
+
+size_t count_non_finite(const std::vector<float>& px) {
+    size_t n = 0;
+    for (float v : px) n += std::isfinite(v) ? 0 : 1;
+    return n;
+}
+
+std::string unique_suffix() {
+    static std::atomic<unsigned> counter{0};
+    return std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
+}
+
+}  // namespace
+
+float srgb_to_linear(float v) {
+    return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+}
+
+float linear_to_srgb(float v) {
+    return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.f / 2.4f) - 0.055f;
+}
+
+bool parse_image_kind(const std::string& text, ImageKind& out) {
+    if (text == "color" || text == "colour") out = ImageKind::color;
+    else if (text == "data") out = ImageKind::data;
+    else return false;
+    return true;
+}
+
+bool parse_save_bits(const std::string& text, SaveBits& out) {
+    if (text == "auto") out = SaveBits::automatic;
+    else if (text == "8") out = SaveBits::u8;
+    else if (text == "16") out = SaveBits::u16;
+    else if (text == "half") out = SaveBits::half;
+    else if (text == "float" || text == "32") out = SaveBits::f32;
+    else return false;
+    return true;
+}
+
+bool convert_srgb(OIIO::ImageBuf& image, bool to_linear, std::string& error) {
+    try {
+        return apply_per_channel(image, srgb_processor(to_linear), error);
+    } catch (const OCIO::Exception& e) {
+        error = std::string("OpenColorIO: ") + e.what();
+        return false;
+    }
+}
+
+bool load_image(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& options, std::string& error) {
+    std::error_code ec;
+    if (file.empty()) {
+        error = "load_image: no file given";
+        return false;
+    }
+    if (!fs::exists(file, ec)) {
+        error = "load_image: file " + quoted(file) + " does not exist";
+        return false;
+    }
+    if (fs::is_directory(file, ec)) {
+        error = "load_image: " + quoted(file) + " is a folder, not an image file";
+        return false;
+    }
+    const auto bytes = fs::file_size(file, ec);
+    if (!ec && bytes == 0) {
+        error = "load_image: file " + quoted(file) + " is empty (0 bytes)";
+        return false;
+    }
+
+    // Keep stored values as they are: OIIO would otherwise premultiply PNG/TIFF colour by alpha, which
+    // changes data maps and breaks the colour decode (the curve applies to unassociated values).
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);
+    auto in = OIIO::ImageInput::open(file.string(), &config);
+    if (!in) {
+        error = "load_image: cannot read " + quoted(file) + " as an image: " + OIIO::geterror();
+        return false;
+    }
+    const OIIO::ImageSpec spec = in->spec();
+    if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
+        error = "load_image: " + quoted(file) + " has no pixels (" + std::to_string(spec.width) + " x " +
+                std::to_string(spec.height) + " x " + std::to_string(spec.nchannels) + ")";
+        return false;
+    }
+    std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data())) {
+        error = "load_image: " + quoted(file) + " is corrupt or truncated: " + in->geterror();
+        return false;
+    }
+    in->close();
+    if (size_t bad = count_non_finite(px)) {
+        error = "load_image: " + quoted(file) + " holds " + std::to_string(bad) + " NaN/Inf value(s)";
+        return false;
+    }
+
+    OIIO::ImageSpec fspec(spec.width, spec.height, spec.nchannels, OIIO::TypeDesc::FLOAT);
+    fspec.channelnames = spec.channelnames;
+    fspec.alpha_channel = spec.alpha_channel;
+    fspec.attribute("matgraph:source_format", spec.format.c_str());
+    out.reset(fspec);
+    out.set_pixels(out.roi(), OIIO::TypeDesc::FLOAT, px.data());
+
+    if (options.kind == ImageKind::data) return true;
+    std::string cs = lower(options.colorspace);
+    if (cs.empty() || cs == "auto") {
+        const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
+        const bool is_float =
+            base == OIIO::TypeDesc::HALF || base == OIIO::TypeDesc::FLOAT || base == OIIO::TypeDesc::DOUBLE;
+        cs = is_float ? "linear" : "srgb";
+    }
+    std::string why;
+    if (cs == "linear" || cs == "raw" || cs == "scene_linear") return true;
+    if (cs == "srgb") {
+        if (!convert_srgb(out, true, why)) {
+            error = "load_image: " + quoted(file) + ": " + why;
+            return false;
+        }
+        return true;
+    }
+    if (!apply_config_colorspace(out, options.colorspace, why)) {
+        error = "load_image: " + quoted(file) + ": " + why;
+        return false;
+    }
+    return true;
+}
+
+bool save_image(const fs::path& file, const OIIO::ImageBuf& image, const SaveOptions& options,
+                std::string& error) {
+    if (file.empty()) {
+        error = "save_image: no file given";
+        return false;
+    }
+    const OIIO::ImageSpec& spec = image.spec();
+    if (!image.initialized() || spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
+        error = "save_image: " + quoted(file) + ": the image is empty";
+        return false;
+    }
+    std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+    if (!image.get_pixels(image.roi(), OIIO::TypeDesc::FLOAT, px.data())) {
+        error = "save_image: " + quoted(file) + ": cannot read pixels: " + image.geterror();
+        return false;
+    }
+    if (size_t bad = count_non_finite(px)) {
+        error = "save_image: " + quoted(file) + ": the image holds " + std::to_string(bad) +
+                " NaN/Inf value(s); refusing to write it";
+        return false;
+    }
+
+    const std::string ext = lower(file.extension().string());
+    const bool is_png = ext == ".png";
+    const bool is_exr = ext == ".exr";
+    const bool is_tiff = ext == ".tif" || ext == ".tiff";
+    SaveBits bits = options.bits;
+    if (bits == SaveBits::automatic) bits = is_exr ? SaveBits::half : (is_tiff ? SaveBits::u16 : SaveBits::u8);
+    if (is_png && (bits == SaveBits::half || bits == SaveBits::f32)) {
+        error = "save_image: " + quoted(file) + ": PNG stores 8 or 16-bit integers only, not half/float";
+        return false;
+    }
+    if (is_exr && (bits == SaveBits::u8 || bits == SaveBits::u16)) {
+        error = "save_image: " + quoted(file) + ": EXR stores half or float, not 8/16-bit integers";
+        return false;
+    }
+    OIIO::TypeDesc format = OIIO::TypeDesc::UINT8;
+    switch (bits) {
+        case SaveBits::u16: format = OIIO::TypeDesc::UINT16; break;
+        case SaveBits::half: format = OIIO::TypeDesc::HALF; break;
+        case SaveBits::f32: format = OIIO::TypeDesc::FLOAT; break;
+        default: break;
+    }
+    const bool integer = bits == SaveBits::u8 || bits == SaveBits::u16;
+
+    OIIO::ImageSpec fspec(spec.width, spec.height, spec.nchannels, OIIO::TypeDesc::FLOAT);
+    fspec.channelnames = spec.channelnames;
+    fspec.alpha_channel = spec.alpha_channel;
+    OIIO::ImageBuf buf(fspec);
+    buf.set_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    std::string why;
+    if (options.kind == ImageKind::color && integer && !convert_srgb(buf, false, why)) {
+        error = "save_image: " + quoted(file) + ": " + why;
+        return false;
+    }
+
+    // Create the writer from the real name (the extension picks the format), open it on a hidden sibling,
+    // then rename: readers never see a partial file.
+    auto out = OIIO::ImageOutput::create(file.string());
+    if (!out) {
+        error = "save_image: " + quoted(file) + ": no image format for extension '" + ext + "'";
+        OIIO::geterror();
+        return false;
+    }
+    std::error_code ec;
+    const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
+    fs::create_directories(dir, ec);
+    const fs::path tmp = dir / ("." + file.filename().string() + ".tmp-" + unique_suffix() + ext);
+    OIIO::ImageSpec ospec(spec.width, spec.height, spec.nchannels, format);
+    ospec.channelnames = spec.channelnames;
+    ospec.alpha_channel = spec.alpha_channel;
+    if (integer && options.kind == ImageKind::color) ospec.attribute("oiio:ColorSpace", "sRGB");
+    else ospec.attribute("oiio:ColorSpace", options.kind == ImageKind::color ? "Linear" : "Raw");
+    // Stored values are unassociated; tell the writers not to divide by alpha.
+    ospec.attribute("oiio:UnassociatedAlpha", 1);
+    if (is_exr) ospec.attribute("compression", "zip");
+    std::vector<float> fpx(px.size());
+    buf.get_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, fpx.data());
+    if (integer)  // quantisation clamps anyway; doing it here keeps rounding identical across writers
+        for (float& v : fpx) v = std::min(1.f, std::max(0.f, v));
+    bool ok = out->open(tmp.string(), ospec) && out->write_image(OIIO::TypeDesc::FLOAT, fpx.data());
+    ok = out->close() && ok;
+    if (!ok) {
+        error = "save_image: cannot write " + quoted(file) + ": " + out->geterror();
+        fs::remove(tmp, ec);
+        return false;
+    }
+    fs::rename(tmp, file, ec);
+    if (ec) {
+        error = "save_image: cannot move the finished file into place as " + quoted(file) + ": " + ec.message();
+        fs::remove(tmp, ec);
+        return false;
+    }
+    return true;
+}
+
+}  // namespace matgraph::nodes
