@@ -1,0 +1,80 @@
+#include "nodes/specular/mask_fresnel.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+#include "nodes/common.h"
+
+namespace matgraph::nodes {
+
+namespace {
+bool check_levels(const Levels& l, const char* which, std::string& error) {
+    if (!std::isfinite(l.brightness) || !std::isfinite(l.contrast) || l.contrast < 0.f) {
+        error = std::string("mask_fresnel: ") + which + " brightness/contrast must be finite with contrast >= 0";
+        return false;
+    }
+    return true;
+}
+}  // namespace
+
+float apply_levels(float y, const Levels& l) {
+    float v = std::clamp((y - 0.5f) * l.contrast + 0.5f + l.brightness, 0.f, 1.f);
+    return l.invert ? 1.f - v : v;
+}
+
+float luminance709(const float* p, int nc) {
+    return nc >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
+}
+
+bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Levels& fl, OIIO::ImageBuf& mask,
+                       OIIO::ImageBuf& fresnel, std::string& error) {
+    const OIIO::ImageSpec& spec = diffuse.spec();
+    const int w = spec.width, h = spec.height, nc = spec.nchannels;
+    if (w <= 0 || h <= 0 || nc <= 0) return error = "mask_fresnel: diffuse image is empty", false;
+    if (!check_levels(ml, "mask", error) || !check_levels(fl, "fresnel", error)) return false;
+
+    // This node is re-run on every slider move: read float pixels in place when the buffer allows it, and write
+    // straight into the output buffers.
+    std::vector<float> copy;
+    const float* src = nullptr;
+    if (spec.format == OIIO::TypeDesc::FLOAT && diffuse.localpixels() && diffuse.roi() == diffuse.roi_full() &&
+        spec.x == 0 && spec.y == 0)
+        src = static_cast<const float*>(diffuse.localpixels());
+    else {
+        copy = read_pixels(diffuse);
+        src = copy.data();
+    }
+    OIIO::ImageBuf m(OIIO::ImageSpec(w, h, 1, OIIO::TypeDesc::FLOAT));
+    OIIO::ImageBuf f(OIIO::ImageSpec(w, h, 1, OIIO::TypeDesc::FLOAT));
+    float* mp = static_cast<float*>(m.localpixels());
+    float* fp = static_cast<float*>(f.localpixels());
+    std::atomic<int> bad_row{-1};
+    tbb::parallel_for(0, h, [&](int y) {
+        const float* row = src + size_t(y) * w * nc;
+        float* mr = mp + size_t(y) * w;
+        float* fr = fp + size_t(y) * w;
+        bool bad = false;
+        for (int x = 0; x < w; ++x) {
+            const float* p = row + size_t(x) * nc;
+            const float lum = luminance709(p, nc);
+            bad |= !std::isfinite(lum);
+            mr[x] = apply_levels(lum, ml);
+            fr[x] = apply_levels(lum, fl);
+        }
+        if (bad) {
+            int expected = -1;
+            bad_row.compare_exchange_strong(expected, y);
+        }
+    });
+    if (bad_row.load() >= 0)
+        return error = "mask_fresnel: diffuse image has a NaN/Inf pixel (row " + std::to_string(bad_row.load()) + ")",
+               false;
+    mask = std::move(m);
+    fresnel = std::move(f);
+    return true;
+}
+
+}  // namespace matgraph::nodes
