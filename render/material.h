@@ -35,6 +35,9 @@ struct TiltCurve {
     bool is_identity() const;
 };
 
+/// Most specular colour maps (index channels) one material may have.
+inline constexpr int kMaxSpecularMaps = 64;
+
 /// Material format version written into material.json.
 inline constexpr int kMaterialFormatVersion = 1;
 

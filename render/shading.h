@@ -21,6 +21,8 @@ struct Texture {
     std::vector<float> pixels;
     /// Bilinear lookup at (u, v) with wrap (tiling). Writes `channels` floats to out.
     void sample_wrap(float u, float v, float* out) const;
+    /// Bilinear lookup at (u, v) clamped to the edge texels (no tiling). Writes `channels` floats to out.
+    void sample_clamp(float u, float v, float* out) const;
     /// Nearest texel value, for tests.
     const float* texel(int x, int y) const { return &pixels[(size_t(y) * width + x) * channels]; }
 };
@@ -30,6 +32,8 @@ struct Texture {
 class SpecularMapTable {
 public:
     explicit SpecularMapTable(const Map& map);
+    /// From a texture (3 channels, or 1 channel read as grey) — what the constructor above builds on.
+    explicit SpecularMapTable(Texture tex);
     /// S_k at the half vector h (local frame, h.z >= 0), bilinear, clamped to the disc's edge.
     glm::vec3 lookup(const glm::vec3& h) const;
     /// Samples a half vector; returns its solid-angle pdf in `pdf` (0 if the map is black).
@@ -41,10 +45,22 @@ public:
     const Texture& texture() const { return tex_; }
 
 private:
+    void build_tables();
     Texture tex_;
+    // Sampling grid = texels of tex_. marginal_cdf_: grid_h_+1 entries over rows (row 0 = top, b near 1);
+    // conditional_cdf_: grid_h_ rows of grid_w_+1 entries over columns.
     std::vector<float> marginal_cdf_, conditional_cdf_;
     float integral_ = 0.f;
+    int grid_w_ = 0, grid_h_ = 0;
 };
+
+/// The runtime normal of SPEC section 3 (3x3 Sobel / 8, per texture width, wrap borders):
+/// n = normalize(-depth * W * sx / 8, +depth * H * sy_rows / 8, 1). Returns a 3-channel texture of the
+/// height's size; a 1x1 (constant) height gives (0, 0, 1).
+Texture sobel_normal_texture(const Texture& height, float depth);
+
+/// A map (image or constant) as a float texture; constants become 1x1.
+Texture texture_from_map(const Map& map);
 
 /// Everything shading needs from a Material.
 class ShadingMaterial {

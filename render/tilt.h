@@ -17,7 +17,8 @@ public:
     explicit TiltLut(const TiltCurve& curve, int size = 1024);
     /// Tilted inclination T(theta), radians.
     float apply(float theta) const;
-    /// theta with T(theta) = theta_t (for a monotone curve; else the first match). Radians.
+    /// theta with T(theta) = theta_t (for a monotone curve; else the first match). Radians. Returns -1 when
+    /// theta_t is outside the curve's range (no theta reaches it).
     float invert(float theta_t) const;
     /// dT/dtheta at theta (for the sampling Jacobian).
     float derivative(float theta) const;
@@ -26,6 +27,7 @@ public:
 private:
     std::vector<float> lut_;  // T over [0, pi/2], uniform in theta
     bool identity_ = false;
+    bool monotone_ = true;  // non-decreasing LUT: invert by binary search
 };
 
 }  // namespace matgraph::render
