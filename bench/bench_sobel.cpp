@@ -89,6 +89,25 @@ int main(int argc, char** argv) {
                         << s.runs << "," << mpix << "\n";
                 }
     }
-    std::printf("wrote %s\n", (out_dir / "sobel.csv").string().c_str());
+    // The flow's grayscale_to_height settings (samples/graphs/single_photo.json), for the 1 s flow budget.
+    std::ofstream csv2(out_dir / "grayscale_to_height.csv");
+    csv2 << "size,highpass_sigma,blur,median_ms,min_ms,runs\n";
+    std::printf("\ngrayscale_to_height (RGB in, high-pass sigma 24, blur 0.7)\n%6s %10s %10s %6s\n", "size",
+                "median_ms", "min_ms", "runs");
+    for (int n = 256; n <= std::min(max_size, 1024); n *= 4) {
+        std::vector<float> rgb(size_t(n) * n * 3);
+        for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = float((i * 2654435761u) % 1000u) / 999.f;
+        const OIIO::ImageBuf img = image_from_pixels(n, n, 3, rgb);
+        GrayToHeightOptions go;
+        go.highpass = true;
+        go.highpass_sigma = 24.f;
+        go.blur_sigma = 0.7f;
+        OIIO::ImageBuf out;
+        std::string err;
+        Stat s = measure([&] { grayscale_to_height(img, out, go, err); }, 1500.0);
+        std::printf("%6d %10.3f %10.3f %6d\n", n, s.median, s.min, s.runs);
+        csv2 << n << ",24,0.7," << s.median << "," << s.min << "," << s.runs << "\n";
+    }
+    std::printf("wrote %s and grayscale_to_height.csv\n", (out_dir / "sobel.csv").string().c_str());
     return 0;
 }

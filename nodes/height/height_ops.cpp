@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -319,14 +321,16 @@ bool grayscale_to_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, co
         error = "grayscale_to_height: blur_sigma must be >= 0 and highpass_sigma > 0";
         return false;
     }
-    OIIO::ImageBuf lum;
-    if (!luminance(image, lum, error)) {
-        error = "grayscale_to_height: input 'image': " + error;
-        return false;
-    }
-    const int w = lum.spec().width, h = lum.spec().height;
+    // Luminance straight from the input's pixels: on this path every fresh full-size buffer costs time.
+    FloatView in;
+    if (!view_pixels(image, in, error, "grayscale_to_height: input 'image'")) return false;
+    const auto& spec = image.spec();
+    const int w = spec.width, h = spec.height, nc = spec.nchannels;
     std::vector<float> px(size_t(w) * h);
-    lum.get_pixels(lum.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    for (size_t i = 0; i < px.size(); ++i) {
+        const float* p = in.data + i * nc;
+        px[i] = nc < 3 ? p[0] : 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2];
+    }
     if (size_t bad = count_non_finite(px.data(), px.size())) {
         error = "grayscale_to_height: input 'image' holds " + std::to_string(bad) + " NaN/Inf value(s)";
         return false;
@@ -334,14 +338,32 @@ bool grayscale_to_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, co
     if (o.highpass) {
         std::vector<float> low = px;
         blur_pixels(low, w, h, 1, o.highpass_sigma, o.border);
-        for (size_t i = 0; i < px.size(); ++i) px[i] -= low[i];
-        std::vector<float> sorted = px;
-        const size_t n = sorted.size();
-        const size_t ilo = size_t(0.001 * double(n - 1)), ihi = size_t(0.999 * double(n - 1));
-        std::nth_element(sorted.begin(), sorted.begin() + ilo, sorted.end());
-        const float lo = sorted[ilo];
-        std::nth_element(sorted.begin(), sorted.begin() + ihi, sorted.end());
-        const float hi = sorted[ihi];
+        float mn = std::numeric_limits<float>::max(), mx = std::numeric_limits<float>::lowest();
+        for (size_t i = 0; i < px.size(); ++i) {
+            px[i] -= low[i];
+            mn = std::min(mn, px[i]);
+            mx = std::max(mx, px[i]);
+        }
+        // 0.1st and 99.9th percentiles from a fine histogram (1/65536 of the range): no sorted copy needed.
+        constexpr int kBins = 65536;
+        float lo = mn, hi = mx;
+        if (mx > mn) {
+            std::vector<uint32_t> hist(kBins, 0);
+            const double scale = kBins / (double(mx) - mn);
+            for (float v : px) hist[std::min(kBins - 1, int((v - mn) * scale))]++;
+            const double n = double(px.size());
+            auto percentile = [&](double q) {
+                const double target = q * (n - 1);
+                double cum = 0;
+                for (int b = 0; b < kBins; ++b) {
+                    cum += hist[b];
+                    if (cum > target) return float(mn + (b + 0.5) / scale);
+                }
+                return mx;
+            };
+            lo = percentile(0.001);
+            hi = percentile(0.999);
+        }
         const float range = hi - lo;
         for (float& v : px) v = range > 1e-12f ? (v - lo) / range : 0.5f;
     }

@@ -1,6 +1,7 @@
 #include "nodes/image/image_edit.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <map>
@@ -65,12 +66,14 @@ inline int wrap_index(int i, int n) {
     i %= n;
     return i < 0 ? i + n : i;
 }
-inline int clamp_index(int i, int n) { return i < 0 ? 0 : (i >= n ? n - 1 : i); }
 
 // One line, padded by r on both sides per the border mode.
 void pad_line(const float* in, int n, int r, Border border, float* ext) {
-    for (int i = -r; i < n + r; ++i)
-        ext[i + r] = in[border == Border::wrap ? wrap_index(i, n) : clamp_index(i, n)];
+    std::copy(in, in + n, ext + r);
+    for (int i = 1; i <= r; ++i) {
+        ext[r - i] = in[border == Border::wrap ? wrap_index(-i, n) : 0];
+        ext[r + n - 1 + i] = in[border == Border::wrap ? wrap_index(n - 1 + i, n) : n - 1];
+    }
 }
 
 void gaussian_line(const float* in, float* out, int n, const std::vector<float>& k, Border border,
@@ -142,11 +145,20 @@ void blur_rows(std::vector<float>& plane, int w, int h, float sigma, Border bord
     });
 }
 
+// Tiled: a plain column-order write strides by a whole row per element and thrashes the cache (measured:
+// blurring 1024^2 took ~10x longer than the filtering itself).
 void transpose(const std::vector<float>& in, int w, int h, std::vector<float>& out) {
     out.resize(in.size());
-    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& r) {
-        for (int y = r.begin(); y < r.end(); ++y)
-            for (int x = 0; x < w; ++x) out[size_t(x) * h + y] = in[size_t(y) * w + x];
+    constexpr int T = 32;
+    tbb::parallel_for(tbb::blocked_range<int>(0, (h + T - 1) / T), [&](const tbb::blocked_range<int>& r) {
+        for (int by = r.begin(); by < r.end(); ++by) {
+            const int y0 = by * T, y1 = std::min(h, y0 + T);
+            for (int x0 = 0; x0 < w; x0 += T) {
+                const int x1 = std::min(w, x0 + T);
+                for (int y = y0; y < y1; ++y)
+                    for (int x = x0; x < x1; ++x) out[size_t(x) * h + y] = in[size_t(y) * w + x];
+            }
+        }
     });
 }
 
@@ -340,7 +352,15 @@ bool curves(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, const Curve& curve, s
 
 void blur_pixels(std::vector<float>& px, int w, int h, int nc, float sigma, Border border) {
     if (!(sigma > 0.f) || w <= 0 || h <= 0 || nc <= 0) return;
-    std::vector<float> plane(size_t(w) * h), tr;
+    std::vector<float> tr;
+    if (nc == 1) {  // the common height/mask case: blur in place, one scratch buffer
+        blur_rows(px, w, h, sigma, border);
+        transpose(px, w, h, tr);
+        blur_rows(tr, h, w, sigma, border);
+        transpose(tr, h, w, px);
+        return;
+    }
+    std::vector<float> plane(size_t(w) * h);
     for (int c = 0; c < nc; ++c) {
         for (size_t i = 0; i < plane.size(); ++i) plane[i] = px[i * nc + c];
         blur_rows(plane, w, h, sigma, border);

@@ -1,6 +1,8 @@
 #include "nodes/image/image_io.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <memory>

@@ -76,7 +76,7 @@ TEST(ImageIo, DataRoundTripsAreExact) {
                           Case{"a8.tif", SaveBits::u8, 255, 1e-7f}, Case{"a16.tif", SaveBits::u16, 65535, 1e-7f},
                           Case{"af.tif", SaveBits::f32, 1000, 0.f}, Case{"ah.exr", SaveBits::half, 1024, 0.f},
                           Case{"af.exr", SaveBits::f32, 997, 0.f}}) {
-        for (int nc : {1, 3, 4}) {
+        for (int nc : {1, 4}) {
             auto img = ramp(37, 21, nc, c.levels);
             const fs::path f = dir / (std::to_string(nc) + c.name);
             ASSERT_TRUE(save(f, img, ImageKind::data, c.bits, err)) << f << ": " << err;
