@@ -1,0 +1,181 @@
+// matgraph render SCENE.json -o OUT.exr [options]: the Embree path tracer from the command line.
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include "apps/cli.h"
+#include "render/shading.h"
+#include "render/trace/film.h"
+#include "render/trace/integrator.h"
+#include "render/trace/scene.h"
+
+namespace matgraph::cli {
+namespace {
+
+namespace trace = matgraph::render::trace;
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_sigint(int) { g_interrupted.store(true); }
+
+const char* kUsage =
+    "usage: matgraph render SCENE.json -o OUT.exr [options]\n"
+    "\n"
+    "Path traces a scene file (meshes, materials, camera, lights, environment) with Embree.\n"
+    "The EXR holds R G B, albedo.*, N.*, Z, spp and variance channels and spp/time/seed metadata;\n"
+    "any other extension (e.g. .png) gets the beauty through the sRGB curve.\n"
+    "Ctrl-C stops early and still writes what has been rendered.\n"
+    "\n"
+    "options:\n"
+    "  -o, --output FILE      output image (.exr recommended)\n"
+    "  --png FILE             also write a display-referred PNG\n"
+    "  --spp N                samples per pixel (maximum when adaptive)\n"
+    "  --time-limit S         stop after S seconds\n"
+    "  --threads N            worker threads (default: all cores); the image does not depend on it\n"
+    "  --seed N               random seed\n"
+    "  --width W, --height H  image size\n"
+    "  --max-depth N          maximum bounces (1 = direct lighting)\n"
+    "  --target-error E       adaptive sampling: stop pixels whose relative error is below E\n"
+    "  --min-spp N            adaptive sampling: samples before a pixel may stop\n"
+    "  --strategy S           mis (default), bsdf or light\n"
+    "  --meso M               normal_map (default), displacement or none\n"
+    "  --material DIR         a material folder replacing the scene's first material\n"
+    "  --quiet                no progress bar\n";
+
+bool parse_int(const std::string& s, int lo, int hi, int& out) {
+    try {
+        size_t pos = 0;
+        const long v = std::stol(s, &pos);
+        if (pos != s.size() || v < lo || v > hi) return false;
+        out = int(v);
+        return true;
+    } catch (...) {
+        return false;
+    }
+}
+bool parse_float(const std::string& s, double lo, double hi, double& out) {
+    try {
+        size_t pos = 0;
+        const double v = std::stod(s, &pos);
+        if (pos != s.size() || !(v >= lo && v <= hi)) return false;
+        out = v;
+        return true;
+    } catch (...) {
+        return false;
+    }
+}
+
+int run_render(const std::vector<std::string>& args) {
+    std::string scene_path, output, png, material_dir, error, v;
+    int spp = -1, threads = 0, width = -1, height = -1, max_depth = -1, min_spp = -1, seed = -1;
+    double time_limit = 0.0, target_error = -1.0;
+    std::string strategy, meso;
+    bool quiet = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        const std::string& a = args[i];
+        auto int_opt = [&](const char* flag, int lo, int hi, int& dst) {
+            if (!take_value(args, i, flag, v, error)) return false;
+            if (error.empty() && !parse_int(v, lo, hi, dst))
+                error = std::string(flag) + ": '" + v + "' is not an integer in [" + std::to_string(lo) + ", " +
+                        std::to_string(hi) + "]";
+            return true;
+        };
+        auto float_opt = [&](const char* flag, double lo, double hi, double& dst) {
+            if (!take_value(args, i, flag, v, error)) return false;
+            if (error.empty() && !parse_float(v, lo, hi, dst)) error = std::string(flag) + ": '" + v + "' is not a valid number";
+            return true;
+        };
+        if (take_value(args, i, "-o", output, error) || take_value(args, i, "--output", output, error) ||
+            take_value(args, i, "--png", png, error) || take_value(args, i, "--material", material_dir, error) ||
+            take_value(args, i, "--strategy", strategy, error) || take_value(args, i, "--meso", meso, error)) {
+        } else if (int_opt("--spp", 1, 1 << 24, spp) || int_opt("--threads", 1, 1024, threads) ||
+                   int_opt("--width", 0, 65536, width) || int_opt("--height", 0, 65536, height) ||
+                   int_opt("--max-depth", 1, 1024, max_depth) || int_opt("--min-spp", 1, 1 << 24, min_spp) ||
+                   int_opt("--seed", 0, 2147483647, seed)) {
+        } else if (float_opt("--time-limit", 0.0, 1e9, time_limit) || float_opt("--target-error", 0.0, 1e3, target_error)) {
+        } else if (a == "--quiet" || a == "-q") {
+            quiet = true;
+        } else if (!a.empty() && a[0] == '-') {
+            return fail("render", "unknown option '" + a + "' (see matgraph render --help)", 2);
+        } else if (scene_path.empty()) {
+            scene_path = a;
+        } else {
+            return fail("render", "unexpected argument '" + a + "'", 2);
+        }
+        if (!error.empty()) return fail("render", error, 2);
+    }
+    if (scene_path.empty()) return fail("render", "needs a scene file (see matgraph render --help)", 2);
+    if (output.empty()) return fail("render", "needs -o OUT.exr", 2);
+
+    trace::Scene scene;
+    if (!trace::load_scene(scene_path, scene, error)) return fail("render", error);
+    if (!material_dir.empty()) {
+        render::Material m;
+        if (!render::load_material(material_dir, m, error)) return fail("render", "--material: " + error);
+        trace::MaterialSlot slot;
+        if (!trace::make_material_slot(m, material_dir, slot, error)) return fail("render", "--material: " + error);
+        if (scene.materials.empty()) scene.materials.push_back(slot);
+        else {
+            slot.name = scene.materials[0].name;
+            scene.materials[0] = slot;
+        }
+    }
+    trace::RenderOptions opt = trace::options_from_scene(scene);
+    if (spp > 0) opt.spp = spp;
+    if (width >= 0) opt.width = width;
+    if (height >= 0) opt.height = height;
+    if (max_depth > 0) opt.max_depth = max_depth;
+    if (min_spp > 0) opt.min_spp = min_spp;
+    if (seed >= 0) opt.seed = uint32_t(seed);
+    if (target_error >= 0.0) opt.target_error = float(target_error);
+    opt.threads = threads;
+    opt.time_limit = time_limit;
+    if (!strategy.empty()) {
+        if (strategy == "mis") opt.strategy = trace::Strategy::mis;
+        else if (strategy == "bsdf") opt.strategy = trace::Strategy::bsdf;
+        else if (strategy == "light") opt.strategy = trace::Strategy::light;
+        else return fail("render", "--strategy: '" + strategy + "' is not mis, bsdf or light", 2);
+    }
+    if (!meso.empty()) {
+        if (meso == "normal_map") opt.meso = trace::MesoMode::normal_map;
+        else if (meso == "displacement") opt.meso = trace::MesoMode::displacement;
+        else if (meso == "none") opt.meso = trace::MesoMode::none;
+        else return fail("render", "--meso: '" + meso + "' is not normal_map, displacement or none", 2);
+    }
+    opt.cancel = &g_interrupted;
+    int last_percent = -1;
+    if (!quiet) {
+        opt.progress = [&last_percent](double f) {
+            const int p = int(f * 100.0);
+            if (p == last_percent) return;
+            last_percent = p;
+            const int bar = p * 40 / 100;
+            std::fprintf(stderr, "\rrendering [%s%s] %3d%%", std::string(size_t(bar), '#').c_str(),
+                         std::string(size_t(40 - bar), ' ').c_str(), p);
+            std::fflush(stderr);
+        };
+    }
+    g_interrupted.store(false);
+    auto previous = std::signal(SIGINT, on_sigint);
+    trace::RenderResult result;
+    const bool ok = trace::render(scene, opt, result, error);
+    std::signal(SIGINT, previous);
+    if (!quiet) std::fprintf(stderr, "\n");
+    if (!ok) return fail("render", error);
+    if (!trace::write_render(result, output, error)) return fail("render", error);
+    if (!png.empty() && !trace::write_display(result, png, error)) return fail("render", error);
+    if (!quiet) {
+        std::fprintf(stderr, "%s: %dx%d, up to %d spp, %.2f s, %.3g paths/s, %.3g rays/s%s\n", output.c_str(),
+                     result.width, result.height, result.max_spp, result.seconds,
+                     result.seconds > 0 ? result.samples / result.seconds : 0.0,
+                     result.seconds > 0 ? result.rays / result.seconds : 0.0,
+                     g_interrupted.load() ? " (interrupted: partial image written)" : "");
+    }
+    return g_interrupted.load() ? 130 : 0;
+}
+
+const SubcommandRegistrar reg({"render", "path trace a scene file to an EXR (Embree)", kUsage, run_render});
+
+}  // namespace
+}  // namespace matgraph::cli

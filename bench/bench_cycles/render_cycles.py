@@ -1,0 +1,127 @@
+# matgraph — bench/bench_cycles/render_cycles.py
+# Renders the bench_trace matched scene with Blender's Cycles, headless:
+#   blender -b --factory-startup -P render_cycles.py -- PARAMS.json
+# PARAMS.json (written by bench_trace) holds the OBJ files with their diffuse colours, the camera, one quad
+# area light, a constant environment, the image size, spp, bounces, threads and the output paths. Scene
+# coordinates are matgraph's (+y up) and are converted to Blender's (+z up) here: (x, y, z) -> (x, -z, y).
+# No denoising, no adaptive sampling, box pixel filter; the render time is written to a JSON file.
+import json
+import math
+import sys
+import time
+
+import bpy
+from mathutils import Matrix, Vector
+
+params = json.load(open(sys.argv[sys.argv.index("--") + 1]))
+
+
+def to_blender(v):
+    return Vector((v[0], -v[2], v[1]))
+
+
+scene = bpy.context.scene
+for obj in list(bpy.data.objects):
+    bpy.data.objects.remove(obj, do_unlink=True)
+
+for i, item in enumerate(params["objects"]):
+    before = set(bpy.data.objects)
+    if hasattr(bpy.ops.wm, "obj_import"):
+        bpy.ops.wm.obj_import(filepath=item["obj"], forward_axis="NEGATIVE_Z", up_axis="Y")
+    else:
+        bpy.ops.import_scene.obj(filepath=item["obj"], axis_forward="-Z", axis_up="Y")
+    mat = bpy.data.materials.new("diffuse%d" % i)
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    out = nodes.new("ShaderNodeOutputMaterial")
+    bsdf = nodes.new("ShaderNodeBsdfDiffuse")
+    bsdf.inputs["Color"].default_value = (*item["diffuse"], 1.0)
+    bsdf.inputs["Roughness"].default_value = 0.0
+    mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    for obj in set(bpy.data.objects) - before:
+        obj.data.materials.clear()
+        obj.data.materials.append(mat)
+        for poly in obj.data.polygons:
+            poly.use_smooth = True
+
+# Camera.
+cam_data = bpy.data.cameras.new("cam")
+cam_data.sensor_fit = "VERTICAL"
+cam_data.angle_y = math.radians(params["camera"]["fov"])
+cam = bpy.data.objects.new("cam", cam_data)
+scene.collection.objects.link(cam)
+pos = to_blender(params["camera"]["position"])
+look = to_blender(params["camera"]["look_at"])
+cam.location = pos
+cam.rotation_mode = "QUATERNION"
+cam.rotation_quaternion = (look - pos).to_track_quat("-Z", "Y")
+scene.camera = cam
+
+# Quad area light: corner + s*edge1 + t*edge2, emitting towards cross(edge1, edge2). Blender's area light
+# emits along its local -Z, with local X and Y along the rectangle's sides.
+q = params["light"]
+e1, e2 = to_blender(q["edge1"]), to_blender(q["edge2"])
+n = e1.cross(e2).normalized()
+light_data = bpy.data.lights.new("area", "AREA")
+light_data.shape = "RECTANGLE"
+light_data.size = e1.length
+light_data.size_y = e2.length
+area = e1.length * e2.length
+# A Lambertian emitter of radiance L and area A emits pi * L * A watts.
+light_data.energy = math.pi * q["radiance"] * area * params.get("light_power_scale", 1.0)
+light_data.color = (1.0, 1.0, 1.0)
+light = bpy.data.objects.new("area", light_data)
+light.location = to_blender(q["corner"]) + 0.5 * e1 + 0.5 * e2
+x, z = e1.normalized(), -n
+y = z.cross(x)
+light.rotation_mode = "QUATERNION"
+light.rotation_quaternion = Matrix((x, y, z)).transposed().to_quaternion()
+scene.collection.objects.link(light)
+
+# Constant environment.
+world = bpy.data.worlds.new("world")
+world.use_nodes = True
+bg = world.node_tree.nodes["Background"]
+bg.inputs["Color"].default_value = (*params["environment"], 1.0)
+bg.inputs["Strength"].default_value = 1.0
+scene.world = world
+
+# Cycles settings matched to matgraph's: path tracing with NEE + MIS, no denoising, no adaptive sampling.
+scene.render.engine = "CYCLES"
+scene.cycles.device = "CPU"
+scene.cycles.samples = params["spp"]
+scene.cycles.use_adaptive_sampling = False
+scene.cycles.use_denoising = False
+scene.cycles.max_bounces = params["max_bounces"]
+scene.cycles.diffuse_bounces = params["max_bounces"]
+scene.cycles.glossy_bounces = 0
+scene.cycles.transmission_bounces = 0
+scene.cycles.transparent_max_bounces = 0
+scene.cycles.caustics_reflective = False
+scene.cycles.caustics_refractive = False
+scene.cycles.sample_clamp_direct = 0.0
+scene.cycles.sample_clamp_indirect = 0.0
+scene.cycles.pixel_filter_type = "BOX"
+scene.cycles.filter_width = 1.0
+scene.cycles.seed = params.get("seed", 0)
+if hasattr(scene.cycles, "use_light_tree"):
+    scene.cycles.use_light_tree = False
+scene.render.threads_mode = "FIXED"
+scene.render.threads = params["threads"]
+scene.render.resolution_x = params["width"]
+scene.render.resolution_y = params["height"]
+scene.render.resolution_percentage = 100
+scene.render.use_persistent_data = False
+scene.view_settings.view_transform = "Standard"
+scene.render.image_settings.file_format = "OPEN_EXR"
+scene.render.image_settings.color_depth = "32"
+scene.render.image_settings.color_mode = "RGB"
+scene.render.filepath = params["output"]
+
+t0 = time.perf_counter()
+bpy.ops.render.render(write_still=True)
+seconds = time.perf_counter() - t0
+json.dump({"seconds": seconds, "blender": bpy.app.version_string}, open(params["timing"], "w"))
+print("cycles: %d spp in %.3f s" % (params["spp"], seconds))

@@ -1,0 +1,342 @@
+// matgraph — bench/bench_trace.cpp
+// The Embree path tracer measured side by side in one run:
+//  1. against Blender's Cycles on one matched scene (same OBJ files, camera, diffuse materials, one quad area
+//     light, constant environment, no denoising, no adaptive sampling, equal spp): paths per second and the
+//     relative RMSE of each against its own high-spp reference (and the two references against each other);
+//  2. matgraph's rays per second against a raw rtcIntersect1 loop on random rays in the same scene;
+//  3. RMSE against time for BSDF sampling only, light sampling only, MIS, and MIS with adaptive sampling on a
+//     painted anisotropic material under a synthetic HDR environment;
+//  4. meso-geometry: normal mapping against true displacement (time and error).
+// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick]
+// Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <OpenImageIO/imagebuf.h>
+#include <nlohmann/json.hpp>
+
+#include "render/shading.h"
+#include "render/trace/film.h"
+#include "render/trace/integrator.h"
+#include "render/trace/scene.h"
+
+using namespace matgraph::render;
+using namespace matgraph::render::trace;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr float kPi = 3.14159265358979323846f;
+
+// sqrt(mean((a - b)^2)) / mean(b) over all pixels and channels.
+double rel_rmse(const std::vector<float>& a, const std::vector<float>& b) {
+    double se = 0, m = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+        se += double(a[i] - b[i]) * (a[i] - b[i]);
+        m += b[i];
+    }
+    return std::sqrt(se / a.size()) / std::max(1e-12, m / a.size());
+}
+double mean(const std::vector<float>& a) {
+    double m = 0;
+    for (float v : a) m += v;
+    return m / a.size();
+}
+
+bool read_rgb(const fs::path& f, int w, int h, std::vector<float>& out) {
+    OIIO::ImageBuf in(f.string());
+    if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT) || in.spec().width != w || in.spec().height != h) return false;
+    out.resize(size_t(w) * h * 3);
+    OIIO::ROI roi = in.roi();
+    roi.chbegin = 0;
+    roi.chend = 3;
+    return in.get_pixels(roi, OIIO::TypeDesc::FLOAT, out.data());
+}
+
+struct Matched {
+    Scene scene;
+    nlohmann::json blender;
+};
+
+// The Cycles scene: floor, sphere and cloth patch, each its own OBJ, diffuse; a quad light; constant sky.
+Matched matched_scene(const fs::path& dir, int w, int h) {
+    Matched m;
+    Scene& s = m.scene;
+    struct Item { const char* name; TriMesh mesh; glm::vec3 albedo; };
+    TriMesh sphere = make_sphere(0.6f, 64, 32), cloth = make_cloth(1.6f, 48);
+    transform_mesh(sphere, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -0.8f, 0.6f, 0.f, 1));
+    transform_mesh(cloth, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.9f, 0.45f, 0.3f, 1));
+    std::vector<Item> items = {{"floor", make_plane(6.f, 1), glm::vec3(0.6f)},
+                               {"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)},
+                               {"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)}};
+    m.blender["objects"] = nlohmann::json::array();
+    for (auto& it : items) {
+        std::string err;
+        const fs::path obj = dir / (std::string("trace_") + it.name + ".obj");
+        save_obj(it.mesh, obj, err);
+        TriMesh back;
+        load_obj(obj, back, err);  // both renderers see exactly the file's geometry
+        s.materials.push_back(MaterialSlot{it.name, it.albedo, nullptr, {}});
+        s.objects.push_back(SceneObject{it.name, std::make_shared<const TriMesh>(std::move(back)), int(s.materials.size()) - 1});
+        m.blender["objects"].push_back({{"obj", fs::absolute(obj).string()}, {"diffuse", {it.albedo.x, it.albedo.y, it.albedo.z}}});
+    }
+    const glm::vec3 corner(0.f, 3.f, -0.5f), e1(1, 0, 0), e2(0, 0, 1);
+    const float radiance = 10.f;
+    s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
+    s.environment = Environment::constant(glm::vec3(0.3f));
+    s.camera.position = glm::vec3(0.f, 2.2f, 4.5f);
+    s.camera.look_at = glm::vec3(0.f, 0.5f, 0.f);
+    s.camera.fov_y_deg = 40.f;
+    s.settings.width = w;
+    s.settings.height = h;
+    m.blender["camera"] = {{"position", {0.f, 2.2f, 4.5f}}, {"look_at", {0.f, 0.5f, 0.f}}, {"fov", 40.f}};
+    m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
+                          {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
+    m.blender["environment"] = {0.3f, 0.3f, 0.3f};
+    m.blender["width"] = w;
+    m.blender["height"] = h;
+    return m;
+}
+
+bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, const std::string& tag,
+                std::vector<float>& img, double& seconds) {
+    params["spp"] = spp;
+    params["max_bounces"] = depth;
+    params["threads"] = 2;
+    params["output"] = fs::absolute(dir / ("trace_cycles_" + tag + ".exr")).string();
+    params["timing"] = fs::absolute(dir / ("trace_cycles_" + tag + ".json")).string();
+    const fs::path pfile = dir / ("trace_cycles_" + tag + "_params.json");
+    std::ofstream(pfile) << params.dump(2);
+    const std::string script = std::string(MATGRAPH_SOURCE_DIR) + "/bench/bench_cycles/render_cycles.py";
+    const std::string cmd = "blender -b --factory-startup -noaudio -P '" + script + "' -- '" + fs::absolute(pfile).string() +
+                            "' > '" + (dir / ("trace_cycles_" + tag + ".log")).string() + "' 2>&1";
+    if (std::system(cmd.c_str()) != 0) return false;
+    std::ifstream t(params["timing"].get<std::string>());
+    if (!t) return false;
+    seconds = nlohmann::json::parse(t)["seconds"].get<double>();
+    return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
+}
+
+// A painted anisotropic material: an elongated, off-centre two-colour lobe with a radial rotation field
+// and a bumpy height map, all procedural.
+Material anisotropic_material() {
+    Material m;
+    const int n = 128;
+    OIIO::ImageBuf spec(OIIO::ImageSpec(n, n, 3, OIIO::TypeDesc::FLOAT));
+    std::vector<float> px(size_t(n) * n * 3);
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            const float s = 2 * (x + 0.5f) / n - 1, t = 1 - 2 * (y + 0.5f) / n;
+            const float a = std::exp(-0.5f * (s * s / (0.35f * 0.35f) + t * t / (0.06f * 0.06f)));
+            const float b = std::exp(-0.5f * ((s - 0.3f) * (s - 0.3f) + (t + 0.2f) * (t + 0.2f)) / (0.05f * 0.05f));
+            px[(y * n + x) * 3 + 0] = 1.2f * a + 0.3f * b;
+            px[(y * n + x) * 3 + 1] = 0.9f * a + 0.6f * b;
+            px[(y * n + x) * 3 + 2] = 0.5f * a + 1.2f * b;
+        }
+    spec.set_pixels(spec.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    m.specular_maps = {Map(std::make_shared<const OIIO::ImageBuf>(std::move(spec)))};
+    const int r = 64;
+    std::vector<float> rot(r * r), hgt(r * r), dif(r * r * 3);
+    for (int y = 0; y < r; ++y)
+        for (int x = 0; x < r; ++x) {
+            const float u = (x + 0.5f) / r - 0.5f, v = 0.5f - (y + 0.5f) / r;
+            rot[y * r + x] = std::atan2(v, u);  // circular brushing around the centre
+            hgt[y * r + x] = 0.5f + 0.25f * std::sin(12 * kPi * u) * std::sin(12 * kPi * v);
+            dif[(y * r + x) * 3 + 0] = 0.12f;
+            dif[(y * r + x) * 3 + 1] = 0.08f + 0.04f * (x / 8 % 2);
+            dif[(y * r + x) * 3 + 2] = 0.05f;
+        }
+    auto img = [&](int c, const std::vector<float>& p) {
+        OIIO::ImageBuf b(OIIO::ImageSpec(r, r, c, OIIO::TypeDesc::FLOAT));
+        b.set_pixels(b.roi(), OIIO::TypeDesc::FLOAT, p.data());
+        return std::make_shared<const OIIO::ImageBuf>(std::move(b));
+    };
+    m.rotation = Map(img(1, rot));
+    m.height = Map(img(1, hgt));
+    m.diffuse = Map(img(3, dif));
+    m.fresnel = Map(std::vector<float>{0.2f});
+    m.depth = 0.01f;
+    return m;
+}
+
+// A small synthetic HDR sky: a blue gradient, a warm horizon and a small sun 5000 times brighter.
+Environment synthetic_sky() {
+    const int w = 128, h = 64;
+    std::vector<float> px(size_t(w) * h * 3);
+    const glm::vec3 sun = glm::normalize(glm::vec3(0.5f, 0.6f, -0.6f));
+    for (int j = 0; j < h; ++j)
+        for (int i = 0; i < w; ++i) {
+            const float th = kPi * (j + 0.5f) / h, ph = (float(i + 0.5f) / w - 0.5f) * 2 * kPi;
+            const glm::vec3 d(std::sin(th) * std::sin(ph), std::cos(th), -std::sin(th) * std::cos(ph));
+            glm::vec3 c = d.y > 0 ? glm::mix(glm::vec3(0.9f, 0.7f, 0.5f), glm::vec3(0.2f, 0.35f, 0.8f), std::sqrt(d.y))
+                                  : glm::vec3(0.15f, 0.12f, 0.1f);
+            if (glm::dot(d, sun) > std::cos(3.f * kPi / 180)) c = glm::vec3(3000.f, 2600.f, 2000.f);
+            for (int k = 0; k < 3; ++k) px[(size_t(j) * w + i) * 3 + k] = c[k];
+        }
+    return Environment::from_pixels(px, w, h, 1.f, 0.f);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    fs::path out_dir = "bench/results";
+    bool cycles = true, quick = false;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--no-cycles") cycles = false;
+        else if (a == "--quick") quick = true;
+        else out_dir = a;
+    }
+    fs::create_directories(out_dir);
+    std::string err;
+    const int threads = 2;
+
+    // ---- 1 + 2: matched scene, matgraph vs Cycles; rays/s vs raw Embree --------------------------------
+    {
+        const int W = quick ? 96 : 160, H = quick ? 72 : 120;
+        const int spp = quick ? 16 : 64, ref_spp = quick ? 256 : 2048, depth = 8;
+        Matched m = matched_scene(out_dir, W, H);
+        RenderOptions o = options_from_scene(m.scene);
+        o.threads = threads;
+        o.max_depth = depth;
+        o.rr_depth = 1000;  // Cycles (without light tree) also traces to max_bounces unless throughput is tiny
+        o.spp = ref_spp;
+        o.seed = 99;
+        RenderResult ref, run;
+        if (!trace::render(m.scene, o, ref, err)) {
+            std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
+            return 1;
+        }
+        write_exr(ref, out_dir / "trace_matgraph_ref.exr", err);
+        o.spp = spp;
+        o.seed = 1;
+        trace::render(m.scene, o, run, err);
+        write_exr(run, out_dir / "trace_matgraph.exr", err);
+        const double mg_pps = run.samples / run.seconds;
+        const double mg_rays = run.rays / run.seconds;
+        const double mg_err = rel_rmse(run.beauty, ref.beauty);
+        const double embree = measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads);
+        std::printf("matgraph: %dx%d %d spp  %.3f s  %.3g paths/s  %.3g rays/s  rel RMSE %.4f (ref %d spp)\n", W, H, spp,
+                    run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
+        std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,
+                    mg_rays / embree);
+        std::ofstream csv(out_dir / "trace_cycles.csv");
+        csv << "renderer,width,height,spp,seconds,paths_per_s,rays_per_s,rel_rmse_vs_own_ref,mean\n";
+        csv << "matgraph," << W << "," << H << "," << spp << "," << run.seconds << "," << mg_pps << "," << mg_rays << ","
+            << mg_err << "," << mean(run.beauty) << "\n";
+        csv << "embree_raw,,,,," << "," << embree << ",,\n";
+        std::vector<float> cy, cy_ref, cy_1;
+        double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
+        const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
+        if (have_blender && run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, cy_1_s) &&
+            run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s) &&
+            run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s)) {
+            // Blender's render call includes scene sync and BVH build; the 1-spp run measures that overhead.
+            const double cy_sampling = std::max(1e-6, cy_s - cy_1_s);
+            const double cy_pps = double(W) * H * spp / cy_s, cy_pps_net = double(W) * H * (spp - 1) / cy_sampling;
+            const double cy_err = rel_rmse(cy, cy_ref);
+            const double agree = rel_rmse(ref.beauty, cy_ref);
+            std::printf("cycles:   %dx%d %d spp  %.3f s (%.3f s at 1 spp)  %.3g paths/s (%.3g without sync/build)  rel RMSE %.4f\n",
+                        W, H, spp, cy_s, cy_1_s, cy_pps, cy_pps_net, cy_err);
+            std::printf("matgraph/cycles paths per second: %.2f (%.2f against Cycles without sync/build)\n", mg_pps / cy_pps,
+                        mg_pps / cy_pps_net);
+            std::printf("references: mean matgraph %.4f, cycles %.4f (ratio %.4f), rel RMSE between them %.4f\n",
+                        mean(ref.beauty), mean(cy_ref), mean(ref.beauty) / mean(cy_ref), agree);
+            csv << "cycles," << W << "," << H << "," << spp << "," << cy_s << "," << cy_pps << ",," << cy_err << "," << mean(cy) << "\n";
+            csv << "cycles_sampling_only," << W << "," << H << "," << spp - 1 << "," << cy_sampling << "," << cy_pps_net << ",,,\n";
+            csv << "references_agreement,,,,,,," << agree << "," << mean(ref.beauty) / mean(cy_ref) << "\n";
+        } else {
+            std::printf("cycles: skipped (%s)\n", have_blender ? "blender failed, see trace_cycles_*.log" : "no blender or --no-cycles");
+        }
+    }
+
+    // ---- 3: strategies, RMSE against time --------------------------------------------------------------
+    {
+        Material mat = anisotropic_material();
+        MaterialSlot slot;
+        if (!make_material_slot(mat, "anisotropic", slot, err)) {
+            std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
+            return 1;
+        }
+        Scene s;
+        s.materials.push_back(slot);
+        s.materials.push_back(MaterialSlot{"floor", glm::vec3(0.4f), nullptr, {}});
+        TriMesh cloth = make_cloth(2.f, 64);
+        s.objects.push_back(SceneObject{"cloth", std::make_shared<const TriMesh>(cloth), 0});
+        TriMesh ball = make_sphere(0.35f, 48, 24);
+        transform_mesh(ball, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.4f, 0.35f, 0.2f, 1));
+        s.objects.push_back(SceneObject{"ball", std::make_shared<const TriMesh>(ball), 0});
+        s.environment = synthetic_sky();
+        s.camera.position = glm::vec3(0.f, 1.6f, 2.4f);
+        s.camera.look_at = glm::vec3(0.f, 0.1f, 0.f);
+        s.camera.fov_y_deg = 45.f;
+        const int W = quick ? 64 : 128, H = quick ? 48 : 96;
+        RenderOptions o;
+        o.width = W;
+        o.height = H;
+        o.threads = threads;
+        o.max_depth = 4;
+        o.seed = 1234;
+        o.spp = quick ? 256 : 2048;
+        RenderResult ref;
+        trace::render(s, o, ref, err);
+        write_exr(ref, out_dir / "trace_strategies_ref.exr", err);
+        std::ofstream csv(out_dir / "trace_strategies.csv");
+        csv << "strategy,spp,seconds,rel_rmse,mean_spp\n";
+        const std::vector<int> spps = quick ? std::vector<int>{4, 16, 64} : std::vector<int>{4, 8, 16, 32, 64, 128, 256};
+        for (const char* name : {"bsdf", "light", "mis", "mis_adaptive"}) {
+            for (int spp : spps) {
+                RenderOptions r = o;
+                r.seed = 7;
+                r.spp = spp;
+                const std::string n = name;
+                r.strategy = n == "bsdf" ? Strategy::bsdf : n == "light" ? Strategy::light : Strategy::mis;
+                if (n == "mis_adaptive") {
+                    r.spp = spp * 2;  // a cap above the plain run, the target error decides where samples go
+                    r.min_spp = std::max(4, spp / 4);
+                    r.target_error = float(0.5 / std::sqrt(double(spp)));
+                    r.batch = std::max(4, spp / 8);
+                }
+                RenderResult res;
+                trace::render(s, r, res, err);
+                double mean_spp = 0;
+                for (float v : res.spp) mean_spp += v;
+                mean_spp /= res.spp.size();
+                const double e = rel_rmse(res.beauty, ref.beauty);
+                csv << name << "," << r.spp << "," << res.seconds << "," << e << "," << mean_spp << "\n";
+                std::printf("%-13s spp %4d  %.3f s  rel RMSE %.4f  mean spp %.1f\n", name, r.spp, res.seconds, e, mean_spp);
+            }
+        }
+
+        // ---- 4: meso-geometry ---------------------------------------------------------------------------
+        std::ofstream mcsv(out_dir / "trace_meso.csv");
+        mcsv << "mode,spp,build_seconds,seconds,rel_rmse_vs_displaced_ref\n";
+        RenderOptions d = o;
+        d.meso = MesoMode::displacement;
+        d.spp = quick ? 128 : 1024;
+        RenderResult dref;
+        trace::render(s, d, dref, err);
+        write_exr(dref, out_dir / "trace_meso_displaced_ref.exr", err);
+        for (MesoMode mode : {MesoMode::none, MesoMode::normal_map, MesoMode::displacement}) {
+            RenderOptions r = o;
+            r.meso = mode;
+            r.seed = 5;
+            r.spp = quick ? 16 : 64;
+            RenderResult res;
+            trace::render(s, r, res, err);
+            const char* name = mode == MesoMode::none ? "none" : mode == MesoMode::normal_map ? "normal_map" : "displacement";
+            const double e = rel_rmse(res.beauty, dref.beauty);
+            mcsv << name << "," << r.spp << "," << res.build_seconds << "," << res.seconds << "," << e << "\n";
+            std::printf("meso %-12s spp %d  build %.3f s  render %.3f s  rel RMSE vs displaced ref %.4f\n", name, r.spp,
+                        res.build_seconds, res.seconds, e);
+            if (mode == MesoMode::normal_map) write_exr(res, out_dir / "trace_meso_normal_map.exr", err);
+        }
+    }
+    return 0;
+}

@@ -1,0 +1,688 @@
+// matgraph — render/trace/integrator.cpp
+#include "render/trace/integrator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "render/shading.h"
+#include "render/trace/sampler.h"
+
+namespace matgraph::render::trace {
+
+namespace {
+
+constexpr float kPi = 3.14159265358979323846f;
+constexpr float kInvPi = 1.0f / kPi;
+
+float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
+bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+float power_heuristic(float a, float b) {
+    const float a2 = a * a, b2 = b * b;
+    return a2 + b2 > 0.f ? a2 / (a2 + b2) : 0.f;
+}
+
+const char* strategy_name(Strategy s) {
+    switch (s) {
+    case Strategy::mis: return "mis";
+    case Strategy::bsdf: return "bsdf";
+    case Strategy::light: return "light";
+    }
+    return "mis";
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Embree scene with the meshes it was built from.
+class EmbreeScene {
+public:
+    EmbreeScene() = default;
+    EmbreeScene(const EmbreeScene&) = delete;
+    EmbreeScene& operator=(const EmbreeScene&) = delete;
+    ~EmbreeScene() {
+        if (scene_) rtcReleaseScene(scene_);
+        if (device_) rtcReleaseDevice(device_);
+    }
+
+    bool build(const std::vector<std::shared_ptr<const TriMesh>>& meshes, std::string& error) {
+        meshes_ = meshes;
+        device_ = rtcNewDevice(nullptr);
+        if (!device_) {
+            error = "Embree: cannot create a device (error " + std::to_string(int(rtcGetDeviceError(nullptr))) + ")";
+            return false;
+        }
+        scene_ = rtcNewScene(device_);
+        rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);
+        for (size_t i = 0; i < meshes_.size(); ++i) {
+            const TriMesh& m = *meshes_[i];
+            RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+            auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                                  3 * sizeof(float), m.positions.size()));
+            auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                      3 * sizeof(uint32_t), m.triangle_count()));
+            if (!v || !ix) {
+                rtcReleaseGeometry(g);
+                error = "Embree: cannot allocate buffers for mesh " + std::to_string(i);
+                return false;
+            }
+            for (size_t k = 0; k < m.positions.size(); ++k) {
+                v[3 * k] = m.positions[k].x;
+                v[3 * k + 1] = m.positions[k].y;
+                v[3 * k + 2] = m.positions[k].z;
+            }
+            std::copy(m.indices.begin(), m.indices.end(), ix);
+            rtcCommitGeometry(g);
+            rtcAttachGeometryByID(scene_, g, unsigned(i));
+            rtcReleaseGeometry(g);
+        }
+        rtcCommitScene(scene_);
+        const RTCError e = rtcGetDeviceError(device_);
+        if (e != RTC_ERROR_NONE) {
+            error = "Embree: scene build failed (error " + std::to_string(int(e)) + ")";
+            return false;
+        }
+        RTCBounds b;
+        rtcGetSceneBounds(scene_, &b);
+        lo_ = glm::vec3(b.lower_x, b.lower_y, b.lower_z);
+        hi_ = glm::vec3(b.upper_x, b.upper_y, b.upper_z);
+        return true;
+    }
+
+    struct Hit {
+        float t = INFINITY;
+        unsigned geom = RTC_INVALID_GEOMETRY_ID;
+        unsigned prim = 0;
+        float u = 0.f, v = 0.f;
+        bool found() const { return geom != RTC_INVALID_GEOMETRY_ID; }
+    };
+
+    Hit intersect(const glm::vec3& o, const glm::vec3& d, float tnear) const {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        RTCRayHit rh;
+        rh.ray.org_x = o.x;
+        rh.ray.org_y = o.y;
+        rh.ray.org_z = o.z;
+        rh.ray.tnear = tnear;
+        rh.ray.dir_x = d.x;
+        rh.ray.dir_y = d.y;
+        rh.ray.dir_z = d.z;
+        rh.ray.time = 0.f;
+        rh.ray.tfar = INFINITY;
+        rh.ray.mask = 0xFFFFFFFFu;
+        rh.ray.id = 0;
+        rh.ray.flags = 0;
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        rtcIntersect1(scene_, &ctx, &rh);
+        Hit h;
+        if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+            h.t = rh.ray.tfar;
+            h.geom = rh.hit.geomID;
+            h.prim = rh.hit.primID;
+            h.u = rh.hit.u;
+            h.v = rh.hit.v;
+        }
+        return h;
+    }
+
+    bool occluded(const glm::vec3& o, const glm::vec3& d, float tnear, float tfar) const {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        RTCRay r;
+        r.org_x = o.x;
+        r.org_y = o.y;
+        r.org_z = o.z;
+        r.tnear = tnear;
+        r.dir_x = d.x;
+        r.dir_y = d.y;
+        r.dir_z = d.z;
+        r.time = 0.f;
+        r.tfar = tfar;
+        r.mask = 0xFFFFFFFFu;
+        r.id = 0;
+        r.flags = 0;
+        rtcOccluded1(scene_, &ctx, &r);
+        return r.tfar < 0.f;
+    }
+
+    const TriMesh& mesh(unsigned i) const { return *meshes_[i]; }
+    glm::vec3 lower() const { return lo_; }
+    glm::vec3 upper() const { return hi_; }
+
+private:
+    RTCDevice device_ = nullptr;
+    RTCScene scene_ = nullptr;
+    std::vector<std::shared_ptr<const TriMesh>> meshes_;
+    glm::vec3 lo_{0.f}, hi_{0.f};
+};
+
+// ---------------------------------------------------------------------------------------------------------
+// The BSDF at one shading point: Eq. 3 for the paper's materials, Lambert for plain colours, in the local
+// frame (x = T', y = B', z = N').
+struct Bsdf {
+    glm::vec3 t{1, 0, 0}, b{0, 1, 0}, n{0, 0, 1};
+    bool eq3 = false;
+    Eq3Brdf brdf;
+    glm::vec3 diffuse{0.f};
+
+    glm::vec3 to_local(const glm::vec3& w) const { return glm::vec3(glm::dot(w, t), glm::dot(w, b), glm::dot(w, n)); }
+    glm::vec3 to_world(const glm::vec3& w) const { return t * w.x + b * w.y + n * w.z; }
+
+    glm::vec3 eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
+        if (wo.z <= 0.f || wi.z <= 0.f) return glm::vec3(0.f);
+        if (eq3) return brdf.eval_cos(wo, wi);
+        return diffuse * (wi.z * kInvPi);
+    }
+    float pdf(const glm::vec3& wo, const glm::vec3& wi) const {
+        if (wo.z <= 0.f || wi.z <= 0.f) return 0.f;
+        if (eq3) return brdf.pdf(wo, wi);
+        return wi.z * kInvPi;
+    }
+    bool sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, glm::vec3& wi, glm::vec3& f_cos, float& pdf) const {
+        if (wo.z <= 0.f) return false;
+        if (eq3) {
+            const auto s = brdf.sample(wo, u, u_lobe);
+            if (!s || !(s->pdf > 0.f) || s->wi.z <= 0.f) return false;
+            wi = s->wi;
+            f_cos = s->f_cos;
+            pdf = s->pdf;
+            return true;
+        }
+        // Cosine-weighted hemisphere (concentric disc mapping).
+        const float a = 2.f * u.x - 1.f, c = 2.f * u.y - 1.f;
+        float r, phi;
+        if (a == 0.f && c == 0.f) {
+            r = 0.f;
+            phi = 0.f;
+        } else if (std::abs(a) > std::abs(c)) {
+            r = a;
+            phi = (kPi / 4.f) * (c / a);
+        } else {
+            r = c;
+            phi = kPi / 2.f - (kPi / 4.f) * (a / c);
+        }
+        const float x = r * std::cos(phi), y = r * std::sin(phi);
+        const float z = std::sqrt(std::max(0.f, 1.f - x * x - y * y));
+        if (z <= 0.f) return false;
+        wi = glm::vec3(x, y, z);
+        pdf = z * kInvPi;
+        f_cos = diffuse * (z * kInvPi);
+        return true;
+    }
+};
+
+struct SurfacePoint {
+    glm::vec3 p, ng;  // ng faces the incoming ray
+    glm::vec2 uv;
+    Bsdf bsdf;
+    float offset;
+};
+
+// ---------------------------------------------------------------------------------------------------------
+class Tracer {
+public:
+    Tracer(const Scene& scene, const RenderOptions& opt) : scene_(scene), opt_(opt) {}
+
+    bool build(std::string& error) {
+        std::vector<std::shared_ptr<const TriMesh>> meshes;
+        for (const auto& o : scene_.objects) {
+            const MaterialSlot& slot = scene_.materials[o.material];
+            if (opt_.meso == MesoMode::displacement && slot.shading && !slot.shading->material().height.is_constant()) {
+                meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading)));
+            } else {
+                meshes.push_back(o.mesh);
+            }
+        }
+        if (!embree_.build(meshes, error)) return false;
+        const glm::vec3 ext = embree_.upper() - embree_.lower();
+        eps_ = 1e-5f * std::max({1.f, std::abs(ext.x), std::abs(ext.y), std::abs(ext.z), glm::length(embree_.lower()),
+                                 glm::length(embree_.upper())});
+        light_count_ = int(scene_.lights.size()) + (scene_.environment.active() ? 1 : 0);
+        setup_camera();
+        return true;
+    }
+
+    // One camera path; returns radiance and writes first-hit AOVs.
+    glm::vec3 trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
+                         float& depth, uint64_t& rays) const {
+        PixelSampler rng(pixel, sample, opt_.seed);
+        albedo = normal = glm::vec3(0.f);
+        depth = 0.f;
+        glm::vec3 o, d;
+        camera_ray(px, py, rng, o, d);
+        glm::vec3 L(0.f), beta(1.f);
+        float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
+        const bool use_nee = opt_.strategy != Strategy::bsdf;
+        const bool count_hits = opt_.strategy != Strategy::light;
+        float tnear = 0.f;
+        for (int bounce = 0;; ++bounce) {
+            const auto hit = embree_.intersect(o, d, tnear);
+            ++rays;
+            // Area lights closer than the surface.
+            int light_hit = -1;
+            float t_light = hit.t;
+            for (size_t i = 0; i < scene_.lights.size(); ++i) {
+                float t;
+                if (scene_.lights[i].intersect(o, d, t_light, t)) {
+                    t_light = t;
+                    light_hit = int(i);
+                }
+            }
+            if (light_hit >= 0) {
+                float pdf_l;
+                const glm::vec3 Le = scene_.lights[light_hit].emitted(o, d, t_light, pdf_l);
+                L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
+                break;
+            }
+            if (!hit.found()) {
+                if (scene_.environment.active()) {
+                    const glm::vec3 Le = scene_.environment.eval(d);
+                    L += beta * Le * emission_weight(bounce, prev_pdf, scene_.environment.pdf(d), count_hits, use_nee);
+                }
+                for (const Light& l : scene_.lights) {
+                    if (l.type != Light::Type::directional || l.is_delta()) continue;
+                    float pdf_l;
+                    const glm::vec3 Le = l.emitted(o, d, INFINITY, pdf_l);
+                    if (pdf_l > 0.f) L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
+                }
+                break;
+            }
+            if (bounce >= opt_.max_depth) break;
+
+            SurfacePoint sp;
+            shade(hit, o, d, sp);
+            const glm::vec3 wo = sp.bsdf.to_local(-d);
+            if (bounce == 0) {
+                albedo = sp.bsdf.eq3 ? sp.bsdf.brdf.diffuse : sp.bsdf.diffuse;
+                normal = sp.bsdf.n;
+                depth = hit.t;
+            }
+
+            // Next-event estimation: one light, chosen uniformly.
+            if (light_count_ > 0) {
+                const float ul = rng.next();
+                const glm::vec2 u2(rng.next(), rng.next());
+                const int li = std::min(int(ul * light_count_), light_count_ - 1);
+                const float sel = 1.f / float(light_count_);
+                LightSample ls;
+                bool ok = false;
+                if (li < int(scene_.lights.size())) {
+                    ok = scene_.lights[li].sample(sp.p, u2, ls);
+                } else {
+                    ok = scene_.environment.sample(u2, ls.wi, ls.radiance, ls.pdf);
+                    ls.dist = INFINITY;
+                    ls.delta = false;
+                }
+                if (ok && ls.pdf > 0.f && (use_nee || ls.delta) && glm::dot(ls.wi, sp.ng) > 0.f) {
+                    const glm::vec3 wi = sp.bsdf.to_local(ls.wi);
+                    const glm::vec3 f = sp.bsdf.eval_cos(wo, wi);
+                    if (f.x > 0.f || f.y > 0.f || f.z > 0.f) {
+                        const glm::vec3 orig = sp.p + sp.ng * sp.offset;
+                        const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
+                        ++rays;
+                        if (tfar > 0.f && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
+                            const float pl = ls.pdf * sel;
+                            float w = 1.f;
+                            if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, wi));
+                            L += beta * f * ls.radiance * (w / pl);
+                        }
+                    }
+                }
+            } else {
+                rng.next();
+                rng.next();
+                rng.next();
+            }
+
+            // Continue the path by sampling the BSDF.
+            const glm::vec2 ub(rng.next(), rng.next());
+            const float ulobe = rng.next();
+            const float urr = rng.next();
+            glm::vec3 wi, f_cos;
+            float pdf;
+            if (!sp.bsdf.sample(wo, ub, ulobe, wi, f_cos, pdf)) break;
+            const glm::vec3 wi_world = glm::normalize(sp.bsdf.to_world(wi));
+            if (glm::dot(wi_world, sp.ng) <= 0.f) break;  // into the surface: the shading normal lied
+            beta *= f_cos / pdf;
+            if (!finite3(beta)) break;
+            if (bounce + 1 >= opt_.rr_depth) {
+                const float q = std::min(0.95f, std::max({beta.x, beta.y, beta.z}));
+                if (urr >= q) break;
+                beta /= q;
+            }
+            prev_pdf = pdf;
+            o = sp.p + sp.ng * sp.offset;
+            d = wi_world;
+            tnear = 0.f;
+        }
+        return L;
+    }
+
+    const EmbreeScene& embree() const { return embree_; }
+
+private:
+    float emission_weight(int bounce, float prev_pdf, float pdf_light, bool count_hits, bool use_nee) const {
+        if (bounce == 0) return 1.f;  // seen by the camera
+        if (!count_hits) return 0.f;
+        if (!use_nee) return 1.f;
+        return power_heuristic(prev_pdf, pdf_light / float(std::max(light_count_, 1)));
+    }
+
+    void setup_camera() {
+        const Camera& c = scene_.camera;
+        fwd_ = glm::normalize(c.look_at - c.position);
+        right_ = glm::normalize(glm::cross(fwd_, c.up));
+        up_ = glm::cross(right_, fwd_);
+        tan_half_ = std::tan(0.5f * c.fov_y_deg * kPi / 180.f);
+        aspect_ = float(opt_.width) / float(opt_.height);
+        focus_ = c.focus_distance > 0.f ? c.focus_distance : glm::length(c.look_at - c.position);
+    }
+
+    void camera_ray(int px, int py, PixelSampler& rng, glm::vec3& o, glm::vec3& d) const {
+        const float jx = rng.next(), jy = rng.next();
+        const float lx = rng.next(), ly = rng.next();
+        const float x = (2.f * (px + jx) / opt_.width - 1.f) * tan_half_ * aspect_;
+        const float y = (1.f - 2.f * (py + jy) / opt_.height) * tan_half_;
+        d = glm::normalize(fwd_ + right_ * x + up_ * y);
+        o = scene_.camera.position;
+        if (scene_.camera.aperture_radius > 0.f) {
+            const glm::vec3 focus_point = o + d * (focus_ / glm::dot(d, fwd_));
+            const float r = scene_.camera.aperture_radius * std::sqrt(lx), phi = 2.f * kPi * ly;
+            o += right_ * (r * std::cos(phi)) + up_ * (r * std::sin(phi));
+            d = glm::normalize(focus_point - o);
+        }
+    }
+
+    void shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::vec3& rd, SurfacePoint& sp) const {
+        const TriMesh& m = embree_.mesh(hit.geom);
+        const SceneObject& obj = scene_.objects[hit.geom];
+        const MaterialSlot& slot = scene_.materials[obj.material];
+        const uint32_t i0 = m.indices[3 * hit.prim], i1 = m.indices[3 * hit.prim + 1], i2 = m.indices[3 * hit.prim + 2];
+        const float b1 = hit.u, b2 = hit.v, b0 = 1.f - b1 - b2;
+        sp.p = b0 * m.positions[i0] + b1 * m.positions[i1] + b2 * m.positions[i2];
+        sp.offset = eps_;
+        glm::vec3 ng = glm::cross(m.positions[i1] - m.positions[i0], m.positions[i2] - m.positions[i0]);
+        const float lng = glm::length(ng);
+        ng = lng > 0.f ? ng / lng : -rd;
+        glm::vec3 ns = b0 * m.normals[i0] + b1 * m.normals[i1] + b2 * m.normals[i2];
+        const float lns = glm::length(ns);
+        ns = lns > 0.f ? ns / lns : ng;
+        sp.uv = b0 * m.uvs[i0] + b1 * m.uvs[i1] + b2 * m.uvs[i2];
+        const glm::vec4 t4 = b0 * m.tangents[i0] + b1 * m.tangents[i1] + b2 * m.tangents[i2];
+        const float hand = m.tangents[i0].w < 0.f ? -1.f : 1.f;
+        glm::vec3 t = glm::vec3(t4) - ns * glm::dot(ns, glm::vec3(t4));
+        const float lt = glm::length(t);
+        if (lt > 1e-8f) {
+            t /= lt;
+        } else {
+            glm::vec3 unused;
+            make_frame(ns, t, unused);
+        }
+        glm::vec3 b = hand * glm::cross(ns, t);  // +v
+        // Two-sided: face the incoming ray.
+        const glm::vec3 wo = -rd;
+        if (glm::dot(ng, wo) < 0.f) ng = -ng;
+        if (glm::dot(ns, ng) < 0.f) ns = -ns;
+        sp.ng = ng;
+        Bsdf& bs = sp.bsdf;
+        if (slot.shading) {
+            bs.eq3 = true;
+            bs.brdf = slot.shading->brdf_at(sp.uv);
+            glm::vec3 n = ns;
+            if (opt_.meso == MesoMode::normal_map) {
+                const glm::vec3 nt = slot.shading->normal_at(sp.uv);
+                const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
+                const float lp = glm::length(np);
+                // Keep the perturbed normal only where the viewer is above its horizon.
+                if (lp > 0.f && std::isfinite(lp) && glm::dot(np / lp, wo) > 1e-4f) n = np / lp;
+            }
+            glm::vec3 tp = t - n * glm::dot(n, t);
+            const float ltp = glm::length(tp);
+            if (ltp > 1e-6f) tp /= ltp;
+            else {
+                glm::vec3 dummy;
+                make_frame(n, tp, dummy);
+            }
+            glm::vec3 bp = glm::cross(n, tp);
+            if (glm::dot(bp, b) < 0.f) bp = -bp;  // phi grows from +u towards +v, whatever the handedness
+            bs.t = tp;
+            bs.b = bp;
+            bs.n = n;
+        } else {
+            bs.eq3 = false;
+            bs.diffuse = slot.diffuse;
+            bs.t = t;
+            bs.b = glm::cross(ns, t);
+            bs.n = ns;
+        }
+        (void)ro;
+    }
+
+    TriMesh displaced(const TriMesh& mesh, const ShadingMaterial& sm) const {
+        const Material& mat = sm.material();
+        const double width = mesh.uv_scale() / std::max(1e-6f, mat.tiling_u);  // texture width in object units
+        const float amount = float(mat.depth * width);
+        int level = opt_.displacement_level;
+        if (level <= 0) {
+            // About one vertex per height texel along each triangle edge, capped at ~4M triangles.
+            const int tex_w = mat.height.image ? mat.height.image->spec().width : 1;
+            double max_edge_uv = 0.0;
+            for (size_t k = 0; k + 2 < mesh.indices.size(); k += 3)
+                for (int e = 0; e < 3; ++e) {
+                    const glm::vec2 d = mesh.uvs[mesh.indices[k + e]] - mesh.uvs[mesh.indices[k + (e + 1) % 3]];
+                    max_edge_uv = std::max(max_edge_uv, double(glm::length(d)) * std::max(mat.tiling_u, mat.tiling_v));
+                }
+            level = int(std::ceil(max_edge_uv * tex_w));
+            const double cap = std::sqrt(4.0e6 / std::max<size_t>(1, mesh.triangle_count()));
+            level = std::clamp(level, 1, std::max(1, int(cap)));
+        }
+        return tessellate_displace(mesh, level, [&](glm::vec2 uv) { return amount * (sm.height_at(uv) - 0.5f); });
+    }
+
+    const Scene& scene_;
+    const RenderOptions& opt_;
+    EmbreeScene embree_;
+    float eps_ = 1e-4f;
+    int light_count_ = 0;
+    glm::vec3 fwd_, right_, up_;
+    float tan_half_ = 1.f, aspect_ = 1.f, focus_ = 1.f;
+};
+
+}  // namespace
+
+RenderOptions options_from_scene(const Scene& scene) {
+    RenderOptions o;
+    o.width = scene.settings.width;
+    o.height = scene.settings.height;
+    o.spp = scene.settings.spp;
+    o.max_depth = scene.settings.max_depth;
+    o.seed = scene.settings.seed;
+    o.target_error = scene.settings.target_error;
+    o.min_spp = scene.settings.min_spp;
+    o.meso = scene.settings.meso;
+    o.displacement_level = scene.settings.displacement_level;
+    return o;
+}
+
+bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std::string& error) {
+    Scene check = scene;  // validate() reads settings; the options may override them
+    check.settings.width = opt.width;
+    check.settings.height = opt.height;
+    check.settings.spp = opt.spp;
+    check.settings.max_depth = opt.max_depth;
+    auto problems = check.validate();
+    if (opt.width > 0 && opt.height > 0 && size_t(opt.width) * size_t(opt.height) > (size_t(1) << 28))
+        problems.push_back("image has too many pixels");
+    if (!problems.empty()) {
+        error = "scene" + (scene.file.empty() ? std::string() : " '" + scene.file.string() + "'") + ": ";
+        for (size_t i = 0; i < problems.size(); ++i) error += (i ? "; " : "") + problems[i];
+        return false;
+    }
+    const int threads = opt.threads > 0 ? opt.threads : tbb::this_task_arena::max_concurrency();
+    tbb::task_arena arena(threads);
+
+    const auto t0 = std::chrono::steady_clock::now();
+    Tracer tracer(scene, opt);
+    bool built = false;
+    arena.execute([&] { built = tracer.build(error); });
+    if (!built) return false;
+    const auto t1 = std::chrono::steady_clock::now();
+
+    const int W = opt.width, H = opt.height;
+    const size_t N = size_t(W) * H;
+    out = RenderResult();
+    out.width = W;
+    out.height = H;
+    out.seed = opt.seed;
+    out.strategy = strategy_name(opt.strategy);
+    out.build_seconds = std::chrono::duration<double>(t1 - t0).count();
+
+    std::vector<double> sum(N * 3, 0.0), lum(N, 0.0), lum2(N, 0.0), aov(N * 7, 0.0);
+    std::vector<int> count(N, 0);
+    std::vector<uint8_t> done(N, 0);
+    std::atomic<uint64_t> rays{0}, rejected{0}, samples{0};
+    std::atomic<bool> stop{false};
+    std::mutex progress_mutex;
+    const uint64_t total_target = uint64_t(N) * uint64_t(opt.spp);
+    const bool adaptive = opt.target_error > 0.f;
+    const int batch = std::max(1, opt.batch);
+    auto expired = [&] {
+        if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return true;
+        if (opt.time_limit > 0.0 &&
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() > opt.time_limit)
+            return true;
+        return false;
+    };
+
+    for (int pass_start = 0; pass_start < opt.spp && !stop.load(); pass_start += batch) {
+        const int pass_end = std::min(opt.spp, pass_start + batch);
+        std::atomic<size_t> active{0};
+        arena.execute([&] {
+            tbb::parallel_for(tbb::blocked_range<int>(0, H, 1), [&](const tbb::blocked_range<int>& rows) {
+                for (int y = rows.begin(); y < rows.end(); ++y) {
+                    if (stop.load(std::memory_order_relaxed) || expired()) {
+                        stop.store(true);
+                        return;
+                    }
+                    uint64_t row_rays = 0, row_rejected = 0, row_samples = 0;
+                    for (int x = 0; x < W; ++x) {
+                        const size_t k = size_t(y) * W + x;
+                        if (done[k]) continue;
+                        for (int s = pass_start; s < pass_end; ++s) {
+                            glm::vec3 alb, nrm;
+                            float dep;
+                            glm::vec3 c = tracer.trace_path(uint32_t(k), uint32_t(s), x, y, alb, nrm, dep, row_rays);
+                            if (!finite3(c) || c.x < 0.f || c.y < 0.f || c.z < 0.f) {
+                                c = glm::vec3(0.f);  // counted as a black sample, so the estimate stays finite
+                                ++row_rejected;
+                            }
+                            sum[3 * k] += c.x;
+                            sum[3 * k + 1] += c.y;
+                            sum[3 * k + 2] += c.z;
+                            const double l = luminance(c);
+                            lum[k] += l;
+                            lum2[k] += l * l;
+                            double* a = &aov[7 * k];
+                            a[0] += alb.x; a[1] += alb.y; a[2] += alb.z;
+                            a[3] += nrm.x; a[4] += nrm.y; a[5] += nrm.z;
+                            a[6] += dep;
+                            ++count[k];
+                            ++row_samples;
+                        }
+                        if (adaptive && count[k] >= opt.min_spp) {
+                            const double n = count[k], mean = lum[k] / n;
+                            const double var = std::max(0.0, (lum2[k] / n - mean * mean) * n / std::max(1.0, n - 1.0));
+                            const double rel = std::sqrt(var / n) / std::max(mean, 1e-3);
+                            if (rel < opt.target_error) done[k] = 1;
+                        }
+                        if (!done[k] && pass_end < opt.spp) active.fetch_add(1, std::memory_order_relaxed);
+                    }
+                    rays += row_rays;
+                    rejected += row_rejected;
+                    samples += row_samples;
+                    if (opt.progress && progress_mutex.try_lock()) {
+                        opt.progress(std::min(1.0, double(samples.load()) / double(total_target)));
+                        progress_mutex.unlock();
+                    }
+                }
+            });
+        });
+        if (expired()) stop.store(true);
+        if (adaptive && active.load() == 0 && !stop.load()) break;
+    }
+    const auto t2 = std::chrono::steady_clock::now();
+    out.seconds = std::chrono::duration<double>(t2 - t1).count();
+    out.rays = rays.load();
+    out.rejected = rejected.load();
+    out.samples = samples.load();
+    out.stopped_early = stop.load();
+    if (opt.progress) opt.progress(1.0);
+
+    out.beauty.assign(N * 3, 0.f);
+    out.albedo.assign(N * 3, 0.f);
+    out.normal.assign(N * 3, 0.f);
+    out.depth.assign(N, 0.f);
+    out.spp.assign(N, 0.f);
+    out.variance.assign(N, 0.f);
+    int max_spp = 0;
+    for (size_t k = 0; k < N; ++k) {
+        const int n = count[k];
+        max_spp = std::max(max_spp, n);
+        out.spp[k] = float(n);
+        if (n == 0) continue;
+        const double inv = 1.0 / n;
+        for (int c = 0; c < 3; ++c) {
+            out.beauty[3 * k + c] = float(sum[3 * k + c] * inv);
+            out.albedo[3 * k + c] = float(aov[7 * k + c] * inv);
+            out.normal[3 * k + c] = float(aov[7 * k + 3 + c] * inv);
+        }
+        out.depth[k] = float(aov[7 * k + 6] * inv);
+        const double mean = lum[k] * inv;
+        const double var = n > 1 ? std::max(0.0, (lum2[k] * inv - mean * mean) * n / (n - 1.0)) : 0.0;
+        out.variance[k] = float(var * inv);
+    }
+    // Float overflow of huge but finite sums is the only way left to a non-finite value.
+    for (auto* v : {&out.beauty, &out.albedo, &out.normal, &out.depth, &out.variance})
+        for (float& x : *v)
+            if (!std::isfinite(x)) x = 0.f;
+    out.max_spp = max_spp;
+    return true;
+}
+
+double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads) {
+    RenderOptions opt = options_from_scene(scene);
+    opt.meso = MesoMode::none;
+    Tracer tracer(scene, opt);
+    std::string error;
+    tbb::task_arena arena(std::max(1, threads));
+    bool ok = false;
+    arena.execute([&] { ok = tracer.build(error); });
+    if (!ok) return 0.0;
+    const EmbreeScene& es = tracer.embree();
+    const glm::vec3 lo = es.lower(), hi = es.upper();
+    std::atomic<uint64_t> hits{0};
+    const auto t0 = std::chrono::steady_clock::now();
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096), [&](const tbb::blocked_range<uint64_t>& r) {
+            uint64_t h = 0;
+            for (uint64_t i = r.begin(); i < r.end(); ++i) {
+                PixelSampler rng(uint32_t(i), uint32_t(i >> 32), 12345u);
+                const glm::vec3 o = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
+                const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * rng.next();
+                const glm::vec3 d(rr * std::cos(phi), z, rr * std::sin(phi));
+                if (es.intersect(o, d, 0.f).found()) ++h;
+            }
+            hits += h;
+        });
+    });
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return s > 0 ? double(count) / s : 0.0;
+}
+
+}  // namespace matgraph::render::trace

@@ -1,0 +1,73 @@
+// matgraph — render/trace/integrator.h
+// Unidirectional path tracing with next-event estimation and multiple importance sampling (power heuristic),
+// Russian roulette, a maximum depth, adaptive sampling, on Embree 3 with TBB threads. Deterministic: every
+// random number is keyed on (pixel, sample, dimension), so an image does not depend on the thread count.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "render/trace/scene.h"
+
+namespace matgraph::render::trace {
+
+/// Which strategies estimate direct light.
+enum class Strategy {
+    mis,    ///< light sampling and BSDF sampling combined by the power heuristic (default)
+    bsdf,   ///< BSDF sampling only (emitters counted when hit)
+    light,  ///< light sampling only (emitters hit by BSDF rays ignored after the camera ray)
+};
+
+/// How one render runs. Settings default from the scene (SceneSettings) through options_from_scene().
+struct RenderOptions {
+    int width = 256, height = 256;
+    int spp = 64;                ///< samples per pixel (the maximum when adaptive)
+    int min_spp = 16;            ///< adaptive: samples before a pixel may stop
+    float target_error = 0.f;    ///< adaptive: stop a pixel when its relative standard error is below (0 = off)
+    int batch = 8;               ///< samples per pixel per pass (passes are where time limits and cancel act)
+    int max_depth = 8;           ///< maximum number of bounces (1 = direct lighting only)
+    int rr_depth = 3;            ///< Russian roulette from this bounce on
+    Strategy strategy = Strategy::mis;
+    MesoMode meso = MesoMode::normal_map;
+    int displacement_level = 0;  ///< 0 = automatic (about one vertex per texel of the height map, capped)
+    uint32_t seed = 0;
+    int threads = 0;             ///< 0 = all cores
+    double time_limit = 0.0;     ///< seconds; 0 = none. Stops between rows; pixels keep what they have.
+    const std::atomic<bool>* cancel = nullptr;   ///< set (e.g. from SIGINT) to stop early, keeping the image
+    std::function<void(double fraction)> progress;  ///< called from one thread at a time
+};
+
+/// Options from the scene's settings.
+RenderOptions options_from_scene(const Scene& scene);
+
+/// The film: beauty and AOVs, row 0 at the top, interleaved channels.
+struct RenderResult {
+    int width = 0, height = 0;
+    std::vector<float> beauty;    ///< RGB, linear
+    std::vector<float> albedo;    ///< RGB, first-hit diffuse albedo
+    std::vector<float> normal;    ///< XYZ, first-hit shading normal (world), 0 where the ray escaped
+    std::vector<float> depth;     ///< distance from the camera to the first hit, 0 where the ray escaped
+    std::vector<float> spp;       ///< samples taken per pixel
+    std::vector<float> variance;  ///< variance of the pixel mean (luminance)
+    double seconds = 0.0;         ///< wall time of the sampling (scene build excluded)
+    double build_seconds = 0.0;   ///< Embree build and displacement
+    uint64_t samples = 0;         ///< camera paths traced
+    uint64_t rays = 0;            ///< rays traced (closest hit + shadow)
+    uint64_t rejected = 0;        ///< path samples dropped because they were not finite
+    uint32_t seed = 0;
+    int max_spp = 0;
+    bool stopped_early = false;   ///< cancelled or out of time
+    std::string strategy;
+};
+
+/// Renders. False with a message when the scene is invalid or Embree fails. Never writes NaN or Inf.
+bool render(const Scene& scene, const RenderOptions& options, RenderResult& out, std::string& error);
+
+/// Raw Embree speed in the scene's geometry: `count` incoherent rays (random origins inside the scene's
+/// bounds, random directions) through rtcIntersect1 on `threads` threads. Returns rays per second.
+double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads);
+
+}  // namespace matgraph::render::trace

@@ -1,0 +1,348 @@
+// matgraph — render/trace/lights.cpp
+#include "render/trace/lights.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <OpenImageIO/imagebuf.h>
+
+namespace matgraph::render::trace {
+
+namespace {
+constexpr float kPi = 3.14159265358979323846f;
+float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
+
+// Index i with cdf[i] <= x < cdf[i+1] (cdf ascending, cdf[0] = 0, cdf[n] = 1).
+int find_interval(const float* cdf, int n, float x) {
+    const float* it = std::upper_bound(cdf, cdf + n + 1, x);
+    return std::clamp(int(it - cdf) - 1, 0, n - 1);
+}
+}  // namespace
+
+void make_frame(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
+    // Duff et al. 2017: continuous, branch-light orthonormal basis.
+    const float s = std::copysign(1.0f, n.z);
+    const float a = -1.0f / (s + n.z);
+    const float c = n.x * n.y * a;
+    t = glm::vec3(1.0f + s * n.x * n.x * a, s * c, -s * n.x);
+    b = glm::vec3(c, s + n.y * n.y * a, -n.y);
+}
+
+glm::vec3 sample_cone(const glm::vec3& axis, float cos_max, const glm::vec2& u) {
+    const float cos_t = 1.f - u.x * (1.f - cos_max);
+    const float sin_t = std::sqrt(std::max(0.f, 1.f - cos_t * cos_t));
+    const float phi = 2.f * kPi * u.y;
+    glm::vec3 t, b;
+    make_frame(axis, t, b);
+    return glm::normalize(t * (sin_t * std::cos(phi)) + b * (sin_t * std::sin(phi)) + axis * cos_t);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+Distribution2D::Distribution2D(const std::vector<float>& f, int w, int h) : w_(w), h_(h), func_(f) {
+    cond_cdf_.assign(size_t(h) * (w + 1), 0.f);
+    row_int_.assign(h, 0.f);
+    marg_cdf_.assign(h + 1, 0.f);
+    for (int j = 0; j < h; ++j) {
+        float* cdf = &cond_cdf_[size_t(j) * (w + 1)];
+        double acc = 0.0;
+        for (int i = 0; i < w; ++i) {
+            acc += std::max(0.f, func_[size_t(j) * w + i]) / double(w);
+            cdf[i + 1] = float(acc);
+        }
+        row_int_[j] = float(acc);
+        for (int i = 1; i <= w; ++i) cdf[i] = acc > 0 ? float(cdf[i] / acc) : float(i) / w;
+    }
+    double acc = 0.0;
+    for (int j = 0; j < h; ++j) {
+        acc += row_int_[j] / double(h);
+        marg_cdf_[j + 1] = float(acc);
+    }
+    integral_ = float(acc);
+    for (int j = 1; j <= h; ++j) marg_cdf_[j] = acc > 0 ? float(marg_cdf_[j] / acc) : float(j) / h;
+}
+
+glm::vec2 Distribution2D::sample(const glm::vec2& u, float& pdf) const {
+    if (w_ == 0 || integral_ <= 0.f) {
+        pdf = 0.f;
+        return u;
+    }
+    const int j = find_interval(marg_cdf_.data(), h_, u.y);
+    const float dv = marg_cdf_[j + 1] - marg_cdf_[j];
+    const float fv = dv > 0 ? (u.y - marg_cdf_[j]) / dv : 0.5f;
+    const float* cdf = &cond_cdf_[size_t(j) * (w_ + 1)];
+    const int i = find_interval(cdf, w_, u.x);
+    const float du = cdf[i + 1] - cdf[i];
+    const float fu = du > 0 ? (u.x - cdf[i]) / du : 0.5f;
+    pdf = std::max(0.f, func_[size_t(j) * w_ + i]) / integral_;
+    return glm::vec2(std::min((i + fu) / w_, 0.99999994f), std::min((j + fv) / h_, 0.99999994f));
+}
+
+float Distribution2D::pdf(const glm::vec2& p) const {
+    if (w_ == 0 || integral_ <= 0.f) return 0.f;
+    const int i = std::clamp(int(p.x * w_), 0, w_ - 1), j = std::clamp(int(p.y * h_), 0, h_ - 1);
+    return std::max(0.f, func_[size_t(j) * w_ + i]) / integral_;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+Light Light::make_directional(glm::vec3 towards_light, glm::vec3 irradiance, float angular_radius_deg) {
+    Light l;
+    l.type = Type::directional;
+    l.direction = glm::normalize(towards_light);
+    l.irradiance = irradiance;
+    const float r = std::clamp(angular_radius_deg, 0.f, 90.f) * kPi / 180.f;
+    l.cos_max = r > 0.f ? std::cos(r) : 1.f;
+    // A cone of uniform radiance L gives E = L * pi * sin^2(radius) on a surface facing it.
+    const float s2 = 1.f - l.cos_max * l.cos_max;
+    l.radiance = s2 > 0.f ? irradiance / (kPi * s2) : irradiance;
+    return l;
+}
+
+Light Light::make_sphere(glm::vec3 center, float radius, glm::vec3 radiance) {
+    Light l;
+    l.type = Type::sphere;
+    l.center = center;
+    l.radius = radius;
+    l.radiance = radiance;
+    return l;
+}
+
+Light Light::make_quad(glm::vec3 corner, glm::vec3 edge1, glm::vec3 edge2, glm::vec3 radiance, bool two_sided) {
+    Light l;
+    l.type = Type::quad;
+    l.corner = corner;
+    l.edge1 = edge1;
+    l.edge2 = edge2;
+    const glm::vec3 c = glm::cross(edge1, edge2);
+    l.area = glm::length(c);
+    l.normal = l.area > 0.f ? c / l.area : glm::vec3(0, -1, 0);
+    l.radiance = radiance;
+    l.two_sided = two_sided;
+    return l;
+}
+
+float Light::weight() const {
+    switch (type) {
+    case Type::directional: return luminance(irradiance);
+    case Type::sphere: return luminance(radiance) * kPi * radius * radius * 4.f;
+    case Type::quad: return luminance(radiance) * area * (two_sided ? 2.f : 1.f);
+    }
+    return 0.f;
+}
+
+bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) const {
+    switch (type) {
+    case Type::directional:
+        out.dist = INFINITY;
+        if (cos_max >= 1.f) {
+            out.wi = direction;
+            out.radiance = irradiance;
+            out.pdf = 1.f;
+            out.delta = true;
+        } else {
+            out.wi = sample_cone(direction, cos_max, u);
+            out.radiance = radiance;
+            out.pdf = 1.f / (2.f * kPi * (1.f - cos_max));
+            out.delta = false;
+        }
+        return true;
+    case Type::sphere: {
+        const glm::vec3 dc = center - p;
+        const float d2 = glm::dot(dc, dc);
+        if (d2 <= radius * radius * 1.0001f) return false;
+        const float d = std::sqrt(d2);
+        const float sin2 = radius * radius / d2;
+        const float cos_m = std::sqrt(std::max(0.f, 1.f - sin2));
+        out.wi = sample_cone(dc / d, cos_m, u);
+        float t;
+        if (!intersect(p, out.wi, INFINITY, t)) t = d * cos_m;  // grazing: the tangent distance
+        out.dist = t;
+        out.radiance = radiance;
+        out.pdf = 1.f / (2.f * kPi * std::max(1e-7f, 1.f - cos_m));
+        out.delta = false;
+        return true;
+    }
+    case Type::quad: {
+        const glm::vec3 q = corner + u.x * edge1 + u.y * edge2;
+        const glm::vec3 dq = q - p;
+        const float d2 = glm::dot(dq, dq);
+        if (d2 <= 0.f) return false;
+        const float d = std::sqrt(d2);
+        out.wi = dq / d;
+        const float cl = -glm::dot(out.wi, normal);
+        if (cl <= 1e-7f && !(two_sided && cl < -1e-7f)) return false;
+        out.dist = d;
+        out.radiance = radiance;
+        out.pdf = d2 / (area * std::abs(cl));
+        out.delta = false;
+        return true;
+    }
+    }
+    return false;
+}
+
+bool Light::intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const {
+    if (type == Type::sphere) {
+        const glm::vec3 oc = o - center;
+        const float b = glm::dot(oc, d);
+        const float c = glm::dot(oc, oc) - radius * radius;
+        const float disc = b * b - c;
+        if (disc < 0.f) return false;
+        const float s = std::sqrt(disc);
+        float tt = -b - s;
+        if (tt <= 1e-6f) tt = -b + s;
+        if (tt <= 1e-6f || tt >= tmax) return false;
+        t = tt;
+        return true;
+    }
+    if (type == Type::quad) {
+        const float dn = glm::dot(d, normal);
+        if (std::abs(dn) < 1e-12f) return false;
+        if (!two_sided && dn >= 0.f) return false;  // seen from behind: no emission, and not an occluder
+        const float tt = glm::dot(corner - o, normal) / dn;
+        if (tt <= 1e-6f || tt >= tmax) return false;
+        const glm::vec3 q = o + tt * d - corner;
+        const float l1 = glm::dot(edge1, edge1), l2 = glm::dot(edge2, edge2);
+        const float a = glm::dot(q, edge1) / l1, b = glm::dot(q, edge2) / l2;
+        if (a < 0.f || a > 1.f || b < 0.f || b > 1.f) return false;
+        t = tt;
+        return true;
+    }
+    return false;
+}
+
+glm::vec3 Light::emitted(const glm::vec3& p, const glm::vec3& d, float t, float& pdf) const {
+    pdf = 0.f;
+    switch (type) {
+    case Type::directional:
+        if (cos_max >= 1.f || glm::dot(d, direction) < cos_max) return glm::vec3(0.f);
+        pdf = 1.f / (2.f * kPi * (1.f - cos_max));
+        return radiance;
+    case Type::sphere: {
+        const glm::vec3 dc = center - p;
+        const float d2 = glm::dot(dc, dc);
+        const float cos_m = std::sqrt(std::max(0.f, 1.f - radius * radius / d2));
+        pdf = d2 > radius * radius ? 1.f / (2.f * kPi * std::max(1e-7f, 1.f - cos_m)) : 0.f;
+        return radiance;
+    }
+    case Type::quad: {
+        const float cl = -glm::dot(d, normal);
+        if (cl <= 0.f && !two_sided) return glm::vec3(0.f);
+        pdf = t * t / (area * std::max(1e-7f, std::abs(cl)));
+        return radiance;
+    }
+    }
+    return glm::vec3(0.f);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+Environment Environment::constant(glm::vec3 radiance) {
+    Environment e;
+    e.active_ = true;
+    e.constant_ = radiance;
+    return e;
+}
+
+Environment Environment::from_pixels(std::vector<float> rgb, int width, int height, float intensity, float rotation_deg) {
+    Environment e;
+    e.active_ = true;
+    e.w_ = width;
+    e.h_ = height;
+    e.rotation_ = rotation_deg * kPi / 180.f;
+    for (auto& v : rgb) v = std::isfinite(v) ? std::max(0.f, v * intensity) : 0.f;
+    e.map_ = std::move(rgb);
+    // Importance: luminance times sin(theta) (the lat-long area element), row j at theta = pi (j+0.5)/h.
+    // The distribution's rows run with v = 0 at the zenith, matching image rows.
+    std::vector<float> f(size_t(width) * height);
+    for (int j = 0; j < height; ++j) {
+        const float s = std::sin(kPi * (j + 0.5f) / height);
+        for (int i = 0; i < width; ++i) {
+            const float* px = &e.map_[(size_t(j) * width + i) * 3];
+            // A small floor keeps every direction reachable, so MIS never sees a zero pdf where radiance is not 0.
+            f[size_t(j) * width + i] = (luminance(glm::vec3(px[0], px[1], px[2])) + 1e-6f) * s;
+        }
+    }
+    e.dist_ = Distribution2D(f, width, height);
+    return e;
+}
+
+bool Environment::load_latlong(const std::filesystem::path& file, float intensity, float rotation_deg, Environment& out,
+                               std::string& error) {
+    OIIO::ImageBuf buf(file.string());
+    if (!buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
+        error = "environment '" + file.string() + "': " + buf.geterror();
+        return false;
+    }
+    const OIIO::ImageSpec& spec = buf.spec();
+    if (spec.width < 2 || spec.height < 1) {
+        error = "environment '" + file.string() + "': image is too small";
+        return false;
+    }
+    std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+    buf.get_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    std::vector<float> rgb(size_t(spec.width) * spec.height * 3);
+    for (size_t k = 0; k < size_t(spec.width) * spec.height; ++k)
+        for (int c = 0; c < 3; ++c) rgb[k * 3 + c] = px[k * spec.nchannels + std::min(c, spec.nchannels - 1)];
+    out = from_pixels(std::move(rgb), spec.width, spec.height, intensity, rotation_deg);
+    return true;
+}
+
+glm::vec2 Environment::dir_to_uv(const glm::vec3& d) const {
+    float u = 0.5f + (std::atan2(d.x, -d.z) - rotation_) / (2.f * kPi);
+    u -= std::floor(u);
+    const float v = std::acos(std::clamp(d.y, -1.f, 1.f)) / kPi;
+    return glm::vec2(u, v);
+}
+
+glm::vec3 Environment::uv_to_dir(const glm::vec2& uv) const {
+    const float phi = (uv.x - 0.5f) * 2.f * kPi + rotation_;
+    const float theta = uv.y * kPi;
+    const float st = std::sin(theta);
+    return glm::vec3(st * std::sin(phi), std::cos(theta), -st * std::cos(phi));
+}
+
+glm::vec3 Environment::eval(const glm::vec3& d) const {
+    if (!active_) return glm::vec3(0.f);
+    if (map_.empty()) return constant_;
+    const glm::vec2 uv = dir_to_uv(d);
+    // Nearest texel: exactly the piecewise-constant function the sampler draws from.
+    const int i = std::clamp(int(uv.x * w_), 0, w_ - 1), j = std::clamp(int(uv.y * h_), 0, h_ - 1);
+    const float* px = &map_[(size_t(j) * w_ + i) * 3];
+    return glm::vec3(px[0], px[1], px[2]);
+}
+
+bool Environment::sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const {
+    if (!active_) return false;
+    if (map_.empty()) {
+        // Uniform sphere.
+        const float z = 1.f - 2.f * u.x, r = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * u.y;
+        wi = glm::vec3(r * std::cos(phi), z, r * std::sin(phi));
+        radiance = constant_;
+        pdf = 1.f / (4.f * kPi);
+        return true;
+    }
+    float pa;
+    const glm::vec2 uv = dist_.sample(u, pa);
+    const float st = std::sin(uv.y * kPi);
+    if (pa <= 0.f || st <= 1e-6f) return false;
+    wi = uv_to_dir(uv);
+    pdf = pa / (2.f * kPi * kPi * st);
+    radiance = eval(wi);
+    return true;
+}
+
+float Environment::pdf(const glm::vec3& d) const {
+    if (!active_) return 0.f;
+    if (map_.empty()) return 1.f / (4.f * kPi);
+    const glm::vec2 uv = dir_to_uv(d);
+    const float st = std::sin(uv.y * kPi);
+    if (st <= 1e-6f) return 0.f;
+    return dist_.pdf(uv) / (2.f * kPi * kPi * st);
+}
+
+float Environment::weight() const {
+    if (!active_) return 0.f;
+    if (map_.empty()) return luminance(constant_) * kPi;
+    return dist_.integral() * kPi;  // not physical units, comparable to the other lights' weights
+}
+
+}  // namespace matgraph::render::trace

@@ -1,0 +1,117 @@
+// matgraph — render/trace/lights.h
+// Light sources of the path tracer: directional lights with an angular radius, sphere and quad area lights,
+// and constant or lat-long HDR environments with importance sampling.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace matgraph::render::trace {
+
+/// A piecewise-constant 2-D distribution over [0,1]^2 (rows = v, row 0 at v = 0), sampled by inversion.
+class Distribution2D {
+public:
+    Distribution2D() = default;
+    /// `f` is w*h non-negative weights, row-major.
+    Distribution2D(const std::vector<float>& f, int w, int h);
+    /// Continuous sample in [0,1)^2; pdf with respect to area in [0,1]^2.
+    glm::vec2 sample(const glm::vec2& u, float& pdf) const;
+    float pdf(const glm::vec2& p) const;
+    float integral() const { return integral_; }
+    int width() const { return w_; }
+    int height() const { return h_; }
+
+private:
+    int w_ = 0, h_ = 0;
+    std::vector<float> func_;      // w*h
+    std::vector<float> cond_cdf_;  // h rows of w+1
+    std::vector<float> row_int_;   // h
+    std::vector<float> marg_cdf_;  // h+1
+    float integral_ = 0.f;
+};
+
+/// A light sampled from a shading point.
+struct LightSample {
+    glm::vec3 wi{0.f};        ///< direction towards the light (world, unit)
+    float dist = 0.f;         ///< distance to the sampled point (infinity for distant lights)
+    glm::vec3 radiance{0.f};  ///< incident radiance along -wi (for delta lights: irradiance)
+    float pdf = 0.f;          ///< solid-angle pdf (for delta lights: 1)
+    bool delta = false;       ///< no other strategy can find this light
+};
+
+/// One light. Radiance values are linear RGB.
+struct Light {
+    enum class Type { directional, sphere, quad };
+    Type type = Type::directional;
+    glm::vec3 radiance{1.f};  ///< emitted radiance (directional: derived from irradiance and the cone)
+    // directional
+    glm::vec3 direction{0, 1, 0};  ///< towards the light, unit
+    float cos_max = 1.f;           ///< cos of the angular radius (1 = delta light)
+    glm::vec3 irradiance{1.f};     ///< directional: irradiance on a surface facing the light
+    // sphere
+    glm::vec3 center{0.f};
+    float radius = 0.f;
+    // quad: corner + s*edge1 + t*edge2, emitting towards cross(edge1, edge2) (both sides when two_sided)
+    glm::vec3 corner{0.f}, edge1{1, 0, 0}, edge2{0, 0, 1}, normal{0, -1, 0};
+    float area = 1.f;
+    bool two_sided = false;
+
+    static Light make_directional(glm::vec3 towards_light, glm::vec3 irradiance, float angular_radius_deg);
+    static Light make_sphere(glm::vec3 center, float radius, glm::vec3 radiance);
+    static Light make_quad(glm::vec3 corner, glm::vec3 edge1, glm::vec3 edge2, glm::vec3 radiance, bool two_sided);
+
+    /// Samples a direction from point p. False when the light cannot reach p (p inside the sphere, behind
+    /// the quad).
+    bool sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) const;
+    /// Ray (o, d) against the light's surface (sphere, quad); distance in `t`. Directional lights: false.
+    bool intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const;
+    /// Radiance seen along d and the solid-angle pdf sample() gives that direction, for a ray from p that
+    /// hit the light at distance t (area lights) or escaped to infinity (directional lights).
+    glm::vec3 emitted(const glm::vec3& p, const glm::vec3& d, float t, float& pdf) const;
+    bool is_delta() const { return type == Type::directional && cos_max >= 1.f; }
+    /// Rough emitted power proxy used to choose lights (not physical units).
+    float weight() const;
+};
+
+/// The environment at infinity: a constant radiance or a lat-long map, with importance sampling.
+/// Lat-long convention: +y is up; u = 0.5 + atan2(d.x, -d.z) / (2 pi) (so -z is the image centre),
+/// v = acos(d.y) / pi with image row 0 at the zenith.
+class Environment {
+public:
+    Environment() = default;
+    static Environment constant(glm::vec3 radiance);
+    /// Loads an EXR or HDR (any OIIO format) lat-long map; `intensity` scales it; `rotation_deg` turns it
+    /// around +y. False with a message naming the file.
+    static bool load_latlong(const std::filesystem::path& file, float intensity, float rotation_deg, Environment& out,
+                             std::string& error);
+    /// A lat-long map from float RGB pixels (row 0 = zenith).
+    static Environment from_pixels(std::vector<float> rgb, int width, int height, float intensity, float rotation_deg);
+
+    bool active() const { return active_; }
+    glm::vec3 eval(const glm::vec3& d) const;
+    bool sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const;
+    float pdf(const glm::vec3& d) const;
+    float weight() const;
+    bool is_constant() const { return map_.empty(); }
+
+private:
+    glm::vec2 dir_to_uv(const glm::vec3& d) const;
+    glm::vec3 uv_to_dir(const glm::vec2& uv) const;
+    bool active_ = false;
+    glm::vec3 constant_{0.f};
+    std::vector<float> map_;  // RGB
+    int w_ = 0, h_ = 0;
+    float rotation_ = 0.f;  // radians
+    Distribution2D dist_;
+};
+
+/// Uniform direction on the cone around `axis` with cos of half angle cos_max.
+glm::vec3 sample_cone(const glm::vec3& axis, float cos_max, const glm::vec2& u);
+/// An orthonormal frame (t, b) completing unit n.
+void make_frame(const glm::vec3& n, glm::vec3& t, glm::vec3& b);
+
+}  // namespace matgraph::render::trace
