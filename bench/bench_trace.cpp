@@ -200,7 +200,7 @@ int main(int argc, char** argv) {
     // ---- 1 + 2: matched scene, matgraph vs Cycles; rays/s vs raw Embree --------------------------------
     {
         const int W = quick ? 96 : 160, H = quick ? 72 : 120;
-        const int spp = quick ? 16 : 64, ref_spp = quick ? 256 : 2048, depth = 8;
+        const int spp = quick ? 16 : 64, ref_spp = quick ? 256 : 1024, depth = 8;
         Matched m = matched_scene(out_dir, W, H);
         RenderOptions o = options_from_scene(m.scene);
         o.threads = threads;
@@ -283,13 +283,13 @@ int main(int argc, char** argv) {
         o.threads = threads;
         o.max_depth = 4;
         o.seed = 1234;
-        o.spp = quick ? 256 : 2048;
+        o.spp = quick ? 256 : 1024;
         RenderResult ref;
         trace::render(s, o, ref, err);
         write_exr(ref, out_dir / "trace_strategies_ref.exr", err);
         std::ofstream csv(out_dir / "trace_strategies.csv");
         csv << "strategy,spp,seconds,rel_rmse,mean_spp\n";
-        const std::vector<int> spps = quick ? std::vector<int>{4, 16, 64} : std::vector<int>{4, 8, 16, 32, 64, 128, 256};
+        const std::vector<int> spps = quick ? std::vector<int>{4, 16, 64} : std::vector<int>{4, 8, 16, 32, 64, 128};
         for (const char* name : {"bsdf", "light", "mis", "mis_adaptive"}) {
             for (int spp : spps) {
                 RenderOptions r = o;
@@ -319,7 +319,7 @@ int main(int argc, char** argv) {
         mcsv << "mode,spp,build_seconds,seconds,rel_rmse_vs_displaced_ref\n";
         RenderOptions d = o;
         d.meso = MesoMode::displacement;
-        d.spp = quick ? 128 : 1024;
+        d.spp = quick ? 128 : 512;
         RenderResult dref;
         trace::render(s, d, dref, err);
         write_exr(dref, out_dir / "trace_meso_displaced_ref.exr", err);

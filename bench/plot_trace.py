@@ -31,7 +31,7 @@ for key, label in labels.items():
     if pts:
         ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o-", label=label)
 ax.set_xlabel("render time (s, 2 threads)")
-ax.set_ylabel("relative RMSE against a 2048-spp MIS reference")
+ax.set_ylabel("relative RMSE against a 1024-spp MIS reference")
 ax.set_title("Painted anisotropic material under an HDR sky")
 ax.grid(True, which="both", alpha=0.3)
 ax.legend()

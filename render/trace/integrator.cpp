@@ -305,9 +305,15 @@ public:
             }
 
             // Next-event estimation: one light, chosen uniformly.
+            // Each bounce draws four 2-D pairs: light position, BSDF direction, (light choice, lobe),
+            // (roulette, unused).
+            const glm::vec2 u2(rng.next(), rng.next());
+            const glm::vec2 ub(rng.next(), rng.next());
+            const float ul = rng.next();
+            const float ulobe = rng.next();
+            const float urr = rng.next();
+            rng.next();
             if (light_count_ > 0) {
-                const float ul = rng.next();
-                const glm::vec2 u2(rng.next(), rng.next());
                 const int li = std::min(int(ul * light_count_), light_count_ - 1);
                 const float sel = 1.f / float(light_count_);
                 LightSample ls;
@@ -334,16 +340,9 @@ public:
                         }
                     }
                 }
-            } else {
-                rng.next();
-                rng.next();
-                rng.next();
             }
 
             // Continue the path by sampling the BSDF.
-            const glm::vec2 ub(rng.next(), rng.next());
-            const float ulobe = rng.next();
-            const float urr = rng.next();
             glm::vec3 wi, f_cos;
             float pdf;
             if (!sp.bsdf.sample(wo, ub, ulobe, wi, f_cos, pdf)) break;

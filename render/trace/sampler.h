@@ -1,6 +1,9 @@
 // matgraph — render/trace/sampler.h
-// Deterministic random numbers keyed on (pixel, sample, dimension): a sample's value never depends on which
+// Deterministic sample values keyed on (pixel, sample, dimension): a sample's value never depends on which
 // thread rendered it or in which order, so images are identical for any thread count.
+// Dimensions come in pairs drawn from the first two dimensions of the Sobol sequence, Owen-scrambled with
+// the Laine-Karras hash and shuffled per (pixel, pair) (Burley 2020, "Practical Hash-based Owen
+// Scrambling"): stratified in 2-D for any prefix of a power-of-two count, decorrelated between pairs.
 #pragma once
 
 #include <cstdint>
@@ -14,22 +17,65 @@ inline uint32_t pcg_hash(uint32_t v) {
     return (word >> 22u) ^ word;
 }
 
-/// The stream of uniform numbers of one (pixel, sample) pair. Each call to next() moves to the next dimension.
+inline uint32_t reverse_bits(uint32_t x) {
+    x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
+    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+    x = ((x >> 4) & 0x0F0F0F0Fu) | ((x & 0x0F0F0F0Fu) << 4);
+    x = ((x >> 8) & 0x00FF00FFu) | ((x & 0x00FF00FFu) << 8);
+    return (x >> 16) | (x << 16);
+}
+
+/// Nested uniform (Owen) scramble of the bits of x, approximated by the Laine-Karras permutation.
+inline uint32_t owen_scramble(uint32_t x, uint32_t seed) {
+    x = reverse_bits(x);
+    x += seed;
+    x ^= x * 0x6c50b47cu;
+    x ^= x * 0xb82f1e52u;
+    x ^= x * 0xc7afe638u;
+    x ^= x * 0x8d22f6e6u;
+    return reverse_bits(x);
+}
+
+/// Second dimension of the Sobol sequence (the first is reverse_bits(i)).
+inline uint32_t sobol_dim1(uint32_t i) {
+    uint32_t r = 0;
+    for (uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
+        if (i & 1u) r ^= v;
+    return r;
+}
+
+/// The stream of uniform numbers of one (pixel, sample) pair. Each call to next() moves to the next
+/// dimension; dimensions 2k and 2k+1 form one stratified 2-D pair.
 class PixelSampler {
 public:
     /// `pixel` = row * width + column, `sample` = index of the sample in that pixel, `seed` = render seed.
     PixelSampler(uint32_t pixel, uint32_t sample, uint32_t seed)
-        : key_(pcg_hash(pcg_hash(pixel ^ pcg_hash(seed)) + sample)) {}
+        : key_(pcg_hash(pixel ^ pcg_hash(seed + 0x68bc21ebu))), sample_(sample) {}
     /// A uniform number in [0, 1) (24 bits, never 1).
     float next() {
-        const uint32_t h = pcg_hash(key_ ^ pcg_hash(dim_++ * 0x9E3779B9u));
-        return float(h >> 8) * (1.0f / 16777216.0f);
+        if ((dim_ & 1u) == 0) {
+            const uint32_t pair = dim_ >> 1;
+            const uint32_t s = pcg_hash(key_ ^ pcg_hash(pair * 0x9E3779B9u + 1u));
+            const uint32_t i = owen_scramble(sample_, s);
+            pending_ = owen_scramble(sobol_dim1(i), pcg_hash(s ^ 0x2545F491u));
+            ++dim_;
+            return to_float(owen_scramble(reverse_bits(i), pcg_hash(s ^ 0x7F4A7C15u)));
+        }
+        ++dim_;
+        return to_float(pending_);
     }
     uint32_t dimension() const { return dim_; }
+    /// Moves to the start of the next 2-D pair (so pairs stay aligned with their use).
+    void align_pair() {
+        if (dim_ & 1u) ++dim_;
+    }
 
 private:
+    static float to_float(uint32_t h) { return float(h >> 8) * (1.0f / 16777216.0f); }
     uint32_t key_;
+    uint32_t sample_;
     uint32_t dim_ = 0;
+    uint32_t pending_ = 0;
 };
 
 }  // namespace matgraph::render::trace
