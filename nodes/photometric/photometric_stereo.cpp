@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <numbers>
@@ -250,7 +251,10 @@ bool load_linear_photo(const std::filesystem::path& file, const std::string& col
     out = to_float(in);
     if (is_nonlinear_colorspace(cs)) {
         try {
-            OCIO::ConstConfigRcPtr config = OCIO::GetCurrentConfig();
+            // Without $OCIO the built-in transforms below need no config; the raw one stays quiet.
+            const char* env = std::getenv("OCIO");
+            OCIO::ConstConfigRcPtr config =
+                (env && *env) ? OCIO::GetCurrentConfig() : OCIO::ConstConfigRcPtr(OCIO::Config::CreateRaw());
             OCIO::ConstProcessorRcPtr proc;
             const std::string l = lower(cs);
             if (l.find("srgb") != std::string::npos || l.find("texture") != std::string::npos ||
@@ -386,10 +390,11 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
                     flag(true);
                     continue;
                 }
+                // A zero threshold turns shadow rejection off: every sample, black ones included, is used.
                 const float thr = shadow * mx;
                 uint32_t mask = 0;
                 for (size_t k = 0; k < n; ++k)
-                    if (g[k] >= thr && g[k] > 0.f) mask |= 1u << k;
+                    if (shadow == 0.f || (g[k] >= thr && g[k] > 0.f)) mask |= 1u << k;
                 const float* pinv = table.get(mask, scratch.data());
                 if (!pinv) {
                     flag(false);

@@ -38,7 +38,8 @@ bool load_linear_photo(const std::filesystem::path& file, const std::string& col
 
 /// Options of photometric_stereo().
 struct PhotometricOptions {
-    /// A sample darker than this fraction of the pixel's brightest (intensity-normalised) sample is a shadow.
+    /// A sample darker than this fraction of the pixel's brightest (intensity-normalised) sample is a shadow;
+    /// 0 turns shadow rejection off (plain least squares over every sample).
     float shadow_threshold = 0.05f;
     /// A pixel whose brightest normalised sample is below this (absolute, linear) is all dark and flagged.
     float dark_threshold = 1e-3f;
