@@ -63,11 +63,22 @@ struct Material {
 
 /// Options for writing a material folder.
 struct SaveOptions {
-    bool sixteen_bit = true;  ///< 16-bit PNG for data maps (height, mask, Fresnel, index); 8-bit otherwise
+    bool sixteen_bit = true;  ///< 16-bit PNGs (all maps); 8-bit otherwise
+    /// Test hook: fail the save (as a full disk would) after writing this many image files; -1 = never.
+    int fail_after_files = -1;
 };
+
+/// The exact sRGB transfer curve (IEC 61966-2-1) and its inverse, for values in [0, 1] (clamped outside).
+/// Used for the colour maps of the material folder; encode(decode(x)) == x to float precision.
+float srgb_to_linear(float encoded);
+float linear_to_srgb(float linear);
 
 /// Writes `dir` (material.json + one image per non-constant map: diffuse.png, specular_<k>.png sRGB
 /// 8/16-bit; height/mask/fresnel/index as 16-bit PNG data; rotation as hue-encoded PNG; float maps EXR).
+/// A map with values outside [0, 1] is written as a float EXR (linear / data) so nothing is clipped. The
+/// index map is split into RGB (or grey) PNGs of at most 3 channels: index_0.png, index_1.png, ...
+/// An existing `dir` is replaced only if it is a material folder (has material.json) or empty. Invalid
+/// materials (Material::validate) are refused.
 /// Atomic: everything is written into a sibling temporary folder that then replaces `dir`; on any failure
 /// the old material is untouched. Returns false with a message naming the map and file.
 bool save_material(const Material& m, const std::filesystem::path& dir, std::string& error,

@@ -1,16 +1,507 @@
-// matgraph — render/material_io.cpp: the material folder (material.json + one image per map).
+// matgraph — render/material_io.cpp: the material folder (material.json + one image per map), written
+// atomically, and the exact sRGB curve its colour maps use.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <OpenImageIO/imageio.h>
+
 #include "render/material.h"
+#include "render/rotation.h"
 
 namespace matgraph::render {
 
-bool save_material(const Material&, const std::filesystem::path& dir, std::string& error, const SaveOptions&) {
-    error = "save_material: not implemented yet (" + dir.string() + ")";
-    return false;
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+float srgb_to_linear(float e) {
+    const double x = std::clamp(double(e), 0.0, 1.0);
+    return float(x <= 0.04045 ? x / 12.92 : std::pow((x + 0.055) / 1.055, 2.4));
 }
 
-bool load_material(const std::filesystem::path& dir, Material&, std::string& error) {
-    error = "load_material: not implemented yet (" + dir.string() + ")";
-    return false;
+float linear_to_srgb(float l) {
+    const double x = std::clamp(double(l), 0.0, 1.0);
+    return float(x <= 0.0031308 ? x * 12.92 : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055);
+}
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------------------
+// Pixels
+
+struct Pixels {
+    int w = 0, h = 0, c = 0;
+    std::vector<float> px;
+};
+
+Pixels pixels_of(const OIIO::ImageBuf& img) {
+    Pixels p;
+    p.w = img.spec().width, p.h = img.spec().height, p.c = img.spec().nchannels;
+    p.px.resize(size_t(p.w) * p.h * p.c);
+    img.get_pixels(img.roi(), OIIO::TypeDesc::FLOAT, p.px.data());
+    return p;
+}
+
+ImagePtr image_of(const Pixels& p) {
+    auto img = std::make_shared<OIIO::ImageBuf>(OIIO::ImageSpec(p.w, p.h, p.c, OIIO::TypeDesc::FLOAT));
+    img->set_pixels(img->roi(), OIIO::TypeDesc::FLOAT, p.px.data());
+    return img;
+}
+
+bool in_unit_range(const std::vector<float>& v) {
+    return std::all_of(v.begin(), v.end(), [](float x) { return x >= 0.0f && x <= 1.0f; });
+}
+
+void sync_path(const fs::path& p) {
+    const int fd = ::open(p.c_str(), O_RDONLY);
+    if (fd >= 0) {
+        ::fsync(fd);
+        ::close(fd);
+    }
+}
+
+// Writes p as PNG (quantised to 8 or 16 bits, values already in [0,1]) or as float EXR.
+bool write_image(const fs::path& file, const Pixels& p, bool png, bool sixteen, bool srgb_tag, std::string& error) {
+    auto out = OIIO::ImageOutput::create(file.string());
+    if (!out) {
+        error = "cannot create a writer for '" + file.string() + "': " + OIIO::geterror();
+        return false;
+    }
+    const OIIO::TypeDesc type = png ? (sixteen ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8) : OIIO::TypeDesc::FLOAT;
+    OIIO::ImageSpec spec(p.w, p.h, p.c, type);
+    if (png && srgb_tag) spec.attribute("oiio:ColorSpace", "sRGB");
+    if (!png) spec.attribute("compression", "zip");
+    if (!out->open(file.string(), spec)) {
+        error = "cannot open '" + file.string() + "' for writing: " + out->geterror();
+        return false;
+    }
+    bool ok;
+    if (png && sixteen) {
+        std::vector<uint16_t> q(p.px.size());
+        for (size_t i = 0; i < q.size(); ++i) q[i] = uint16_t(std::lround(std::clamp(p.px[i], 0.f, 1.f) * 65535.0));
+        ok = out->write_image(OIIO::TypeDesc::UINT16, q.data());
+    } else if (png) {
+        std::vector<uint8_t> q(p.px.size());
+        for (size_t i = 0; i < q.size(); ++i) q[i] = uint8_t(std::lround(std::clamp(p.px[i], 0.f, 1.f) * 255.0));
+        ok = out->write_image(OIIO::TypeDesc::UINT8, q.data());
+    } else {
+        ok = out->write_image(OIIO::TypeDesc::FLOAT, p.px.data());
+    }
+    if (!ok || !out->close()) {
+        error = "cannot write '" + file.string() + "': " + out->geterror();
+        return false;
+    }
+    sync_path(file);
+    return true;
+}
+
+bool read_image(const fs::path& file, Pixels& p, std::string& error) {
+    OIIO::ImageSpec config;
+    config.attribute("oiio:UnassociatedAlpha", 1);  // data in an alpha channel must not be premultiplied
+    auto in = OIIO::ImageInput::open(file.string(), &config);
+    if (!in) {
+        error = "cannot read '" + file.string() + "': " + OIIO::geterror();
+        return false;
+    }
+    const auto& spec = in->spec();
+    p.w = spec.width, p.h = spec.height, p.c = spec.nchannels;
+    p.px.resize(size_t(p.w) * p.h * p.c);
+    if (p.w <= 0 || p.h <= 0 || p.c <= 0 || !in->read_image(0, 0, 0, p.c, OIIO::TypeDesc::FLOAT, p.px.data())) {
+        error = "cannot read the pixels of '" + file.string() + "': " + in->geterror();
+        return false;
+    }
+    in->close();
+    for (float v : p.px)
+        if (!std::isfinite(v)) {
+            error = "'" + file.string() + "' holds NaN/Inf values";
+            return false;
+        }
+    return true;
+}
+
+// Channel subset / expansion: first `c` channels; a grey image fills every channel.
+Pixels take_channels(const Pixels& in, int c) {
+    if (in.c == c) return in;
+    Pixels out;
+    out.w = in.w, out.h = in.h, out.c = c;
+    out.px.resize(size_t(in.w) * in.h * c);
+    for (size_t i = 0; i < size_t(in.w) * in.h; ++i)
+        for (int k = 0; k < c; ++k) out.px[i * c + k] = in.px[i * in.c + (in.c == 1 ? 0 : std::min(k, in.c - 1))];
+    return out;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Saving
+
+enum class Kind { colour, data, hue };
+
+struct Writer {
+    fs::path dir;
+    const SaveOptions& opt;
+    int files = 0;
+    std::string error;
+
+    bool hook() {
+        if (opt.fail_after_files >= 0 && files >= opt.fail_after_files) {
+            error = "save interrupted by the test hook after " + std::to_string(files) + " file(s)";
+            return false;
+        }
+        return true;
+    }
+
+    // One map (image or constant) -> its manifest entry; images are written under `stem`.
+    bool map(const Map& m, const std::string& stem, Kind kind, json& entry) {
+        if (!m.image) {
+            entry = json{{"constant", m.constant}};
+            return true;
+        }
+        Pixels p = pixels_of(*m.image);
+        if (kind == Kind::hue) {
+            Pixels rgb;
+            rgb.w = p.w, rgb.h = p.h, rgb.c = 3;
+            rgb.px.resize(size_t(p.w) * p.h * 3);
+            for (size_t i = 0; i < size_t(p.w) * p.h; ++i) {
+                const auto c = rotation_to_rgb(p.px[i * p.c]);
+                std::copy(c.begin(), c.end(), rgb.px.begin() + i * 3);
+            }
+            return write(stem, rgb, true, "hue", entry);
+        }
+        if (kind == Kind::colour) {
+            if (!in_unit_range(p.px)) return write(stem, p, false, "linear", entry);
+            for (float& v : p.px) v = linear_to_srgb(v);
+            return write(stem, p, true, "srgb", entry);
+        }
+        return write(stem, p, in_unit_range(p.px), "data", entry);
+    }
+
+    bool write(const std::string& stem, const Pixels& p, bool png, const char* encoding, json& entry) {
+        if (!hook()) return false;
+        const std::string name = stem + (png ? ".png" : ".exr");
+        if (!write_image(dir / name, p, png, opt.sixteen_bit, std::string(encoding) == "srgb", error)) return false;
+        ++files;
+        entry = json{{"file", name}, {"encoding", encoding}};
+        if (png)
+            entry["bits"] = opt.sixteen_bit ? 16 : 8;
+        else
+            entry["bits"] = "float";
+        return true;
+    }
+
+    // The index map, split into files of at most 3 channels (PNG has no 2- or 4-channel form without alpha).
+    bool index(const Map& m, json& entry) {
+        if (!m.image) {
+            entry = json{{"constant", m.constant}};
+            return true;
+        }
+        const Pixels all = pixels_of(*m.image);
+        const bool png = in_unit_range(all.px);
+        json files_json = json::array();
+        for (int first = 0, part = 0; first < all.c; first += 3, ++part) {
+            const int n = std::min(3, all.c - first);
+            Pixels p;
+            p.w = all.w, p.h = all.h, p.c = (n == 1) ? 1 : 3;
+            p.px.assign(size_t(p.w) * p.h * p.c, 0.0f);
+            for (size_t i = 0; i < size_t(p.w) * p.h; ++i)
+                for (int k = 0; k < n; ++k) p.px[i * p.c + k] = all.px[i * all.c + first + k];
+            json e;
+            if (!write("index_" + std::to_string(part), p, png, "data", e)) return false;
+            e["channels"] = n;
+            files_json.push_back(e);
+        }
+        entry = json{{"files", files_json}, {"channels", all.c}};
+        return true;
+    }
+};
+
+std::string unique_suffix() {
+    static std::atomic<unsigned> counter{0};
+    const auto t = std::chrono::steady_clock::now().time_since_epoch().count();
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%d-%x-%llx", int(::getpid()), counter++, (unsigned long long)t & 0xffffffull);
+    return buf;
+}
+
+json tilt_json(const TiltCurve& t) {
+    json pts = json::array();
+    for (const auto& [x, y] : t.points) pts.push_back({x, y});
+    return json{{"points", pts}, {"interpolation", t.linear ? "linear" : "monotone"}};
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Loading
+
+struct Reader {
+    fs::path dir;
+    std::string error;
+
+    bool fail(const std::string& what, const std::string& msg) {
+        error = (dir / "material.json").string() + ": " + what + ": " + msg;
+        return false;
+    }
+
+    bool constant(const json& e, const std::string& what, int channels, Map& out) {
+        if (!e["constant"].is_array()) return fail(what, "'constant' is not an array");
+        std::vector<float> c;
+        for (const auto& v : e["constant"]) {
+            if (!v.is_number()) return fail(what, "'constant' holds a non-number");
+            c.push_back(v.get<float>());
+        }
+        if (channels > 0 && int(c.size()) != channels)
+            return fail(what, "constant has " + std::to_string(c.size()) + " value(s), expected " +
+                                  std::to_string(channels));
+        out = Map(std::move(c));
+        return true;
+    }
+
+    bool file(const json& e, const std::string& what, Pixels& p, std::string& encoding) {
+        if (!e.contains("file") || !e["file"].is_string()) return fail(what, "needs 'file' or 'constant'");
+        encoding = e.value("encoding", std::string("data"));
+        const fs::path f = dir / e["file"].get<std::string>();
+        if (!read_image(f, p, error)) {
+            error = what + ": " + error;
+            return false;
+        }
+        return true;
+    }
+
+    // Colour (3 channels), data (1 channel) and hue maps.
+    bool map(const json& e, const std::string& what, Kind kind, Map& out) {
+        if (!e.is_object()) return fail(what, "entry is not an object");
+        if (e.contains("constant")) return constant(e, what, kind == Kind::colour ? 3 : 1, out);
+        Pixels p;
+        std::string enc;
+        if (!file(e, what, p, enc)) return false;
+        if (kind == Kind::hue || enc == "hue") {
+            if (enc != "hue" && enc != "radians") return fail(what, "encoding '" + enc + "' for the rotation map");
+            Pixels a;
+            a.w = p.w, a.h = p.h, a.c = 1;
+            a.px.resize(size_t(p.w) * p.h);
+            for (size_t i = 0; i < a.px.size(); ++i) {
+                const float* c = &p.px[i * p.c];
+                a.px[i] = (enc == "radians" || p.c < 3) ? (enc == "radians" ? c[0] : 0.0f)
+                                                        : rgb_to_rotation(c[0], c[1], c[2]);
+            }
+            out = Map(image_of(a));
+            return true;
+        }
+        p = take_channels(p, kind == Kind::colour ? 3 : 1);
+        if (enc == "srgb") {
+            for (float& v : p.px) v = srgb_to_linear(v);
+        } else if (enc != "linear" && enc != "data") {
+            return fail(what, "unknown encoding '" + enc + "'");
+        }
+        out = Map(image_of(p));
+        return true;
+    }
+
+    bool index(const json& e, Map& out) {
+        if (!e.is_object()) return fail("index", "entry is not an object");
+        if (e.contains("constant")) return constant(e, "index", 0, out);
+        if (!e.contains("files") || !e["files"].is_array() || e["files"].empty())
+            return fail("index", "needs 'files' or 'constant'");
+        Pixels all;
+        std::vector<Pixels> parts;
+        std::vector<int> counts;
+        for (const auto& f : e["files"]) {
+            Pixels p;
+            std::string enc;
+            if (!file(f, "index", p, enc)) return false;
+            const int n = f.value("channels", p.c);
+            if (n < 1 || n > p.c) return fail("index", "file '" + f.value("file", "") + "' has fewer channels than listed");
+            if (!parts.empty() && (p.w != parts[0].w || p.h != parts[0].h))
+                return fail("index", "index files differ in size");
+            parts.push_back(std::move(p));
+            counts.push_back(n);
+        }
+        all.w = parts[0].w, all.h = parts[0].h;
+        for (int n : counts) all.c += n;
+        all.px.resize(size_t(all.w) * all.h * all.c);
+        for (size_t i = 0; i < size_t(all.w) * all.h; ++i) {
+            int o = 0;
+            for (size_t k = 0; k < parts.size(); ++k)
+                for (int c = 0; c < counts[k]; ++c) all.px[i * all.c + o++] = parts[k].px[i * parts[k].c + c];
+        }
+        out = Map(image_of(all));
+        return true;
+    }
+};
+
+}  // namespace
+
+bool save_material(const Material& m, const fs::path& dir_in, std::string& error, const SaveOptions& options) {
+    const auto problems = m.validate();
+    if (!problems.empty()) {
+        error = "save_material '" + dir_in.string() + "': invalid material: " + problems.front();
+        return false;
+    }
+    std::error_code ec;
+    const fs::path dir = fs::absolute(dir_in, ec).lexically_normal();
+    fs::path target = dir;
+    if (target.filename().empty()) target = target.parent_path();  // "out/" -> "out"
+    if (target.filename().empty()) {
+        error = "save_material: '" + dir_in.string() + "' is not a folder name";
+        return false;
+    }
+    if (fs::exists(target, ec)) {
+        if (!fs::is_directory(target, ec)) {
+            error = "save_material: '" + target.string() + "' exists and is not a folder";
+            return false;
+        }
+        if (!fs::exists(target / "material.json", ec) && !fs::is_empty(target, ec)) {
+            error = "save_material: '" + target.string() + "' is a non-empty folder without material.json; "
+                    "refusing to replace it";
+            return false;
+        }
+    }
+    const fs::path parent = target.parent_path();
+    fs::create_directories(parent, ec);
+    const std::string base = target.filename().string();
+    const fs::path tmp = parent / (base + ".tmp-" + unique_suffix());
+    if (!fs::create_directory(tmp, ec)) {
+        error = "save_material: cannot create '" + tmp.string() + "': " + ec.message();
+        return false;
+    }
+    auto abandon = [&](const std::string& msg) {
+        std::error_code ec2;
+        fs::remove_all(tmp, ec2);
+        error = "save_material '" + target.string() + "': " + msg;
+        return false;
+    };
+
+    Writer w{tmp, options, 0, {}};
+    json maps = json::object();
+    json e;
+    if (!w.map(m.height, "height", Kind::data, e)) return abandon("map 'height': " + w.error);
+    maps["height"] = e;
+    if (!w.map(m.diffuse, "diffuse", Kind::colour, e)) return abandon("map 'diffuse': " + w.error);
+    maps["diffuse"] = e;
+    if (!w.map(m.specular_mask, "specular_mask", Kind::data, e)) return abandon("map 'specular_mask': " + w.error);
+    maps["specular_mask"] = e;
+    if (!w.map(m.fresnel, "fresnel", Kind::data, e)) return abandon("map 'fresnel': " + w.error);
+    maps["fresnel"] = e;
+    if (m.index.image || !m.index.constant.empty()) {
+        if (!w.index(m.index, e)) return abandon("map 'index': " + w.error);
+        maps["index"] = e;
+    }
+    if (!w.map(m.rotation, "rotation", Kind::hue, e)) return abandon("map 'rotation': " + w.error);
+    maps["rotation"] = e;
+    json spec = json::array();
+    for (size_t k = 0; k < m.specular_maps.size(); ++k) {
+        const std::string name = "specular_" + std::to_string(k);
+        if (!w.map(m.specular_maps[k], name, Kind::colour, e)) return abandon("map '" + name + "': " + w.error);
+        spec.push_back(e);
+    }
+    maps["specular"] = spec;
+
+    json doc = {{"matgraph_material", kMaterialFormatVersion},
+                {"maps", maps},
+                {"tilt", tilt_json(m.tilt)},
+                {"scalars",
+                 {{"depth", m.depth}, {"specular_scale", m.specular_scale}, {"tiling", {m.tiling_u, m.tiling_v}}}},
+                {"provenance", m.provenance}};
+    {
+        const fs::path mj = tmp / "material.json";
+        std::ofstream f(mj);
+        f << doc.dump(2) << "\n";
+        f.close();
+        if (!f) return abandon("cannot write '" + mj.string() + "'");
+        sync_path(mj);
+    }
+    sync_path(tmp);
+
+    // Swap: the old folder moves aside, the new one takes its name, then the old one goes.
+    fs::path old;
+    if (fs::exists(target, ec)) {
+        old = parent / (base + ".old-" + unique_suffix());
+        fs::rename(target, old, ec);
+        if (ec) return abandon("cannot move the old folder aside: " + ec.message());
+    }
+    fs::rename(tmp, target, ec);
+    if (ec) {
+        std::error_code ec2;
+        if (!old.empty()) fs::rename(old, target, ec2);
+        return abandon("cannot move the new folder into place: " + ec.message());
+    }
+    sync_path(parent);
+    if (!old.empty()) fs::remove_all(old, ec);
+    return true;
+}
+
+bool load_material(const fs::path& dir, Material& out, std::string& error) {
+    const fs::path mj = dir / "material.json";
+    std::ifstream f(mj);
+    if (!f) {
+        error = "load_material: cannot open '" + mj.string() + "'";
+        return false;
+    }
+    json doc;
+    try {
+        doc = json::parse(f);
+    } catch (const std::exception& e) {
+        error = "load_material: '" + mj.string() + "' is not valid JSON: " + e.what();
+        return false;
+    }
+    if (!doc.is_object() || !doc.contains("matgraph_material") || !doc["matgraph_material"].is_number_integer()) {
+        error = "load_material: '" + mj.string() + "' is not a matgraph material (no 'matgraph_material' version)";
+        return false;
+    }
+    if (doc["matgraph_material"].get<int>() > kMaterialFormatVersion) {
+        error = "load_material: '" + mj.string() + "' has format version " +
+                std::to_string(doc["matgraph_material"].get<int>()) + ", newer than this matgraph (" +
+                std::to_string(kMaterialFormatVersion) + ")";
+        return false;
+    }
+    Material m;
+    Reader r{dir, {}};
+    try {
+        const json maps = doc.value("maps", json::object());
+        if (!maps.is_object()) return error = "load_material: '" + mj.string() + "': 'maps' is not an object", false;
+        const std::pair<const char*, std::pair<Map*, Kind>> simple[] = {
+            {"height", {&m.height, Kind::data}},         {"diffuse", {&m.diffuse, Kind::colour}},
+            {"specular_mask", {&m.specular_mask, Kind::data}}, {"fresnel", {&m.fresnel, Kind::data}},
+            {"rotation", {&m.rotation, Kind::hue}}};
+        for (const auto& [name, target] : simple)
+            if (maps.contains(name) && !r.map(maps[name], name, target.second, *target.first))
+                return error = "load_material: " + r.error, false;
+        if (maps.contains("index") && !r.index(maps["index"], m.index)) return error = "load_material: " + r.error, false;
+        if (!maps.contains("specular") || !maps["specular"].is_array())
+            return error = "load_material: '" + mj.string() + "': no 'specular' map list", false;
+        for (size_t k = 0; k < maps["specular"].size(); ++k) {
+            Map s;
+            if (!r.map(maps["specular"][k], "specular_" + std::to_string(k), Kind::colour, s))
+                return error = "load_material: " + r.error, false;
+            m.specular_maps.push_back(std::move(s));
+        }
+        if (doc.contains("tilt")) {
+            const json& t = doc["tilt"];
+            m.tilt.points.clear();
+            for (const auto& p : t.at("points")) m.tilt.points.emplace_back(p.at(0).get<float>(), p.at(1).get<float>());
+            m.tilt.linear = t.value("interpolation", std::string("monotone")) == "linear";
+        }
+        const json sc = doc.value("scalars", json::object());
+        m.depth = sc.value("depth", m.depth);
+        m.specular_scale = sc.value("specular_scale", m.specular_scale);
+        if (sc.contains("tiling")) {
+            m.tiling_u = sc["tiling"].at(0).get<float>();
+            m.tiling_v = sc["tiling"].at(1).get<float>();
+        }
+        m.provenance = doc.value("provenance", json::object());
+    } catch (const std::exception& e) {
+        error = "load_material: '" + mj.string() + "': malformed entry: " + e.what();
+        return false;
+    }
+    const auto problems = m.validate();
+    if (!problems.empty()) {
+        error = "load_material: '" + mj.string() + "': " + problems.front();
+        return false;
+    }
+    out = std::move(m);
+    return true;
 }
 
 }  // namespace matgraph::render
