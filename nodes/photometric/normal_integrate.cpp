@@ -109,7 +109,8 @@ void solve_fc(const std::vector<double>& p, const std::vector<double>& q, size_t
         const double s = (2 * k < n) ? double(k) : double(k) - double(n);
         return 2.0 * std::numbers::pi * s / double(n);
     };
-    std::vector<cplx> zh(w * h);
+    // c is free once transposed into t: it receives the height spectrum (one 16 MB buffer less at 1024^2).
+    std::vector<cplx>& zh = c;
     tbb::parallel_for(size_t(0), w, [&](size_t kx) {
         const double wx = omega(kx, w);
         const size_t mx = (w - kx) % w;
@@ -126,10 +127,10 @@ void solve_fc(const std::vector<double>& p, const std::vector<double>& q, size_t
         }
     });
     fft::fft_rows(zh.data(), w, h, true);
-    fft::transpose(zh.data(), c.data(), w, h);
-    fft::fft_rows(c.data(), h, w, true);
+    fft::transpose(zh.data(), t.data(), w, h);
+    fft::fft_rows(t.data(), h, w, true);
     z.resize(w * h);
-    for (size_t k = 0; k < w * h; ++k) z[k] = c[k].real();
+    for (size_t k = 0; k < w * h; ++k) z[k] = t[k].real();
 }
 
 }  // namespace
