@@ -50,12 +50,12 @@ for i, c in enumerate(counts):
     for rej, style in (("on", "-"), ("off", "--")):
         pts = [r for r in acc if int(r["lights"]) == c and r["rejection"] == rej]
         x = [float(r["noise"]) * 100 for r in pts]
-        y = [max(float(r["mean_deg"]), 1e-6) for r in pts]
+        y = [max(float(r["mean_deg"]), 1e-3) for r in pts]  # noise-free and rejected: exact, drawn at 1e-3
         ax.plot(x, y, style, marker="o", ms=3, color=cmap(i / max(1, len(counts) - 1)),
                 label="%d lights, rejection %s" % (c, rej))
 ax.set_yscale("log")
-ax.set_xlabel("noise (% of full scale, Gaussian sigma)")
-ax.set_ylabel("mean angular error (degrees)")
+ax.set_xlabel("noise (% of full scale, Gaussian sigma; albedo 0.5)")
+ax.set_ylabel("mean angular error (degrees; < 1e-3 drawn at 1e-3)")
 ax.set_title("Photometric stereo on a sphere cap with attached shadows")
 ax.grid(True, which="both", alpha=0.3)
 ax.legend(fontsize=7, ncol=2)
