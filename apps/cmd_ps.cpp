@@ -36,7 +36,8 @@ const char* kUsage =
 bool parse_number(const std::string& flag, const std::string& text, double& out, std::string& error) {
     char* end = nullptr;
     out = std::strtod(text.c_str(), &end);
-    if (text.empty() || *end != '\0' || !std::isfinite(out)) return error = flag + ": not a number: '" + text + "'", false;
+    if (text.empty() || *end != '\0' || !std::isfinite(out))
+        return error = flag + ": not a number: '" + text + "'", false;
     return true;
 }
 
@@ -79,11 +80,14 @@ int run_ps(const std::vector<std::string>& args) {
         } else if (args[i] == "--normalize-height") {
             normalize = true;
         } else if (take_value(args, i, "--shadow-threshold", v, error)) {
-            if (error.empty() && parse_number("--shadow-threshold", v, num, error)) opt.shadow_threshold = float(num);
+            if (error.empty() && parse_number("--shadow-threshold", v, num, error))
+                opt.shadow_threshold = float(num);
         } else if (take_value(args, i, "--highlight-reject", v, error)) {
-            if (error.empty() && parse_number("--highlight-reject", v, num, error)) opt.highlight_reject = int(num);
+            if (error.empty() && parse_number("--highlight-reject", v, num, error))
+                opt.highlight_reject = int(num);
         } else if (take_value(args, i, "--max-condition", v, error)) {
-            if (error.empty() && parse_number("--max-condition", v, num, error)) opt.max_condition = float(num);
+            if (error.empty() && parse_number("--max-condition", v, num, error))
+                opt.max_condition = float(num);
         } else if (!args[i].empty() && args[i][0] == '-') {
             return fail("ps", "unknown option '" + args[i] + "' (see matgraph ps --help)", 2);
         } else if (lights_file.empty()) {
@@ -107,7 +111,8 @@ int run_ps(const std::vector<std::string>& args) {
     std::vector<OIIO::ImageBuf> photos(lights.size());
     std::vector<const OIIO::ImageBuf*> ptrs;
     for (size_t k = 0; k < lights.size(); ++k) {
-        if (!nodes::load_linear_photo(lights[k].file, lights[k].colorspace, photos[k], error)) return fail("ps", error);
+        if (!nodes::load_linear_photo(lights[k].file, lights[k].colorspace, photos[k], error))
+            return fail("ps", error);
         ptrs.push_back(&photos[k]);
     }
     nodes::PhotometricResult res;
@@ -132,8 +137,8 @@ int run_ps(const std::vector<std::string>& args) {
     return 0;
 }
 
-const SubcommandRegistrar reg({"ps", "photometric stereo: normals, albedo and height from photos under known lights",
-                               kUsage, run_ps});
+const SubcommandRegistrar reg(
+    {"ps", "photometric stereo: normals, albedo and height from photos under known lights", kUsage, run_ps});
 
 }  // namespace
 }  // namespace matgraph::cli

@@ -28,11 +28,14 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 
 double now_ms() {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
 }
 
 // Process CPU time (all threads): on a shared, overloaded machine wall time measures the neighbours too.
-double cpu_ms() { return 1000.0 * double(std::clock()) / CLOCKS_PER_SEC; }
+double cpu_ms() {
+    return 1000.0 * double(std::clock()) / CLOCKS_PER_SEC;
+}
 double g_last_cpu_ms = 0;
 
 template <class F>
@@ -67,9 +70,10 @@ Field peaks(int n, double s) {
             const size_t k = size_t(j) * n + i;
             f.z[k] = s * (a - 10 * m * e2 + c);
             f.p[k] = s * 6 / n *
-                     (3 * (-2 * (1 - u) - 2 * u * (1 - u) * (1 - u)) * e1 - 10 * ((0.2 - 3 * u * u) - 2 * u * m) * e2 +
-                      c * (-2 * (u + 1)));
-            f.q[k] = s * 6 / n * (a * (-2 * (v + 1)) - 10 * (-5 * std::pow(v, 4) - 2 * v * m) * e2 + c * (-2 * v));
+                     (3 * (-2 * (1 - u) - 2 * u * (1 - u) * (1 - u)) * e1 -
+                      10 * ((0.2 - 3 * u * u) - 2 * u * m) * e2 + c * (-2 * (u + 1)));
+            f.q[k] =
+                s * 6 / n * (a * (-2 * (v + 1)) - 10 * (-5 * std::pow(v, 4) - 2 * v * m) * e2 + c * (-2 * v));
         }
     return f;
 }
@@ -130,20 +134,23 @@ std::vector<PhotometricLight> ring(int count, double elevation_deg) {
     // Two rings for many lights, so that every pixel keeps well-spread samples.
     for (int k = 0; k < count; ++k) {
         const double el = (elevation_deg + (k % 2 ? 20.0 : 0.0)) * kPi / 180, az = 0.3 + 2 * kPi * k / count;
-        l[k].direction = {float(std::cos(el) * std::cos(az)), float(std::cos(el) * std::sin(az)), float(std::sin(el))};
+        l[k].direction = {float(std::cos(el) * std::cos(az)), float(std::cos(el) * std::sin(az)),
+                          float(std::sin(el))};
     }
     return l;
 }
 
-std::vector<OIIO::ImageBuf> render_lambert(const std::vector<float>& nrm, int n, const std::vector<PhotometricLight>& lights,
-                                   int channels, double noise, uint64_t seed) {
+std::vector<OIIO::ImageBuf> render_lambert(const std::vector<float>& nrm, int n,
+                                           const std::vector<PhotometricLight>& lights, int channels,
+                                           double noise, uint64_t seed) {
     Noise rng{seed};
     std::vector<OIIO::ImageBuf> out;
     for (const auto& L : lights) {
         std::vector<float> px(size_t(n) * n * channels);
         for (size_t i = 0; i < size_t(n) * n; ++i) {
-            const double d = std::max(0.0, double(nrm[i * 3]) * L.direction[0] + nrm[i * 3 + 1] * L.direction[1] +
-                                               nrm[i * 3 + 2] * L.direction[2]);
+            const double d =
+                std::max(0.0, double(nrm[i * 3]) * L.direction[0] + nrm[i * 3 + 1] * L.direction[1] +
+                                  nrm[i * 3 + 2] * L.direction[2]);
             for (int c = 0; c < channels; ++c)
                 px[i * channels + c] = float((0.5 + 0.1 * c) * d + noise * rng.gauss());
         }
@@ -194,17 +201,22 @@ int main(int argc, char** argv) {
         for (int channels : {1, 3}) {
             const auto imgs = render_lambert(truth, n, lights, channels, 0.005, 3);
             const double ms = median_ms(5, [&] { photometric_stereo(ptrs(imgs), lights, {}, res, err); });
-            std::printf("photometric_stereo 1024x1024, 8 images, %d channel(s): %.1f ms wall, %.1f ms CPU "
-                        "(goal < 200 ms)\n", channels, ms, g_last_cpu_ms);
-            csv << "photometric_stereo," << channels << "," << n << ",8," << ms << "," << g_last_cpu_ms << "\n";
+            std::printf(
+                "photometric_stereo 1024x1024, 8 images, %d channel(s): %.1f ms wall, %.1f ms CPU "
+                "(goal < 200 ms)\n",
+                channels, ms, g_last_cpu_ms);
+            csv << "photometric_stereo," << channels << "," << n << ",8," << ms << "," << g_last_cpu_ms
+                << "\n";
         }
         for (const char* m : {"dct", "fc"}) {
             IntegrateOptions opt;
             parse_integrator(m, opt.method);
             IntegrateResult ir;
             const double ms = median_ms(5, [&] { normal_integrate(res.normal, opt, ir, err); });
-            std::printf("normal_integrate %s 1024x1024 (from a normal map): %.1f ms wall, %.1f ms CPU "
-                        "(goal < 150 ms)\n", m, ms, g_last_cpu_ms);
+            std::printf(
+                "normal_integrate %s 1024x1024 (from a normal map): %.1f ms wall, %.1f ms CPU "
+                "(goal < 150 ms)\n",
+                m, ms, g_last_cpu_ms);
             csv << "normal_integrate_" << m << ",3," << n << ",0," << ms << "," << g_last_cpu_ms << "\n";
         }
     }
@@ -215,16 +227,19 @@ int main(int argc, char** argv) {
         csv << "method,surface,size,ms,cpu_ms,rmse_texels\n";
         for (int n : {64, 128, 256, 512, 1024}) {
             for (const char* surface : {"peaks", "sinusoid"}) {
-                const Field f = std::string(surface) == "peaks" ? peaks(n, 4.0 * n / 256) : sinusoid(n, 0.02 * n);
+                const Field f =
+                    std::string(surface) == "peaks" ? peaks(n, 4.0 * n / 256) : sinusoid(n, 0.02 * n);
                 for (const char* m : {"dct", "fc"}) {
                     Integrator method;
                     parse_integrator(m, method);
                     std::vector<double> z;
-                    const double ms = median_ms(5, [&] { integrate_gradients(f.p, f.q, n, n, method, z, err); });
+                    const double ms =
+                        median_ms(5, [&] { integrate_gradients(f.p, f.q, n, n, method, z, err); });
                     const double e = rmse_zero_mean(z, f.z);
-                    std::printf("integrate %-3s %-8s %4d: %8.2f ms wall %8.2f ms CPU  rmse %.4g texels\n", m, surface,
-                                n, ms, g_last_cpu_ms, e);
-                    csv << m << "," << surface << "," << n << "," << ms << "," << g_last_cpu_ms << "," << e << "\n";
+                    std::printf("integrate %-3s %-8s %4d: %8.2f ms wall %8.2f ms CPU  rmse %.4g texels\n", m,
+                                surface, n, ms, g_last_cpu_ms, e);
+                    csv << m << "," << surface << "," << n << "," << ms << "," << g_last_cpu_ms << "," << e
+                        << "\n";
                 }
             }
         }
@@ -250,8 +265,8 @@ int main(int argc, char** argv) {
                     }
                     size_t counted = 0;
                     const double e = mean_angle_deg(r, truth, counted);
-                    std::printf("ps %2d lights noise %.4f rejection %-3s: mean %.3f deg, solved %.3f\n", count, noise,
-                                rej ? "on" : "off", e, double(counted) / (n * n));
+                    std::printf("ps %2d lights noise %.4f rejection %-3s: mean %.3f deg, solved %.3f\n",
+                                count, noise, rej ? "on" : "off", e, double(counted) / (n * n));
                     csv << count << "," << noise << "," << (rej ? "on" : "off") << "," << e << ","
                         << double(counted) / (n * n) << "\n";
                 }

@@ -10,7 +10,9 @@
 namespace matgraph::nodes::fft {
 
 namespace {
-bool is_pow2(size_t n) { return n && !(n & (n - 1)); }
+bool is_pow2(size_t n) {
+    return n && !(n & (n - 1));
+}
 }  // namespace
 
 Plan::Plan(size_t n) : n_(n), pow2_(is_pow2(n)) {
@@ -199,8 +201,12 @@ static void transpose_impl(const T* in, T* out, size_t rows, size_t cols) {
     });
 }
 
-void transpose(const double* in, double* out, size_t rows, size_t cols) { transpose_impl(in, out, rows, cols); }
-void transpose(const cplx* in, cplx* out, size_t rows, size_t cols) { transpose_impl(in, out, rows, cols); }
+void transpose(const double* in, double* out, size_t rows, size_t cols) {
+    transpose_impl(in, out, rows, cols);
+}
+void transpose(const cplx* in, cplx* out, size_t rows, size_t cols) {
+    transpose_impl(in, out, rows, cols);
+}
 
 void fft_rows(cplx* data, size_t rows, size_t cols, bool inverse) {
     const Plan plan(cols);

@@ -14,7 +14,7 @@ using cplx = std::complex<double>;
 
 /// A precomputed plan for complex transforms of one length n >= 1. Const methods are thread-safe.
 class Plan {
-public:
+  public:
     explicit Plan(size_t n);
     ~Plan();
     Plan(const Plan&) = delete;
@@ -26,24 +26,24 @@ public:
     /// In place, the exact inverse of forward() (includes the 1/n).
     void inverse(cplx* data) const;
 
-private:
+  private:
     void radix2(cplx* data) const;
     void bluestein(cplx* data) const;
 
     size_t n_ = 0;
     bool pow2_ = true;
-    std::vector<cplx> twiddle_;       // exp(-2 pi i k / n), k < n/2 (radix-2 only)
-    std::vector<cplx> stage_twiddle_; // per stage of half-length h: [h + j] = exp(-i pi j / h)
-    std::vector<size_t> bitrev_;      // radix-2 permutation
-    std::vector<cplx> chirp_;         // Bluestein: exp(-i pi k^2 / n)
-    std::vector<cplx> kernel_hat_;    // Bluestein: FFT of the conjugate chirp, length m
-    std::unique_ptr<Plan> inner_;     // Bluestein: the power-of-two plan of length m >= 2n - 1
+    std::vector<cplx> twiddle_;        // exp(-2 pi i k / n), k < n/2 (radix-2 only)
+    std::vector<cplx> stage_twiddle_;  // per stage of half-length h: [h + j] = exp(-i pi j / h)
+    std::vector<size_t> bitrev_;       // radix-2 permutation
+    std::vector<cplx> chirp_;          // Bluestein: exp(-i pi k^2 / n)
+    std::vector<cplx> kernel_hat_;     // Bluestein: FFT of the conjugate chirp, length m
+    std::unique_ptr<Plan> inner_;      // Bluestein: the power-of-two plan of length m >= 2n - 1
 };
 
 /// A plan for the unnormalised DCT-II of length n, X[k] = sum_j x[j] cos(pi k (2j + 1) / (2n)), and its exact
 /// inverse (a scaled DCT-III). Two real rows are transformed by one complex FFT of length n.
 class DctPlan {
-public:
+  public:
     explicit DctPlan(size_t n);
     size_t size() const { return n_; }
     /// DCT-II of two rows a and b (b may be null) in place; `scratch` holds n complex values.
@@ -51,7 +51,7 @@ public:
     /// Inverse of forward2 for two rows of coefficients in place.
     void inverse2(double* a, double* b, cplx* scratch) const;
 
-private:
+  private:
     size_t n_;
     Plan fft_;
     std::vector<cplx> shift_;  // exp(-i pi k / (2n))

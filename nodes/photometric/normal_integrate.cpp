@@ -145,7 +145,8 @@ bool integrate_gradients(const std::vector<double>& p, const std::vector<double>
                false;
     for (size_t i = 0; i < n; ++i)
         if (!std::isfinite(p[i]) || !std::isfinite(q[i]))
-            return error = "normal_integrate: gradient at pixel " + std::to_string(i) + " is not finite", false;
+            return error = "normal_integrate: gradient at pixel " + std::to_string(i) + " is not finite",
+                   false;
     if (method == Integrator::dct)
         solve_dct(p, q, size_t(w), size_t(h), z);
     else
@@ -160,7 +161,8 @@ bool integrate_gradients(const std::vector<double>& p, const std::vector<double>
 bool normal_integrate(const OIIO::ImageBuf& normal, const IntegrateOptions& options, IntegrateResult& out,
                       std::string& error) {
     const auto& spec = normal.spec();
-    if (spec.width <= 0 || spec.height <= 0) return error = "normal_integrate: input 'normal' is empty", false;
+    if (spec.width <= 0 || spec.height <= 0)
+        return error = "normal_integrate: input 'normal' is empty", false;
     if (spec.nchannels < 3)
         return error = "normal_integrate: input 'normal' needs 3 channels (x, y, z), got " +
                        std::to_string(spec.nchannels),

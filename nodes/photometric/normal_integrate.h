@@ -3,12 +3,12 @@
 // Poisson solver (Neumann boundaries, keeps tilts).
 //
 // Units. Heights are in texels (one unit = one texel width). The gradients taken from a unit normal n in the
-// SPEC frame (x right, y up the image, z out of the surface) are p = -n.x/n.z = dZ/dx and q = -n.y/n.z = dZ/dy,
-// x along the columns and y up the image, both in texels per texel. SPEC section 3 gives a material with
-// height map h (0..1) and depth `depth` (texture widths) the normal normalize(-depth dh/du, -depth dh/dv, 1),
-// u in texture widths, so its height in texels is Z = depth * W * h. A height output in units of `scale`
-// texels therefore reproduces the normals with depth = scale / W (exact for square images; SPEC 3 measures
-// v derivatives per texture height).
+// SPEC frame (x right, y up the image, z out of the surface) are p = -n.x/n.z = dZ/dx and q = -n.y/n.z =
+// dZ/dy, x along the columns and y up the image, both in texels per texel. SPEC section 3 gives a material
+// with height map h (0..1) and depth `depth` (texture widths) the normal normalize(-depth dh/du, -depth
+// dh/dv, 1), u in texture widths, so its height in texels is Z = depth * W * h. A height output in units of
+// `scale` texels therefore reproduces the normals with depth = scale / W (exact for square images; SPEC 3
+// measures v derivatives per texture height).
 #pragma once
 
 #include <string>
@@ -32,17 +32,19 @@ struct IntegrateOptions {
     Integrator method = Integrator::dct;
     /// Normals with n.z below this are clamped to n.z = min_nz (keeping their azimuth) and flagged.
     float min_nz = 0.05f;
-    /// Rescale the height to 0..1 (the material's convention); otherwise it is in texels with its minimum at 0.
+    /// Rescale the height to 0..1 (the material's convention); otherwise it is in texels with its minimum at
+    /// 0.
     bool normalize = false;
 };
 
 /// What normal_integrate() produces.
 struct IntegrateResult {
     OIIO::ImageBuf height;  ///< 1 channel float; attribute "matgraph:height_scale" = `scale`
-    OIIO::ImageBuf flags;   ///< 1 channel: 1 where the normal was clamped (steep, n.z <= 0 or not finite), else 0
-    float scale = 1.f;      ///< texels per unit of the height values
-    float depth = 0.f;      ///< the material depth (texture widths) that reproduces the normals: scale / width
-    size_t clamped = 0;     ///< number of flagged pixels
+    OIIO::ImageBuf
+        flags;          ///< 1 channel: 1 where the normal was clamped (steep, n.z <= 0 or not finite), else 0
+    float scale = 1.f;  ///< texels per unit of the height values
+    float depth = 0.f;  ///< the material depth (texture widths) that reproduces the normals: scale / width
+    size_t clamped = 0;  ///< number of flagged pixels
 };
 
 /// Gradients (p, q) in texels per texel from a 3-channel normal map, row-major, with the steep-normal clamp.

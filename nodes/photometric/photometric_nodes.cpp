@@ -29,12 +29,13 @@ bool run_photometric(NodeContext& ctx) {
     if (connected > 0) {
         if (size_t(connected) != lights.size())
             return ctx.fail("inputs image_0..image_" + std::to_string(connected - 1) + " give " +
-                            std::to_string(connected) + " images but the lights file '" + lights_file.string() +
-                            "' lists " + std::to_string(lights.size()));
+                            std::to_string(connected) + " images but the lights file '" +
+                            lights_file.string() + "' lists " + std::to_string(lights.size()));
         for (int k = 0; k < connected; ++k) {
             const std::string port = "image_" + std::to_string(k);
             ImagePtr img = ctx.input_image(port);
-            if (!img) return ctx.fail("input '" + port + "': not connected (image inputs must be contiguous)");
+            if (!img)
+                return ctx.fail("input '" + port + "': not connected (image inputs must be contiguous)");
             held.push_back(img);
             images.push_back(img.get());
         }
@@ -67,20 +68,25 @@ const NodeRegistrar reg_photometric([] {
                "Normals and albedo from N >= 3 linear photos under known distant lights (Lambertian least "
                "squares with shadow and highlight rejection).");
     for (int k = 0; k < kImagePorts; ++k)
-        d.input("image_" + std::to_string(k), types::image,
-                "photo k (linear), replacing the k-th file of the lights file; connect image_0.. contiguously",
-                true);
-    d.param_path("lights", "",
-                 "lights JSON: {\"images\": [{\"file\", \"direction\": [x,y,z], \"intensity\"}]}; its files are "
-                 "loaded and converted to linear unless image inputs are connected")
+        d.input(
+            "image_" + std::to_string(k), types::image,
+            "photo k (linear), replacing the k-th file of the lights file; connect image_0.. contiguously",
+            true);
+    d.param_path(
+         "lights", "",
+         "lights JSON: {\"images\": [{\"file\", \"direction\": [x,y,z], \"intensity\"}]}; its files are "
+         "loaded and converted to linear unless image inputs are connected")
         .param_float("shadow_threshold", 0.05, 0.0, 1.0,
                      "samples darker than this fraction of the pixel's brightest are shadows")
         .param_float("dark_threshold", 1e-3, 0.0, 1.0, "pixels whose brightest sample is darker are flagged")
-        .param_int("highlight_reject", 1, 0, 8,
-                   "drop up to this many brightest samples per pixel where >= 3 well-conditioned lights remain")
+        .param_int(
+            "highlight_reject", 1, 0, 8,
+            "drop up to this many brightest samples per pixel where >= 3 well-conditioned lights remain")
         .param_float("max_condition", 50.0, 1.0, 1e6, "largest accepted condition number of a light subset")
-        .output("normal", types::image, "unit normals (x right, y up, z out), 3 channels; (0,0,1) where flagged")
-        .output("albedo", types::image, "albedo, linear (RGB for colour photos, else 1 channel); 0 where flagged")
+        .output("normal", types::image,
+                "unit normals (x right, y up, z out), 3 channels; (0,0,1) where flagged")
+        .output("albedo", types::image,
+                "albedo, linear (RGB for colour photos, else 1 channel); 0 where flagged")
         .output("residual", types::image, "RMS residual of the Lambertian fit, 1 channel")
         .output("valid", types::image, "1 where solved, 0 where flagged (dark, or < 3 usable lights)")
         .output("condition", types::float_, "condition number of the whole light set")
@@ -107,17 +113,20 @@ bool run_integrate(NodeContext& ctx) {
 }
 
 const NodeRegistrar reg_integrate([] {
-    return NodeDecl("normal_integrate", "photometric",
-                    "Height from a normal map: DCT Poisson solver (Neumann, keeps tilts) or Frankot-Chellappa "
-                    "(FFT, periodic).")
+    return NodeDecl(
+               "normal_integrate", "photometric",
+               "Height from a normal map: DCT Poisson solver (Neumann, keeps tilts) or Frankot-Chellappa "
+               "(FFT, periodic).")
         .input("normal", types::image, "unit normals, 3 channels, in memory [-1,1] (SPEC frame)")
-        .param_enum("method", "dct", {"dct", "fc"}, "dct: Neumann boundaries; fc: Frankot-Chellappa, periodic")
+        .param_enum("method", "dct", {"dct", "fc"},
+                    "dct: Neumann boundaries; fc: Frankot-Chellappa, periodic")
         .param_float("min_nz", 0.05, 0.001, 0.999, "normals with n.z below this are clamped and flagged")
         .param_bool("normalize", true, "height 0..1 for a material (else texels, minimum 0)")
         .output("height", types::image, "height, 1 channel; attribute matgraph:height_scale = scale")
         .output("flags", types::image, "1 where a steep or invalid normal was clamped")
         .output("scale", types::float_, "texels per unit of the height values")
-        .output("depth", types::float_, "material depth (texture widths) reproducing the normals: scale / width")
+        .output("depth", types::float_,
+                "material depth (texture widths) reproducing the normals: scale / width")
         .set_kernel(run_integrate);
 }());
 

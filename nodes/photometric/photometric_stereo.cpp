@@ -12,9 +12,9 @@
 
 #include <OpenColorIO/OpenColorIO.h>
 #include <OpenImageIO/imageio.h>
-#include <nlohmann/json.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <nlohmann/json.hpp>
 
 #include "nodes/common.h"
 
@@ -108,7 +108,7 @@ SubsetSolver solve_subset(uint32_t mask, const std::vector<Vector3>& dirs, doubl
 
 // Every subset's pseudo-inverse for small light counts; computed per pixel beyond that.
 class SubsetTable {
-public:
+  public:
     SubsetTable(const std::vector<Vector3>& dirs, double max_condition)
         : dirs_(dirs), n_(int(dirs.size())), max_condition_(max_condition) {
         if (n_ > kMaxTabulated) return;
@@ -125,7 +125,7 @@ public:
         return solve_subset(mask, dirs_, max_condition_, scratch, n_).ok ? scratch : nullptr;
     }
 
-private:
+  private:
     std::vector<Vector3> dirs_;
     int n_;
     double max_condition_;
@@ -139,8 +139,8 @@ struct PixelView {
     const float* data = nullptr;
     explicit PixelView(const OIIO::ImageBuf& img) {
         const auto& spec = img.spec();
-        if (img.localpixels() && spec.format == OIIO::TypeDesc::FLOAT && img.pixel_stride() ==
-                                                                                 OIIO::stride_t(sizeof(float)) * spec.nchannels &&
+        if (img.localpixels() && spec.format == OIIO::TypeDesc::FLOAT &&
+            img.pixel_stride() == OIIO::stride_t(sizeof(float)) * spec.nchannels &&
             img.scanline_stride() == img.pixel_stride() * spec.width) {
             data = static_cast<const float*>(img.localpixels());
         } else {
@@ -228,7 +228,8 @@ bool read_lights_file(const std::filesystem::path& file, std::vector<Photometric
             l.intensity = e["intensity"].get<float>();
         }
         if (e.contains("colorspace")) {
-            if (!e["colorspace"].is_string()) return error = entry + ": \"colorspace\" must be a string", false;
+            if (!e["colorspace"].is_string())
+                return error = entry + ": \"colorspace\" must be a string", false;
             l.colorspace = e["colorspace"].get<std::string>();
         }
         lights.push_back(std::move(l));
@@ -240,9 +241,11 @@ bool load_linear_photo(const std::filesystem::path& file, const std::string& col
                        std::string& error) {
     OIIO::ImageBuf in(file.string());
     if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT))
-        return error = "photo '" + file.string() + "': " + (in.has_error() ? in.geterror() : "cannot be read"),
+        return error =
+                   "photo '" + file.string() + "': " + (in.has_error() ? in.geterror() : "cannot be read"),
                false;
-    std::string cs = colorspace.empty() ? std::string(in.spec().get_string_attribute("oiio:ColorSpace")) : colorspace;
+    std::string cs =
+        colorspace.empty() ? std::string(in.spec().get_string_attribute("oiio:ColorSpace")) : colorspace;
     if (cs.empty() || lower(cs) == "unknown") {
         // Untagged integer images are painted / photographed colour: sRGB (SPEC 1).
         const auto native = in.nativespec().format;
@@ -297,7 +300,8 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
     const size_t n = images.size();
     if (n < 3) return error = who + "needs at least 3 images, got " + std::to_string(n), false;
     if (n > size_t(kMaxLights))
-        return error = who + "at most " + std::to_string(kMaxLights) + " images, got " + std::to_string(n), false;
+        return error = who + "at most " + std::to_string(kMaxLights) + " images, got " + std::to_string(n),
+               false;
     if (lights.size() != n)
         return error = who + std::to_string(n) + " images but " + std::to_string(lights.size()) + " lights",
                false;
@@ -313,12 +317,13 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
     for (size_t k = 0; k < n; ++k) {
         const auto& s = images[k]->spec();
         if (s.width != w || s.height != h)
-            return error = who + name(k) + " is " + std::to_string(s.width) + " x " + std::to_string(s.height) +
-                           " but image 0 is " + std::to_string(w) + " x " + std::to_string(h),
+            return error = who + name(k) + " is " + std::to_string(s.width) + " x " +
+                           std::to_string(s.height) + " but image 0 is " + std::to_string(w) + " x " +
+                           std::to_string(h),
                    false;
         if (s.nchannels != nc)
-            return error = who + name(k) + " has " + std::to_string(s.nchannels) + " channels but image 0 has " +
-                           std::to_string(nc),
+            return error = who + name(k) + " has " + std::to_string(s.nchannels) +
+                           " channels but image 0 has " + std::to_string(nc),
                    false;
         const std::string cs = s.get_string_attribute("oiio:ColorSpace");
         if (opt.require_linear && is_nonlinear_colorspace(cs))
@@ -332,7 +337,8 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
     for (size_t k = 0; k < n; ++k) {
         const auto& d = lights[k].direction;
         const double l = std::sqrt(double(d[0]) * d[0] + double(d[1]) * d[1] + double(d[2]) * d[2]);
-        if (!(l > 1e-8) || !std::isfinite(l)) return error = who + "light of " + name(k) + " has no direction", false;
+        if (!(l > 1e-8) || !std::isfinite(l))
+            return error = who + "light of " + name(k) + " has no direction", false;
         dirs[k] = {float(d[0] / l), float(d[1] / l), float(d[2] / l)};
         if (dirs[k][2] < 0.f)
             return error = who + "light of " + name(k) + " is below the surface (direction z < 0)", false;
@@ -353,8 +359,8 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
     for (size_t k = 0; k < n; ++k)
         for (size_t i = 0; i < npx * nc; ++i)
             if (!std::isfinite(views[k].data[i]))
-                return error = who + name(k) + " has NaN/Inf pixels (first at pixel " + std::to_string(i / nc) +
-                               ")",
+                return error = who + name(k) + " has NaN/Inf pixels (first at pixel " +
+                               std::to_string(i / nc) + ")",
                        false;
 
     const SubsetTable table(dirs, opt.max_condition);
@@ -452,8 +458,9 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
     out.flagged = out.dark = 0;
     for (int y = 0; y < h; ++y) out.flagged += row_flagged[y], out.dark += row_dark[y];
     if (out.flagged == npx)
-        return error = who + "no pixel has 3 usable lights" +
-                       (out.dark == npx ? std::string(" (every pixel is dark in every image)") : std::string()),
+        return error =
+                   who + "no pixel has 3 usable lights" +
+                   (out.dark == npx ? std::string(" (every pixel is dark in every image)") : std::string()),
                false;
     out.normal = image_from_pixels(w, h, 3, normal);
     out.normal.specmod().channelnames = {"X", "Y", "Z"};

@@ -55,13 +55,14 @@ struct PhotometricOptions {
 
 /// The outputs of photometric_stereo(), each width x height float.
 struct PhotometricResult {
-    OIIO::ImageBuf normal;    ///< 3 channels, unit vectors in the image frame; (0,0,1) where flagged
-    OIIO::ImageBuf albedo;    ///< 3 channels for colour input, else 1; 0 where flagged
-    OIIO::ImageBuf residual;  ///< 1 channel: RMS of the Lambertian fit over the samples used (normalised units)
-    OIIO::ImageBuf valid;     ///< 1 channel: 1 where solved, 0 where flagged (dark or < 3 usable lights)
-    double condition = 0.0;   ///< condition number of the full light set
-    size_t flagged = 0;       ///< pixels without a solution
-    size_t dark = 0;          ///< of those, pixels with every sample dark
+    OIIO::ImageBuf normal;  ///< 3 channels, unit vectors in the image frame; (0,0,1) where flagged
+    OIIO::ImageBuf albedo;  ///< 3 channels for colour input, else 1; 0 where flagged
+    OIIO::ImageBuf
+        residual;          ///< 1 channel: RMS of the Lambertian fit over the samples used (normalised units)
+    OIIO::ImageBuf valid;  ///< 1 channel: 1 where solved, 0 where flagged (dark or < 3 usable lights)
+    double condition = 0.0;  ///< condition number of the full light set
+    size_t flagged = 0;      ///< pixels without a solution
+    size_t dark = 0;         ///< of those, pixels with every sample dark
 };
 
 /// Condition number (largest / smallest singular value) of the matrix whose rows are the unit light

@@ -57,7 +57,8 @@ Field sinusoid(int w, int h, double amp, int fx, int fy) {
 }
 
 Field plane(int w, int h, double a, double b) {
-    return sample(w, h, [=](double x, double y, double& z, double& p, double& q) { z = a * x + b * y, p = a, q = b; });
+    return sample(
+        w, h, [=](double x, double y, double& z, double& p, double& q) { z = a * x + b * y, p = a, q = b; });
 }
 
 Field sphere_cap(int w, int h, double r) {
@@ -107,7 +108,8 @@ TEST(Fft, MatchesDirectDft) {
         double err = 0;
         for (size_t k = 0; k < n; ++k) {
             fft::cplx s = 0;
-            for (size_t j = 0; j < n; ++j) s += x[j] * std::polar(1.0, -2 * kPi * double(j * k % n) / double(n));
+            for (size_t j = 0; j < n; ++j)
+                s += x[j] * std::polar(1.0, -2 * kPi * double(j * k % n) / double(n));
             err = std::max(err, std::abs(s - X[k]));
         }
         EXPECT_LT(err, 1e-11) << n;
@@ -202,8 +204,9 @@ TEST(NormalIntegrate, SobelRoundTrip) {
     std::vector<float> hmap(size_t(w) * h);
     for (int j = 0; j < h; ++j)
         for (int i = 0; i < w; ++i)
-            hmap[size_t(j) * w + i] = float(0.5 + 0.25 * std::sin(2 * kPi * i / w) * std::cos(4 * kPi * j / h) +
-                                            0.15 * std::cos(2 * kPi * (i + 2 * j) / w));
+            hmap[size_t(j) * w + i] =
+                float(0.5 + 0.25 * std::sin(2 * kPi * i / w) * std::cos(4 * kPi * j / h) +
+                      0.15 * std::cos(2 * kPi * (i + 2 * j) / w));
     auto at = [&](int i, int j) { return hmap[size_t((j + h) % h) * w + (i + w) % w]; };
     std::vector<float> n(size_t(w) * h * 3);
     for (int j = 0; j < h; ++j)
@@ -249,17 +252,17 @@ TEST(NormalIntegrate, RawTexelsAndScale) {
     ASSERT_TRUE(normal_integrate(normal_image(f, w, h), {}, r, err)) << err;
     EXPECT_EQ(r.scale, 1.f);
     const auto z = read_pixels(r.height);
-    EXPECT_NEAR(z[0], 0.f, 1e-4f);                          // minimum at 0
-    EXPECT_NEAR(z[w - 1] - z[0], 0.5f * (w - 1), 1e-3f);    // texels
+    EXPECT_NEAR(z[0], 0.f, 1e-4f);                        // minimum at 0
+    EXPECT_NEAR(z[w - 1] - z[0], 0.5f * (w - 1), 1e-3f);  // texels
 }
 
 TEST(NormalIntegrate, SteepNormalsClampedAndFlagged) {
     const int w = 16, h = 16;
     std::vector<float> n(size_t(w) * h * 3, 0.f);
     for (size_t i = 0; i < size_t(w) * h; ++i) n[i * 3 + 2] = 1.f;
-    n[(3 * w + 4) * 3 + 0] = 1.f, n[(3 * w + 4) * 3 + 2] = 0.f;       // horizontal
-    n[(8 * w + 8) * 3 + 1] = 0.6f, n[(8 * w + 8) * 3 + 2] = -0.8f;    // back-facing
-    n[(10 * w + 2) * 3 + 0] = std::nanf("");                          // not a number
+    n[(3 * w + 4) * 3 + 0] = 1.f, n[(3 * w + 4) * 3 + 2] = 0.f;     // horizontal
+    n[(8 * w + 8) * 3 + 1] = 0.6f, n[(8 * w + 8) * 3 + 2] = -0.8f;  // back-facing
+    n[(10 * w + 2) * 3 + 0] = std::nanf("");                        // not a number
     IntegrateResult r;
     std::string err;
     ASSERT_TRUE(normal_integrate(image_from_pixels(w, h, 3, n), {}, r, err)) << err;

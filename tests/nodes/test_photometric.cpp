@@ -26,17 +26,18 @@ struct Surface {
 };
 
 Surface peaks(int w, int h, double s) {
-    return {"peaks", [=](double x, double y, double& p, double& q) {
-                const double u = x / w * 6 - 3, v = y / h * 6 - 3;
-                const double e1 = std::exp(-u * u - (v + 1) * (v + 1)), e2 = std::exp(-u * u - v * v),
-                             e3 = std::exp(-(u + 1) * (u + 1) - v * v);
-                const double a = 3 * (1 - u) * (1 - u) * e1, c = -e3 / 3, m = u / 5 - u * u * u - std::pow(v, 5);
-                const double du = 3 * (-2 * (1 - u) - 2 * u * (1 - u) * (1 - u)) * e1 -
-                                  10 * ((0.2 - 3 * u * u) - 2 * u * m) * e2 + c * (-2 * (u + 1));
-                const double dv = a * (-2 * (v + 1)) - 10 * (-5 * std::pow(v, 4) - 2 * v * m) * e2 + c * (-2 * v);
-                p = s * du * 6 / w;
-                q = s * dv * 6 / h;
-            }};
+    return {
+        "peaks", [=](double x, double y, double& p, double& q) {
+            const double u = x / w * 6 - 3, v = y / h * 6 - 3;
+            const double e1 = std::exp(-u * u - (v + 1) * (v + 1)), e2 = std::exp(-u * u - v * v),
+                         e3 = std::exp(-(u + 1) * (u + 1) - v * v);
+            const double a = 3 * (1 - u) * (1 - u) * e1, c = -e3 / 3, m = u / 5 - u * u * u - std::pow(v, 5);
+            const double du = 3 * (-2 * (1 - u) - 2 * u * (1 - u) * (1 - u)) * e1 -
+                              10 * ((0.2 - 3 * u * u) - 2 * u * m) * e2 + c * (-2 * (u + 1));
+            const double dv = a * (-2 * (v + 1)) - 10 * (-5 * std::pow(v, 4) - 2 * v * m) * e2 + c * (-2 * v);
+            p = s * du * 6 / w;
+            q = s * dv * 6 / h;
+        }};
 }
 Surface sphere_cap(int w, int h, double r) {
     return {"sphere cap", [=](double x, double y, double& p, double& q) {
@@ -91,13 +92,15 @@ struct Noise {
         state = state * 6364136223846793005ull + 1442695040888963407ull;
         return (double(state >> 11) + 0.5) / double(1ull << 53);
     }
-    double gauss() { return std::sqrt(-2 * std::log(uniform())) * std::cos(2 * std::numbers::pi * uniform()); }
+    double gauss() {
+        return std::sqrt(-2 * std::log(uniform())) * std::cos(2 * std::numbers::pi * uniform());
+    }
 };
 
 // Lambertian renders with attached shadows: I = albedo * intensity * max(0, n.l) (+ noise).
 std::vector<OIIO::ImageBuf> render_lambert(const std::vector<float>& n, int w, int h,
-                                   const std::vector<PhotometricLight>& lights, int channels, double noise = 0,
-                                   uint64_t seed = 1) {
+                                           const std::vector<PhotometricLight>& lights, int channels,
+                                           double noise = 0, uint64_t seed = 1) {
     std::vector<OIIO::ImageBuf> out;
     Noise rng(seed);
     for (const auto& L : lights) {
@@ -105,8 +108,9 @@ std::vector<OIIO::ImageBuf> render_lambert(const std::vector<float>& n, int w, i
                                     L.direction[2] * L.direction[2]);
         std::vector<float> px(size_t(w) * h * channels);
         for (size_t i = 0; i < size_t(w) * h; ++i) {
-            const double d = (n[i * 3] * L.direction[0] + n[i * 3 + 1] * L.direction[1] +
-                              n[i * 3 + 2] * L.direction[2]) / ll;
+            const double d =
+                (n[i * 3] * L.direction[0] + n[i * 3 + 1] * L.direction[1] + n[i * 3 + 2] * L.direction[2]) /
+                ll;
             for (int c = 0; c < channels; ++c) {
                 const double albedo = channels == 1 ? 0.7 : 0.3 + 0.2 * c + 0.1 * std::sin(0.1 * double(i));
                 px[i * channels + c] = float(albedo * L.intensity * std::max(0.0, d) + noise * rng.gauss());
@@ -136,8 +140,8 @@ AngleStats angular_error(const PhotometricResult& r, const std::vector<float>& t
         const double a0 = n[i * 3], a1 = n[i * 3 + 1], a2 = n[i * 3 + 2];
         const double b0 = truth[i * 3], b1 = truth[i * 3 + 1], b2 = truth[i * 3 + 2];
         const double cx = a1 * b2 - a2 * b1, cy = a2 * b0 - a0 * b2, cz = a0 * b1 - a1 * b0;
-        const double a = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), a0 * b0 + a1 * b1 + a2 * b2) * 180 /
-                         std::numbers::pi;
+        const double a = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), a0 * b0 + a1 * b1 + a2 * b2) *
+                         180 / std::numbers::pi;
         s.mean += a, s.max = std::max(s.max, a), ++s.count;
     }
     if (s.count) s.mean /= double(s.count);
@@ -169,7 +173,9 @@ TEST(PhotometricStereo, ExactWithoutShadows) {
             // Albedo: 0.7 for grey; per channel for colour (pixel 0: 0.3, 0.5, 0.7).
             const auto a = read_pixels(r.albedo);
             EXPECT_NEAR(a[0], channels == 1 ? 0.7f : 0.3f, 1e-4f) << s.name;
-            if (channels == 3) EXPECT_NEAR(a[2], 0.7f, 1e-4f) << s.name;
+            if (channels == 3) {
+                EXPECT_NEAR(a[2], 0.7f, 1e-4f) << s.name;
+            }
             EXPECT_LT(read_pixels(r.residual)[W * H / 2], 1e-5f);
         }
     }
@@ -253,7 +259,8 @@ TEST(PhotometricStereo, DifferentSizes) {
 TEST(PhotometricStereo, CoplanarAndIllConditionedLights) {
     std::vector<PhotometricLight> lights(4);
     // All in the plane x = 0: coplanar.
-    for (int k = 0; k < 4; ++k) lights[k].direction = {0.f, std::cos(0.5f + 0.6f * k), std::sin(0.5f + 0.6f * k)};
+    for (int k = 0; k < 4; ++k)
+        lights[k].direction = {0.f, std::cos(0.5f + 0.6f * k), std::sin(0.5f + 0.6f * k)};
     const auto n = normals_of(tilted_plane(0, 0), 8, 8);
     const auto imgs = render_lambert(n, 8, 8, lights, 1);
     PhotometricResult r;
@@ -264,8 +271,8 @@ TEST(PhotometricStereo, CoplanarAndIllConditionedLights) {
 
     // Nearly coplanar: a finite condition number above the limit, reported in the message.
     auto near = ring_lights(4, 89);
-    const double cond = light_condition_number({near[0].direction, near[1].direction, near[2].direction,
-                                                near[3].direction});
+    const double cond =
+        light_condition_number({near[0].direction, near[1].direction, near[2].direction, near[3].direction});
     EXPECT_GT(cond, 50.0);
     EXPECT_TRUE(std::isfinite(cond));
     err.clear();
@@ -392,8 +399,9 @@ TEST(PhotometricLightsFile, ParsesAndResolves) {
     EXPECT_EQ(l[1].colorspace, "sRGB");
     EXPECT_EQ(l[1].direction[0], 1.f);
 
-    for (const std::string bad : {R"({"images": [{"file": "a.exr", "direction": [0, 1]}]})",
-                                  R"({"images": [{"direction": [0, 0, 1]}]})", R"({"lights": []})", "{oops"}) {
+    for (const std::string bad :
+         {R"({"images": [{"file": "a.exr", "direction": [0, 1]}]})",
+          R"({"images": [{"direction": [0, 0, 1]}]})", R"({"lights": []})", "{oops"}) {
         std::ofstream(dir / "bad.json") << bad;
         EXPECT_FALSE(read_lights_file(dir / "bad.json", l, err)) << bad;
         EXPECT_NE(err.find("bad.json"), std::string::npos) << err;
@@ -431,9 +439,10 @@ TEST(PhotometricNode, GraphFromLightsFile) {
     for (size_t k = 0; k < lights.size(); ++k) {
         const std::string f = "img_" + std::to_string(k) + ".exr";
         ASSERT_TRUE(imgs[k].write((dir / f).string(), OIIO::TypeDesc::FLOAT));
-        j["images"].push_back({{"file", f},
-                               {"direction", {lights[k].direction[0], lights[k].direction[1], lights[k].direction[2]}},
-                               {"intensity", lights[k].intensity}});
+        j["images"].push_back(
+            {{"file", f},
+             {"direction", {lights[k].direction[0], lights[k].direction[1], lights[k].direction[2]}},
+             {"intensity", lights[k].intensity}});
     }
     std::ofstream(dir / "lights.json") << j.dump();
     GraphDocument doc;

@@ -32,8 +32,8 @@ std::string slurp(const std::filesystem::path& p) {
 
 CliRun run_ps(const test::TempDir& dir, const std::string& args) {
     const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string cmd = "'" + std::string(MATGRAPH_CLI) + "' ps " + args + " >'" + out.string() + "' 2>'" +
-                            err.string() + "'";
+    const std::string cmd = "'" + std::string(MATGRAPH_CLI) + "' ps " + args + " >'" + out.string() +
+                            "' 2>'" + err.string() + "'";
     const int status = std::system(cmd.c_str());
     CliRun r;
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -65,7 +65,8 @@ std::vector<float> write_set(const test::TempDir& dir, int count, int w = 40, in
         const std::string f = "photos/p" + std::to_string(k) + ".exr";
         std::filesystem::create_directories(dir / "photos");
         EXPECT_TRUE(image_from_pixels(w, h, 3, px).write((dir / f).string(), OIIO::TypeDesc::FLOAT));
-        j["images"].push_back({{"file", f}, {"direction", {d[0], d[1], d[2]}}, {"intensity", 1.0}, {"note", "x"}});
+        j["images"].push_back(
+            {{"file", f}, {"direction", {d[0], d[1], d[2]}}, {"intensity", 1.0}, {"note", "x"}});
     }
     std::ofstream(dir / "lights.json") << j.dump(1);
     return n;
@@ -84,7 +85,7 @@ TEST(PhotometricCli, WritesNormalsAlbedoHeight) {
     const auto truth = write_set(dir, 6);
     const auto lights = (dir / "lights.json").string(), o = dir.path().string();
     CliRun r = run_ps(dir, "'" + lights + "' -o '" + o + "/n.exr' --albedo '" + o + "/a.exr' --height '" + o +
-                            "/h.exr' --integrator fc --valid '" + o + "/v.exr'");
+                               "/h.exr' --integrator fc --valid '" + o + "/v.exr'");
     ASSERT_EQ(r.code, 0) << r.err;
     const auto n = read_pixels(read_file(dir / "n.exr"));
     ASSERT_EQ(n.size(), truth.size());
@@ -150,7 +151,7 @@ TEST(PhotometricSample, PhotosReproduceTheKnownHeight) {
     const float depth = graph["nodes"]["material"]["params"]["depth"].get<float>();
     EXPECT_NEAR(hi.depth, depth, 0.1f * depth);
     // Height in texels against the known field (mean removed).
-    OIIO::ImageBuf truth(( dir / "height_truth.png").string());
+    OIIO::ImageBuf truth((dir / "height_truth.png").string());
     ASSERT_TRUE(truth.read(0, 0, true, OIIO::TypeDesc::FLOAT));
     const auto t = read_pixels(truth), z = read_pixels(hi.height);
     ASSERT_EQ(t.size(), z.size());
