@@ -16,6 +16,7 @@
 #include <tbb/info.h>
 
 #include "render/material.h"
+#include "render/preview/display.h"
 #include "render/preview/preview.h"
 #include "render/shading.h"
 
@@ -174,6 +175,13 @@ int main(int argc, char** argv) {
         render_design_sheet(*sm, layout, sheet, err, o);
         render_object_preview(*sm, obj, object, err);
     };
+    {
+        // The workload's frame as images, for the docs.
+        OIIO::ImageBuf s, ob;
+        render_pair(PreviewOptions{}, s, ob);
+        write_preview_image(s, out_dir / "preview_sheet.png", err);
+        write_preview_image(ob, out_dir / "preview_object.png", err);
+    }
     PreviewOptions ref;
     ref.forced_layers = 256;
     OIIO::ImageBuf ref_sheet, ref_object;

@@ -49,7 +49,7 @@ Material plateau(float depth) {
 
 TEST(Pom, FlatHeightMapGivesExactlyTheNormalMappedImage) {
     Material m = test::textured_material();
-    m.height = Map(test::share(test::make_image(32, 32, 1, [](int, int, int) { return 0.37f; })));
+    m.height = Map(test::share(test::make_image(64, 64, 1, [](int, int, int) { return 0.37f; })));
     m.depth = 0.2f;
     auto sm = build(m);
     ASSERT_TRUE(sm);

@@ -187,6 +187,7 @@ TEST(PreviewObject, SphereIsLitOnTheLightSideAndFiniteEverywhere) {
     EXPECT_GT(right, 10 * left + 1.0);
     EXPECT_EQ(pixel(img, 0, 0), o.shading.background);  // corner is outside the sphere
     o.shape = PreviewShape::plane;
+    o.light_elevation_deg = 30.f;  // a horizontal light grazes the plane: black
     ASSERT_TRUE(render_object_preview(*sm, o, img, err)) << err;
     EXPECT_GT(pixel(img, 48, 48).x, 0.f);
 }
