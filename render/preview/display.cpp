@@ -9,15 +9,11 @@
 
 #include <OpenColorIO/OpenColorIO.h>
 
+#include "render/material.h"  // the exact sRGB curve
+
 namespace OCIO = OCIO_NAMESPACE;
 
 namespace matgraph::render {
-
-float linear_to_srgb(float v) {
-    if (!(v > 0.f)) return 0.f;  // also maps NaN to 0
-    if (v >= 1.f) return 1.f;
-    return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.f / 2.4f) - 0.055f;
-}
 
 bool encode_for_display(const OIIO::ImageBuf& linear, OIIO::ImageBuf& out, const DisplayOptions& o,
                         std::string& how, std::string& error) {

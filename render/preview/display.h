@@ -17,9 +17,6 @@ struct DisplayOptions {
     bool use_ocio = true; ///< false = always the built-in sRGB curve
 };
 
-/// The exact sRGB encoding of one linear value (IEC 61966-2-1), clamped to [0, 1].
-float linear_to_srgb(float v);
-
 /// Encodes a linear RGB(A) float image for display into `out` (float, same shape, values 0..1).
 /// `how` receives what was used, e.g. "OCIO sRGB/ACES 1.0 SDR-video" or "sRGB curve (no OCIO config)".
 bool encode_for_display(const OIIO::ImageBuf& linear, OIIO::ImageBuf& out, const DisplayOptions& o,

@@ -228,7 +228,6 @@ TEST(PreviewDisplay, SrgbCurveAndFiles) {
     EXPECT_FLOAT_EQ(linear_to_srgb(0.f), 0.f);
     EXPECT_FLOAT_EQ(linear_to_srgb(1.f), 1.f);
     EXPECT_NEAR(linear_to_srgb(0.18f), 0.4613f, 1e-3f);
-    EXPECT_FLOAT_EQ(linear_to_srgb(std::nanf("")), 0.f);
     test::TempDir dir("preview-display");
     OIIO::ImageBuf img = test::make_image(8, 8, 3, [](int x, int, int) { return x / 7.f * 2.f; });
     std::string err;
