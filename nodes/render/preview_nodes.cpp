@@ -1,6 +1,7 @@
 // matgraph — nodes/render/preview_nodes.cpp: the previews as nodes (thin adapters over render/preview).
 #include "nodes/common.h"
 #include "render/preview/display.h"
+#include "render/preview/patterns.h"
 #include "render/preview/preview.h"
 #include "render/shading.h"
 
@@ -100,6 +101,107 @@ const NodeRegistrar reg_object([] {
             std::string err;
             if (!render::render_object_preview(*sm, o, img, err)) return ctx.fail(err);
             return finish(ctx, "image", std::move(img));
+        });
+    return d;
+});
+
+// Procedural sources for the effect samples (render/preview/patterns.h).
+const NodeRegistrar reg_text([] {
+    NodeDecl d("text_mask", "image",
+               "Text written into a map (the paper's 'Hello', Fig. 10/12): a mask and a 2-channel index map.");
+    d.param_string("text", "Hello", "the text")
+        .param_int("width", 256, 1, 16384, "image width")
+        .param_int("height", 256, 1, 16384, "image height")
+        .param_int("font_size", 80, 1, 4096, "pixels")
+        .param_float("centre_x", 0.5, -1.0, 2.0, "text centre, fraction of the width from the left")
+        .param_float("centre_y", 0.5, -1.0, 2.0, "text centre, fraction of the height from the top")
+        .param_string("font", "DejaVuSans-Bold", "OIIO font name (block letters when it cannot be loaded)")
+        .param_bool("block_letters", false, "always use the built-in 5x7 block letters")
+        .output("mask", types::image, "1 inside the text, 0 outside, 1 channel")
+        .output("index", types::image, "2 channels: (1 - mask, mask), weights of specular maps 0 and 1")
+        .set_kernel([](NodeContext& ctx) {
+            render::TextMaskOptions o;
+            o.text = ctx.param_string("text");
+            o.width = int(ctx.param_int("width"));
+            o.height = int(ctx.param_int("height"));
+            o.font_size = int(ctx.param_int("font_size"));
+            o.centre_x = float(ctx.param_float("centre_x"));
+            o.centre_y = float(ctx.param_float("centre_y"));
+            o.font = ctx.param_string("font");
+            o.force_block_letters = ctx.param_bool("block_letters");
+            OIIO::ImageBuf mask;
+            std::string how, err;
+            if (!render::text_mask(o, mask, how, err)) return ctx.fail(err);
+            std::vector<float> m = read_pixels(mask), idx(m.size() * 2);
+            for (size_t i = 0; i < m.size(); ++i) {
+                m[i] = std::clamp(m[i], 0.f, 1.f);
+                idx[2 * i] = 1.f - m[i];
+                idx[2 * i + 1] = m[i];
+            }
+            ctx.set_output_image("mask", image_from_pixels(o.width, o.height, 1, m));
+            ctx.set_output_image("index", image_from_pixels(o.width, o.height, 2, idx));
+            return true;
+        });
+    return d;
+});
+
+const NodeRegistrar reg_spray([] {
+    NodeDecl d("spray_dots", "image", "Spray-like dots (the sparkle map, Fig. 15): a mask and a random hue per dot.");
+    d.param_int("width", 256, 1, 16384, "image width")
+        .param_int("height", 256, 1, 16384, "image height")
+        .param_int("count", 300, 0, 10000000, "number of dots")
+        .param_float("radius_min", 0.8, 0.01, 1000.0, "smallest dot radius, pixels")
+        .param_float("radius_max", 2.5, 0.01, 1000.0, "largest dot radius, pixels")
+        .param_int("seed", 1, 0, 2147483647, "random seed")
+        .output("mask", types::image, "dots, 1 channel, soft edges")
+        .output("rotation", types::image, "hue-encoded rotation: a random angle per dot, 0 (black) elsewhere")
+        .set_kernel([](NodeContext& ctx) {
+            render::SprayOptions o;
+            o.width = int(ctx.param_int("width"));
+            o.height = int(ctx.param_int("height"));
+            o.count = int(ctx.param_int("count"));
+            o.radius_min = float(ctx.param_float("radius_min"));
+            o.radius_max = float(ctx.param_float("radius_max"));
+            o.seed = uint32_t(ctx.param_int("seed"));
+            OIIO::ImageBuf mask, rot;
+            std::string err;
+            if (!render::spray_dots(o, mask, rot, err)) return ctx.fail(err);
+            ctx.set_output_image("mask", std::move(mask));
+            ctx.set_output_image("rotation", std::move(rot));
+            return true;
+        });
+    return d;
+});
+
+const NodeRegistrar reg_cells([] {
+    NodeDecl d("cell_pattern", "image", "Tileable cell relief (leather grain, pebbles): height and base colour.");
+    d.param_int("width", 256, 1, 16384, "image width")
+        .param_int("height", 256, 1, 16384, "image height")
+        .param_int("cells", 12, 1, 1024, "cells per side")
+        .param_float("roundness", 0.6, 0.0, 1.0, "0 = sharp ridges, 1 = rounded pebbles")
+        .param_float("grain", 0.15, 0.0, 1.0, "fine noise in the height")
+        .param_color3("color", Color3{0.55f, 0.42f, 0.30f}, "linear base colour")
+        .param_float("color_variation", 0.35, 0.0, 1.0, "darkening of the grooves")
+        .param_int("seed", 1, 0, 2147483647, "random seed")
+        .output("height", types::image, "height, 1 channel, 0..1")
+        .output("color", types::image, "linear RGB colour")
+        .set_kernel([](NodeContext& ctx) {
+            render::CellOptions o;
+            o.width = int(ctx.param_int("width"));
+            o.height = int(ctx.param_int("height"));
+            o.cells = int(ctx.param_int("cells"));
+            o.roundness = float(ctx.param_float("roundness"));
+            o.grain = float(ctx.param_float("grain"));
+            const Color3 c = ctx.param_color3("color");
+            for (int k = 0; k < 3; ++k) o.color[k] = c[size_t(k)];
+            o.color_variation = float(ctx.param_float("color_variation"));
+            o.seed = uint32_t(ctx.param_int("seed"));
+            OIIO::ImageBuf h, col;
+            std::string err;
+            if (!render::cell_pattern(o, h, col, err)) return ctx.fail(err);
+            ctx.set_output_image("height", std::move(h));
+            ctx.set_output_image("color", std::move(col));
+            return true;
         });
     return d;
 });

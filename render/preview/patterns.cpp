@@ -137,4 +137,51 @@ bool spray_dots(const SprayOptions& o, OIIO::ImageBuf& mask, OIIO::ImageBuf& rot
     return true;
 }
 
+bool cell_pattern(const CellOptions& o, OIIO::ImageBuf& height, OIIO::ImageBuf& color, std::string& error) {
+    if (o.width < 1 || o.height < 1 || o.width > 16384 || o.height > 16384)
+        return (error = "cell pattern: size must be in [1, 16384]"), false;
+    if (o.cells < 1 || o.cells > 1024) return (error = "cell pattern: cells must be in [1, 1024]"), false;
+    const int g = o.cells, w = o.width, h = o.height;
+    SplitMix rng{uint64_t(o.seed) * 0x9E3779B97F4A7C15ull + 7};
+    std::vector<float> fx(size_t(g) * g), fy(size_t(g) * g), noise(size_t(g * 4) * (g * 4));
+    for (size_t i = 0; i < fx.size(); ++i) fx[i] = rng.uniform(), fy[i] = rng.uniform();
+    for (float& v : noise) v = rng.uniform();
+    std::vector<float> hv(size_t(w) * h), cv(size_t(w) * h * 3);
+    const int ng = g * 4;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float u = (x + 0.5f) / w * g, v = (y + 0.5f) / h * g;
+            const int cx = int(u), cy = int(v);
+            float d1 = 1e9f, d2 = 1e9f;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int gx = ((cx + dx) % g + g) % g, gy = ((cy + dy) % g + g) % g;
+                    const float px = float(cx + dx) + fx[size_t(gy) * g + gx], py = float(cy + dy) + fy[size_t(gy) * g + gx];
+                    const float d = std::hypot(u - px, v - py);
+                    if (d < d1) d2 = d1, d1 = d;
+                    else if (d < d2) d2 = d;
+                }
+            // Distance to the cell border (F2 - F1), shaped into ridges or pebbles.
+            const float edge = std::clamp((d2 - d1) * 2.f, 0.f, 1.f);
+            const float shaped = std::pow(edge, 1.f - 0.8f * std::clamp(o.roundness, 0.f, 1.f));
+            // Bilinear value noise on a 4x finer grid for grain.
+            const float nu = (x + 0.5f) / w * ng, nv = (y + 0.5f) / h * ng;
+            const int ix = int(nu), iy = int(nv);
+            const float ax = nu - ix, ay = nv - iy;
+            auto N = [&](int a, int b) { return noise[size_t((b % ng + ng) % ng) * ng + size_t((a % ng + ng) % ng)]; };
+            const float n = (N(ix, iy) * (1 - ax) + N(ix + 1, iy) * ax) * (1 - ay) +
+                            (N(ix, iy + 1) * (1 - ax) + N(ix + 1, iy + 1) * ax) * ay;
+            const float hh = std::clamp((1.f - o.grain) * shaped + o.grain * n, 0.f, 1.f);
+            const size_t i = size_t(y) * w + x;
+            hv[i] = hh;
+            const float shade = 1.f - o.color_variation * (1.f - hh);
+            for (int c = 0; c < 3; ++c) cv[i * 3 + c] = std::max(0.f, o.color[c] * shade);
+        }
+    height.reset(OIIO::ImageSpec(w, h, 1, OIIO::TypeDesc::FLOAT));
+    height.set_pixels(height.roi(), OIIO::TypeDesc::FLOAT, hv.data());
+    color.reset(OIIO::ImageSpec(w, h, 3, OIIO::TypeDesc::FLOAT));
+    color.set_pixels(color.roi(), OIIO::TypeDesc::FLOAT, cv.data());
+    return true;
+}
+
 }  // namespace matgraph::render

@@ -35,4 +35,18 @@ struct SprayOptions {
 /// random fully saturated hue, i.e. a random rotation angle; black = achromatic = rotation 0 elsewhere).
 bool spray_dots(const SprayOptions& o, OIIO::ImageBuf& mask, OIIO::ImageBuf& rotation, std::string& error);
 
+struct CellOptions {
+    int width = 256, height = 256;
+    int cells = 12;                ///< feature points per side (Worley cells), tileable
+    float roundness = 0.6f;        ///< 0 = sharp cell ridges, 1 = rounded pebbles
+    float grain = 0.15f;           ///< fine value noise added to the height
+    float color[3] = {0.55f, 0.42f, 0.30f};  ///< linear base colour (beige leather by default)
+    float color_variation = 0.35f; ///< how much darker the grooves are
+    uint32_t seed = 1;
+};
+
+/// A tileable cell relief (leather grain, pebbles): `height` (1 channel, 0..1, cells high, grooves low) and
+/// `color` (3 channels, the base colour darkened in the grooves).
+bool cell_pattern(const CellOptions& o, OIIO::ImageBuf& height, OIIO::ImageBuf& color, std::string& error);
+
 }  // namespace matgraph::render
