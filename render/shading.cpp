@@ -262,7 +262,19 @@ float SpecularMapTable::pdf_half(const glm::vec3& h) const {
 // ---------------------------------------------------------------------------------------------------------
 // ShadingMaterial
 
+namespace {
+bool same_map(const Map& a, const Map& b) {
+    if (a.image || b.image) return a.image == b.image;
+    return a.constant == b.constant;
+}
+}  // namespace
+
 std::shared_ptr<const ShadingMaterial> ShadingMaterial::build(const Material& m, std::string& error) {
+    return rebuild(nullptr, m, error);
+}
+
+std::shared_ptr<const ShadingMaterial> ShadingMaterial::rebuild(const ShadingMaterial* prev, const Material& m,
+                                                                std::string& error) {
     const auto problems = m.validate();
     if (!problems.empty()) {
         error = "invalid material: ";
@@ -271,25 +283,45 @@ std::shared_ptr<const ShadingMaterial> ShadingMaterial::build(const Material& m,
     }
     std::shared_ptr<ShadingMaterial> s(new ShadingMaterial());
     s->material_ = m;
-    s->height_ = texture_from_map(m.height);
-    s->normal_ = sobel_normal_texture(s->height_, m.depth);
-    s->diffuse_ = texture_from_map(m.diffuse);
-    s->mask_ = texture_from_map(m.specular_mask);
-    s->fresnel_ = texture_from_map(m.fresnel);
-    if (m.index.channels() > 0) s->index_ = texture_from_map(m.index);
-    else s->index_ = Texture{1, 1, 1, {1.0f}};
-    const Texture rot = texture_from_map(m.rotation);
-    s->rotation_cos_sin_.width = rot.width;
-    s->rotation_cos_sin_.height = rot.height;
-    s->rotation_cos_sin_.channels = 2;
-    s->rotation_cos_sin_.pixels.resize(size_t(rot.width) * rot.height * 2);
-    for (size_t i = 0; i < size_t(rot.width) * rot.height; ++i) {
-        const float a = rot.pixels[i * size_t(rot.channels)];
-        s->rotation_cos_sin_.pixels[2 * i] = std::cos(a);
-        s->rotation_cos_sin_.pixels[2 * i + 1] = std::sin(a);
+    const Material* pm = prev ? &prev->material_ : nullptr;
+    if (pm && same_map(pm->height, m.height)) {
+        s->height_ = prev->height_;
+        s->normal_ = (pm->depth == m.depth) ? prev->normal_ : sobel_normal_texture(s->height_, m.depth);
+    } else {
+        s->height_ = texture_from_map(m.height);
+        s->normal_ = sobel_normal_texture(s->height_, m.depth);
     }
-    for (const Map& sm : m.specular_maps) s->spec_.push_back(std::make_unique<SpecularMapTable>(sm));
-    s->tilt_ = std::make_shared<const TiltLut>(m.tilt);
+    s->diffuse_ = (pm && same_map(pm->diffuse, m.diffuse)) ? prev->diffuse_ : texture_from_map(m.diffuse);
+    s->mask_ = (pm && same_map(pm->specular_mask, m.specular_mask)) ? prev->mask_ : texture_from_map(m.specular_mask);
+    s->fresnel_ = (pm && same_map(pm->fresnel, m.fresnel)) ? prev->fresnel_ : texture_from_map(m.fresnel);
+    if (m.index.channels() > 0)
+        s->index_ = (pm && same_map(pm->index, m.index)) ? prev->index_ : texture_from_map(m.index);
+    else
+        s->index_ = Texture{1, 1, 1, {1.0f}};
+    if (pm && same_map(pm->rotation, m.rotation)) {
+        s->rotation_cos_sin_ = prev->rotation_cos_sin_;
+    } else {
+        const Texture rot = texture_from_map(m.rotation);
+        Texture& cs = s->rotation_cos_sin_;
+        cs.width = rot.width, cs.height = rot.height, cs.channels = 2;
+        cs.pixels.resize(size_t(rot.width) * rot.height * 2);
+        for (size_t i = 0; i < size_t(rot.width) * rot.height; ++i) {
+            const float a = rot.pixels[i * size_t(rot.channels)];
+            cs.pixels[2 * i] = std::cos(a);
+            cs.pixels[2 * i + 1] = std::sin(a);
+        }
+    }
+    for (const Map& sm : m.specular_maps) {
+        const SpecularMapTable* reuse = nullptr;
+        if (pm)
+            for (size_t k = 0; k < pm->specular_maps.size() && !reuse; ++k)
+                if (same_map(pm->specular_maps[k], sm)) reuse = prev->spec_[k].get();
+        s->spec_.push_back(reuse ? std::make_unique<SpecularMapTable>(*reuse) : std::make_unique<SpecularMapTable>(sm));
+    }
+    if (pm && prev->tilt_ && pm->tilt.points == m.tilt.points && pm->tilt.linear == m.tilt.linear)
+        s->tilt_ = prev->tilt_;  // immutable: shared
+    else
+        s->tilt_ = std::make_shared<const TiltLut>(m.tilt);
     return s;
 }
 

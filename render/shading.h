@@ -67,6 +67,12 @@ class ShadingMaterial {
 public:
     /// Compiles `m`. False with a message (naming the map) when the material is invalid.
     static std::shared_ptr<const ShadingMaterial> build(const Material& m, std::string& error);
+    /// Like build(), but copies from `previous` (may be null) whatever did not change instead of recomputing
+    /// it: a specular table whose map is the same image (pointer) or the same constant, the normal texture
+    /// when height and depth are unchanged, the tilt LUT when the curve is unchanged. For interactive editing
+    /// where one map changes per frame.
+    static std::shared_ptr<const ShadingMaterial> rebuild(const ShadingMaterial* previous, const Material& m,
+                                                          std::string& error);
 
     /// Eq. 3 at texture coordinate uv (tiling applied). The BRDF points into this object's tables, so it must
     /// not outlive it.

@@ -173,13 +173,15 @@ TEST(Material, EightBitRoundTripAndOddIndexCounts) {
         SaveOptions o;
         o.sixteen_bit = false;
         std::string err;
-        const fs::path d = tmp / ("k" + std::to_string(K));
+        const fs::path d = tmp.path() / (std::string("k") + std::to_string(K));
         ASSERT_TRUE(save_material(m, d, err, o)) << err;
         Material l;
         ASSERT_TRUE(load_material(d, l, err)) << err;
         EXPECT_EQ(l.specular_maps.size(), size_t(K));
         EXPECT_EQ(l.index.channels(), K > 1 ? K : 0);
-        if (K > 1) EXPECT_EQ(max_diff(m.index, l.index), 0.f);  // 0 and 1 are exact in 8 bits
+        if (K > 1) {
+            EXPECT_EQ(max_diff(m.index, l.index), 0.f);  // 0 and 1 are exact in 8 bits
+        }
         EXPECT_LE(max_diff(m.diffuse, l.diffuse), 0.01f);
         ASSERT_TRUE(save_material(l, d, err, o)) << err;  // overwrite in place
         Material l2;
@@ -200,7 +202,7 @@ TEST(Material, InterruptedSaveKeepsTheOldMaterial) {
         SaveOptions o;
         o.fail_after_files = after;
         EXPECT_FALSE(save_material(full_material(), d, err, o));
-        EXPECT_NE(err.find("mat"), std::string::npos) << err;
+        EXPECT_NE(err.find("interrupted"), std::string::npos) << err;
         Material l;
         ASSERT_TRUE(load_material(d, l, err)) << err;
         EXPECT_EQ(l.depth, 0.123f);

@@ -78,3 +78,32 @@ TEST(Shading, BuildRejectsInvalidMaterialNamingTheMap) {
     EXPECT_FALSE(ShadingMaterial::build(m, err));
     EXPECT_NE(err.find("fresnel"), std::string::npos) << err;
 }
+
+TEST(Shading, RebuildReusesWhatDidNotChange) {
+    Material m;
+    m.height = Map(std::make_shared<const OIIO::ImageBuf>(
+        test::make_image(16, 16, 1, [](int x, int y, int) { return 0.5f + 0.3f * std::sin(x + 2.f * y); })));
+    m.specular_maps.push_back(Map(test::painted_map(32)));
+    m.specular_maps.push_back(Map(test::gaussian_lobe(32, 0, 0, 0.2f, 0.2f)));
+    m.index = Map(std::vector<float>{0.5f, 0.5f});
+    std::string err;
+    auto a = ShadingMaterial::build(m, err);
+    ASSERT_TRUE(a) << err;
+    Material m2 = m;
+    m2.specular_maps[1] = Map(test::gaussian_lobe(32, 0.3f, 0, 0.1f, 0.1f));  // one map changes
+    m2.diffuse = Map(std::vector<float>{0.9f, 0.1f, 0.1f});
+    auto b = ShadingMaterial::rebuild(a.get(), m2, err);
+    auto c = ShadingMaterial::build(m2, err);
+    ASSERT_TRUE(b && c) << err;
+    EXPECT_EQ(b->tilt(), a->tilt());  // unchanged curve: shared LUT
+    std::mt19937 rng(1);
+    for (int i = 0; i < 500; ++i) {
+        glm::vec3 wo = test::random_sphere(rng), wi = test::random_sphere(rng);
+        wo.z = std::fabs(wo.z), wi.z = std::fabs(wi.z);
+        const glm::vec2 uv(i / 500.f, 0.3f);
+        EXPECT_EQ(b->brdf_at(uv).eval_cos(wo, wi), c->brdf_at(uv).eval_cos(wo, wi));
+        EXPECT_EQ(b->normal_at(uv), c->normal_at(uv));
+    }
+    // The changed map really changed: the rebuilt material differs from the first.
+    EXPECT_NE(b->specular_tables()[1]->luminance_integral(), a->specular_tables()[1]->luminance_integral());
+}
