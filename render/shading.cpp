@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "render/parabolic.h"
 #include "render/tilt.h"
@@ -22,43 +23,52 @@ inline float luminance(float r, float g, float b) {
     return 0.2126f * std::max(r, 0.0f) + 0.7152f * std::max(g, 0.0f) + 0.0722f * std::max(b, 0.0f);
 }
 
-// Bilinear filter over texel indices produced by `index` (wrap or clamp).
-template <class IndexFn>
-inline void bilinear(const Texture& t, float u, float v, float* out, IndexFn index) {
+// Bilinear filter, wrapped (tiling) or clamped to the edge texels. Division-free: this is the inner loop of
+// every lookup.
+template <bool Wrap>
+inline void bilinear(const Texture& t, float u, float v, float* out) {
     const int c = t.channels;
     if (t.width == 1 && t.height == 1) {
         for (int k = 0; k < c; ++k) out[k] = t.pixels[size_t(k)];
         return;
     }
+    u = finite_or_zero(u), v = finite_or_zero(v);
+    if constexpr (Wrap) {
+        u -= std::floor(u);  // [0, 1]; 1 only by rounding, handled by the index wrap below
+        v -= std::floor(v);
+    } else {
+        u = std::clamp(u, 0.0f, 1.0f);
+        v = std::clamp(v, 0.0f, 1.0f);
+    }
     // Texel centres at u = (i + 0.5) / W, v = 1 - (j + 0.5) / H (SPEC section 1).
-    const float x = finite_or_zero(u) * float(t.width) - 0.5f;
-    const float y = (1.0f - finite_or_zero(v)) * float(t.height) - 0.5f;
+    const float x = u * float(t.width) - 0.5f;
+    const float y = (1.0f - v) * float(t.height) - 0.5f;
     const float xf = std::floor(x), yf = std::floor(y);
     const float fx = x - xf, fy = y - yf;
-    // Coordinates far outside [0,1] (huge tiling) are reduced before the int conversion.
-    const int x0 = int(std::fmod(double(xf), double(t.width))), y0 = int(std::fmod(double(yf), double(t.height)));
-    const int xa = index(x0, t.width), xb = index(x0 + 1, t.width);
-    const int ya = index(y0, t.height), yb = index(y0 + 1, t.height);
-    const float* p00 = &t.pixels[(size_t(ya) * t.width + xa) * c];
-    const float* p10 = &t.pixels[(size_t(ya) * t.width + xb) * c];
-    const float* p01 = &t.pixels[(size_t(yb) * t.width + xa) * c];
-    const float* p11 = &t.pixels[(size_t(yb) * t.width + xb) * c];
+    int xa = int(xf), ya = int(yf), xb = xa + 1, yb = ya + 1;  // xa in [-1, W], ya in [-1, H]
+    const int W = t.width, H = t.height;
+    if constexpr (Wrap) {
+        xa = xa < 0 ? xa + W : (xa >= W ? xa - W : xa);
+        xb = xb < 0 ? xb + W : (xb >= W ? xb - W : xb);
+        ya = ya < 0 ? ya + H : (ya >= H ? ya - H : ya);
+        yb = yb < 0 ? yb + H : (yb >= H ? yb - H : yb);
+    } else {
+        xa = std::clamp(xa, 0, W - 1), xb = std::clamp(xb, 0, W - 1);
+        ya = std::clamp(ya, 0, H - 1), yb = std::clamp(yb, 0, H - 1);
+    }
+    const float* p00 = &t.pixels[(size_t(ya) * W + xa) * c];
+    const float* p10 = &t.pixels[(size_t(ya) * W + xb) * c];
+    const float* p01 = &t.pixels[(size_t(yb) * W + xa) * c];
+    const float* p11 = &t.pixels[(size_t(yb) * W + xb) * c];
     const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
     for (int k = 0; k < c; ++k) out[k] = w00 * p00[k] + w10 * p10[k] + w01 * p01[k] + w11 * p11[k];
 }
 
 }  // namespace
 
-void Texture::sample_wrap(float u, float v, float* out) const {
-    bilinear(*this, u, v, out, [](int i, int n) { return wrap_index(i, n); });
-}
+void Texture::sample_wrap(float u, float v, float* out) const { bilinear<true>(*this, u, v, out); }
 
-void Texture::sample_clamp(float u, float v, float* out) const {
-    // Clamp in coordinates first so that the fmod inside bilinear() cannot wrap a far-off point.
-    u = std::clamp(finite_or_zero(u), 0.0f, 1.0f);
-    v = std::clamp(finite_or_zero(v), 0.0f, 1.0f);
-    bilinear(*this, u, v, out, [](int i, int n) { return std::clamp(i, 0, n - 1); });
-}
+void Texture::sample_clamp(float u, float v, float* out) const { bilinear<false>(*this, u, v, out); }
 
 Texture texture_from_map(const Map& map) {
     Texture t;
