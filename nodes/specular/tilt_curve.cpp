@@ -3,49 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "render/tilt.h"
+
 namespace matgraph::nodes {
-
-namespace {
-// Fritsch–Carlson tangents. render::eval_curve (render/tilt.cpp) implements the same maths for the shading
-// side; this private copy keeps the node library usable before the two are unified.
-std::vector<float> monotone_tangents(const std::vector<CurvePoint>& p) {
-    const size_t n = p.size();
-    std::vector<float> d(n - 1), m(n);
-    for (size_t k = 0; k + 1 < n; ++k) d[k] = (p[k + 1].y - p[k].y) / (p[k + 1].x - p[k].x);
-    m[0] = d[0];
-    m[n - 1] = d[n - 2];
-    for (size_t k = 1; k + 1 < n; ++k) m[k] = (d[k - 1] * d[k] > 0.f) ? 0.5f * (d[k - 1] + d[k]) : 0.f;
-    for (size_t k = 0; k + 1 < n; ++k) {
-        if (d[k] == 0.f) {
-            m[k] = m[k + 1] = 0.f;
-            continue;
-        }
-        const float a = m[k] / d[k], b = m[k + 1] / d[k];
-        const float s = a * a + b * b;
-        if (s > 9.f) {
-            const float tau = 3.f / std::sqrt(s);
-            m[k] = tau * a * d[k];
-            m[k + 1] = tau * b * d[k];
-        }
-    }
-    return m;
-}
-
-float eval_with(const Curve& c, const std::vector<float>& m, float x) {
-    const auto& p = c.points;
-    if (x <= p.front().x) return p.front().y;
-    if (x >= p.back().x) return p.back().y;
-    size_t k = 0;
-    while (k + 2 < p.size() && x > p[k + 1].x) ++k;
-    const float h = p[k + 1].x - p[k].x;
-    const float t = (x - p[k].x) / h;
-    if (c.interpolation == "linear") return p[k].y + t * (p[k + 1].y - p[k].y);
-    const float t2 = t * t, t3 = t2 * t;
-    const float y = (2 * t3 - 3 * t2 + 1) * p[k].y + (t3 - 2 * t2 + t) * h * m[k] + (-2 * t3 + 3 * t2) * p[k + 1].y +
-                    (t3 - t2) * h * m[k + 1];
-    return std::clamp(y, 0.f, 1.f);
-}
-}  // namespace
 
 Curve tilt_preset_curve(TiltPreset preset, float strength) {
     const float s = std::isfinite(strength) ? std::clamp(strength, 0.f, 1.f) : 0.f;
@@ -73,13 +33,18 @@ std::string check_curve(const Curve& c) {
     return "";
 }
 
-float curve_eval(const Curve& c, float x) { return eval_with(c, monotone_tangents(c.points), x); }
+float curve_eval(const Curve& c, float x) {
+    const render::TiltCurve t = to_tilt_curve(c);
+    return std::clamp(render::eval_curve(t.points, t.linear, x), 0.f, 1.f);
+}
 
 std::vector<float> curve_lut(const Curve& c, int n) {
     n = std::max(n, 2);
-    const std::vector<float> m = monotone_tangents(c.points);
+    // One evaluator for the whole project: the shading side's render::eval_curve (Fritsch–Carlson).
+    const render::TiltCurve t = to_tilt_curve(c);
     std::vector<float> lut(n);
-    for (int i = 0; i < n; ++i) lut[i] = eval_with(c, m, float(i) / float(n - 1));
+    for (int i = 0; i < n; ++i)
+        lut[i] = std::clamp(render::eval_curve(t.points, t.linear, float(i) / float(n - 1)), 0.f, 1.f);
     return lut;
 }
 
