@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include "nodes/common.h"
+#include "nodes/specular/pixel_buffers.h"
 
 namespace matgraph::nodes {
 
@@ -39,18 +40,15 @@ bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Le
     // This node is re-run on every slider move: read float pixels in place when the buffer allows it, and write
     // straight into the output buffers.
     std::vector<float> copy;
-    const float* src = nullptr;
-    if (spec.format == OIIO::TypeDesc::FLOAT && diffuse.localpixels() && diffuse.roi() == diffuse.roi_full() &&
-        spec.x == 0 && spec.y == 0)
-        src = static_cast<const float*>(diffuse.localpixels());
-    else {
+    const float* src = contiguous_float_pixels(diffuse);
+    if (!src) {
         copy = read_pixels(diffuse);
         src = copy.data();
     }
-    OIIO::ImageBuf m(OIIO::ImageSpec(w, h, 1, OIIO::TypeDesc::FLOAT));
-    OIIO::ImageBuf f(OIIO::ImageSpec(w, h, 1, OIIO::TypeDesc::FLOAT));
-    float* mp = static_cast<float*>(m.localpixels());
-    float* fp = static_cast<float*>(f.localpixels());
+    OIIO::ImageBuf m = new_float_image(w, h, 1);
+    OIIO::ImageBuf f = new_float_image(w, h, 1);
+    float* mp = contiguous_float_pixels(m);
+    float* fp = contiguous_float_pixels(f);
     std::atomic<int> bad_row{-1};
     tbb::parallel_for(0, h, [&](int y) {
         const float* row = src + size_t(y) * w * nc;

@@ -9,6 +9,7 @@
 #include <tbb/parallel_for.h>
 
 #include "nodes/common.h"
+#include "nodes/specular/pixel_buffers.h"
 
 namespace matgraph::nodes {
 
@@ -82,6 +83,7 @@ struct KMeans {
     std::vector<uint8_t> assign;    // per sample
     double within = 0.0;            // sum of squared distances to the assigned centre
     int k = 0;
+    int iterations = 0;
 };
 
 // Greedy k-means++ (several D^2-weighted candidates per step, keep the one that lowers the potential most):
@@ -190,6 +192,7 @@ KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const Segmenta
             total.changed += p.changed;
         }
         km.within = total.sse;
+        km.iterations = it + 1;
         if (total.changed == 0) break;
         for (int c = 0; c < k; ++c) {
             if (total.count[c] > 0) {
@@ -219,8 +222,8 @@ KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const Segmenta
 }
 
 // Separable box filter with clamped borders over a w x h x k float image, in place.
-void box_smooth(std::vector<float>& img, int w, int h, int k, int radius) {
-    std::vector<float> tmp(img.size());
+void box_smooth(float* img, int w, int h, int k, int radius) {
+    std::vector<float> tmp(size_t(w) * h * k);
     const float norm = 1.f / float(2 * radius + 1);
     tbb::parallel_for(0, h, [&](int y) {
         std::vector<double> acc(k);
@@ -271,39 +274,49 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
     if (o.max_samples < 1) return error = "segmentation: parameter 'max_samples' must be >= 1", false;
     if (o.smooth_radius < 0) return error = "segmentation: parameter 'smooth_radius' must be >= 0", false;
 
-    const std::vector<float> px = read_pixels(diffuse);
+    // Read the input in place when possible: at 1024^2 a copy costs as much as the k-means iterations.
+    std::vector<float> copy;
+    const float* px = contiguous_float_pixels(diffuse);
+    if (!px) {
+        copy = read_pixels(diffuse);
+        px = copy.data();
+    }
     const size_t npx = size_t(w) * h;
-    std::vector<float> lab(npx * 3);
-    const size_t nrows = size_t(h);
-    std::vector<uint8_t> bad_row(nrows, 0);
-    tbb::parallel_for(size_t(0), nrows, [&](size_t y) {
-        for (size_t x = 0; x < size_t(w); ++x) {
-            const size_t i = y * w + x;
-            const float* p = &px[i * nc];
-            const float r = p[0], g = nc >= 3 ? p[1] : p[0], b = nc >= 3 ? p[2] : p[0];
-            if (!std::isfinite(r) || !std::isfinite(g) || !std::isfinite(b)) bad_row[y] = 1;
-            rgb_to_lab(r, g, b, &lab[i * 3]);
-        }
-    });
-    for (size_t y = 0; y < nrows; ++y)
-        if (bad_row[y])
-            return error = "segmentation: diffuse image has a NaN/Inf pixel in row " + std::to_string(y), false;
+    auto pixel_lab = [&](size_t i, float* lab) {
+        const float* p = &px[i * nc];
+        if (nc >= 3)
+            rgb_to_lab(p[0], p[1], p[2], lab);
+        else
+            rgb_to_lab(p[0], p[0], p[0], lab);
+    };
+    {
+        std::vector<uint8_t> bad_row(size_t(h), 0);
+        tbb::parallel_for(0, h, [&](int y) {
+            const float* row = &px[size_t(y) * w * nc];
+            bool bad = false;
+            for (size_t i = 0; i < size_t(w) * nc; ++i) bad |= !std::isfinite(row[i]);
+            bad_row[y] = bad;
+        });
+        for (int y = 0; y < h; ++y)
+            if (bad_row[y])
+                return error = "segmentation: diffuse image has a NaN/Inf pixel in row " + std::to_string(y), false;
+    }
 
-    // Deterministic stratified subsample: one jittered pixel per stratum of the raster order.
+    // Deterministic stratified subsample: one jittered pixel per stratum of the raster order. Only the samples
+    // are kept in Lab; the assignment pass converts each pixel again, which is cheaper than storing them all.
     const size_t ns = std::min(npx, size_t(o.max_samples));
-    std::vector<float> samples;
-    const std::vector<float>* slab = &lab;
+    std::vector<size_t> sample_idx(ns);
     if (ns < npx) {
-        samples.resize(ns * 3);
         Rng rng{o.seed ^ 0xA0761D6478BD642Full};
         for (size_t i = 0; i < ns; ++i) {
             const double pos = (double(i) + rng.uniform()) * double(npx) / double(ns);
-            const size_t idx = std::min(npx - 1, size_t(pos));
-            std::copy_n(&lab[idx * 3], 3, &samples[i * 3]);
+            sample_idx[i] = std::min(npx - 1, size_t(pos));
         }
-        slab = &samples;
+    } else {
+        std::iota(sample_idx.begin(), sample_idx.end(), size_t(0));
     }
-    const std::vector<float>& sl = *slab;
+    std::vector<float> sl(ns * 3);
+    tbb::parallel_for(size_t(0), ns, [&](size_t i) { pixel_lab(sample_idx[i], &sl[i * 3]); });
 
     double mean[3] = {0, 0, 0};
     for (int j = 0; j < 3; ++j) mean[j] = chunked_sum(ns, [&](size_t i) { return double(sl[i * 3 + j]); }) / ns;
@@ -327,6 +340,7 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
     }
     const int k = km.k;
     out.k = k;
+    out.iterations = km.iterations;
     out.explained = explained_of(km);
 
     // Order classes by L* (darkest first); ties keep the k-means order.
@@ -341,14 +355,17 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
         out.centres_lab[c] = {centres[c * 3], centres[c * 3 + 1], centres[c * 3 + 2]};
     }
 
-    // Assign every pixel.
-    std::vector<float> weights(npx * k);
-    std::vector<float> labels(npx);
+    // Assign every pixel, writing straight into the output buffers.
+    OIIO::ImageBuf index_img = new_float_image(w, h, k);
+    OIIO::ImageBuf label_img = new_float_image(w, h, 1);
+    float* weights = contiguous_float_pixels(index_img);
+    float* labels = contiguous_float_pixels(label_img);
     const float inv_feather = o.feather > 0.f ? 1.f / o.feather : 0.f;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, npx, kChunk), [&](const tbb::blocked_range<size_t>& r) {
         float d[kMaxSegments];
+        float p[3];
         for (size_t i = r.begin(); i != r.end(); ++i) {
-            const float* p = &lab[i * 3];
+            pixel_lab(i, p);
             int best = 0;
             for (int c = 0; c < k; ++c) {
                 d[c] = dist2(p, &centres[c * 3]);
@@ -382,23 +399,23 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
         });
     }
 
-    // Palette: mean linear colour of each class over the pixels at the sample positions (all pixels when
-    // not subsampled), summed in raster order for determinism.
+    // Palette: mean linear colour of each class over the samples, summed in sample order for determinism.
     std::vector<double> psum(size_t(k) * 3, 0.0), pcount(k, 0.0);
-    for (size_t i = 0; i < npx; i += std::max<size_t>(1, npx / std::max<size_t>(ns, 1))) {
+    for (size_t si = 0; si < ns; ++si) {
+        const size_t i = sample_idx[si];
         const int c = int(labels[i]);
-        const float* p = &px[i * nc];
-        psum[c * 3] += p[0];
-        psum[c * 3 + 1] += nc >= 3 ? p[1] : p[0];
-        psum[c * 3 + 2] += nc >= 3 ? p[2] : p[0];
+        const float* q = &px[i * nc];
+        psum[c * 3] += q[0];
+        psum[c * 3 + 1] += nc >= 3 ? q[1] : q[0];
+        psum[c * 3 + 2] += nc >= 3 ? q[2] : q[0];
         pcount[c] += 1.0;
     }
     std::vector<float> palette(size_t(k) * 3, 0.f);
     for (int c = 0; c < k; ++c)
         for (int j = 0; j < 3; ++j) palette[c * 3 + j] = pcount[c] > 0 ? float(psum[c * 3 + j] / pcount[c]) : 0.f;
 
-    out.index = image_from_pixels(w, h, k, weights);
-    out.labels = image_from_pixels(w, h, 1, labels);
+    out.index = std::move(index_img);
+    out.labels = std::move(label_img);
     out.palette = image_from_pixels(k, 1, 3, palette);
     return true;
 }

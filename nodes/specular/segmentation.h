@@ -41,6 +41,7 @@ struct SegmentationResult {
     OIIO::ImageBuf palette; ///< K x 1 pixels, 3 channels: mean linear RGB of each class (its samples)
     int k = 0;              ///< number of classes (chosen when auto_k)
     float explained = 0.f;  ///< explained variance of the chosen K on the samples
+    int iterations = 0;     ///< Lloyd iterations run for the chosen K
     std::vector<std::array<float, 3>> centres_lab;  ///< class centres in Lab, ordered by L* ascending
     std::vector<float> explained_by_k;  ///< auto_k: explained variance of each K tried (index K-1)
 };
