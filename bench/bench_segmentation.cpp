@@ -102,14 +102,15 @@ int main(int argc, char** argv) {
                 tbb::info::default_concurrency());
 
     std::ofstream csv(out_dir / "segmentation.csv");
-    csv << "series,k,max_samples,wall_ms,cpu_ms,error,explained,iterations\n";
-    std::printf("%-12s %3s %11s %9s %9s %8s %9s %5s\n", "series", "K", "max_samples", "wall_ms", "cpu_ms", "error",
-                "explained", "iter");
+    csv << "image,series,k,max_samples,wall_ms,cpu_ms,error,explained,iterations\n";
+    std::printf("%-9s %-13s %3s %11s %9s %9s %8s %9s %5s\n", "image", "series", "K", "max_samples", "wall_ms",
+                "cpu_ms", "error", "explained", "iter");
+    const char* image = "photo";
     auto row = [&](const char* series, int k, int ns, double wall, double cpu, double err, const SegmentationResult& r) {
-        std::printf("%-12s %3d %11d %9.1f %9.1f %8.4f %9.3f %5d\n", series, k, ns, wall, cpu, err, r.explained,
-                    r.iterations);
-        csv << series << "," << k << "," << ns << "," << wall << "," << cpu << "," << err << "," << r.explained << ","
-            << r.iterations << "\n";
+        std::printf("%-9s %-13s %3d %11d %9.1f %9.1f %8.4f %9.3f %5d\n", image, series, k, ns, wall, cpu, err,
+                    r.explained, r.iterations);
+        csv << image << "," << series << "," << k << "," << ns << "," << wall << "," << cpu << "," << err << ","
+            << r.explained << "," << r.iterations << "\n";
     };
     const int all = 1024 * 1024;
 
@@ -141,8 +142,29 @@ int main(int argc, char** argv) {
         row("auto_k_0.9", r.k, 65536, wall, cpu, 0.0, r);
     }
 
-    // Time and error against max_samples, for K = 4 and 8 (error against the all-pixel run).
-    for (int k : {4, 8}) {
+    // Time and error against max_samples (error against the all-pixel run): the photo at K = 4 and 8, and a
+    // synthetic image of 6 flat colours under smooth shading and noise at its own K = 6.
+    const OIIO::ImageBuf synthetic = [] {
+        const float colours[6][3] = {{0.35f, 0.03f, 0.03f}, {0.04f, 0.30f, 0.04f}, {0.03f, 0.05f, 0.50f},
+                                     {0.80f, 0.80f, 0.80f}, {0.60f, 0.45f, 0.05f}, {0.02f, 0.02f, 0.02f}};
+        std::vector<float> px(size_t(1024) * 1024 * 3);
+        uint32_t h = 12345;
+        for (int y = 0; y < 1024; ++y)
+            for (int x = 0; x < 1024; ++x) {
+                const int region = ((x / 100) + 2 * (y / 150) + (x * y / 20000)) % 6;
+                const float shade = 0.9f + 0.1f * std::sin(x * 0.01f) * std::cos(y * 0.013f);
+                for (int c = 0; c < 3; ++c) {
+                    h = h * 1664525u + 1013904223u;
+                    px[(size_t(y) * 1024 + x) * 3 + c] =
+                        std::max(0.f, colours[region][c] * shade + (float(h >> 8) / 16777216.f - 0.5f) * 0.03f);
+                }
+            }
+        return image_from_pixels(1024, 1024, 3, px);
+    }();
+    const std::vector<std::pair<const OIIO::ImageBuf*, int>> sample_runs{{&diffuse, 4}, {&diffuse, 8}, {&synthetic, 6}};
+    for (const auto& [img_ptr, k] : sample_runs) {
+        const OIIO::ImageBuf& diffuse = *img_ptr;
+        image = img_ptr == &synthetic ? "synthetic" : "photo";
         SegmentationOptions o;
         o.k = k;
         o.max_samples = all;
@@ -159,6 +181,7 @@ int main(int argc, char** argv) {
         row("samples", k, all, wall_full, cpu_full, 0.0, full);
     }
 
+    image = "photo";
     // mask_fresnel_init: the cheap node that is re-run on every slider move.
     OIIO::ImageBuf mask, fresnel;
     std::string error;
@@ -167,7 +190,7 @@ int main(int argc, char** argv) {
         21, [&] { mask_fresnel_init(diffuse, {0.1f, 1.5f, false}, {-0.3f, 0.8f, false}, mask, fresnel, error); },
         &cpu);
     std::printf("mask_fresnel_init 1024^2: wall %.2f ms, cpu %.2f ms\n", wall, cpu);
-    csv << "mask_fresnel,,," << wall << "," << cpu << ",,,\n";
+    csv << "photo,mask_fresnel,1,," << wall << "," << cpu << ",,,\n";
     std::printf("wrote %s\n", (out_dir / "segmentation.csv").c_str());
     return 0;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include <tbb/blocked_range.h>
@@ -18,6 +19,8 @@ namespace {
 // Reductions are split into chunks of this many items whatever the thread count, and the chunk results are
 // added in chunk order: that is what makes the result independent of scheduling.
 constexpr size_t kChunk = 4096;
+// Lloyd iterations stop when no centre moves farther than this (Delta E 76): far below a visible difference.
+constexpr float kMinShift = 0.05f;
 
 // Three cube roots per pixel dominate the Lab conversion; the bit-trick guess plus two Halley steps is
 // exact to float precision and several times cheaper than std::cbrt.
@@ -194,10 +197,15 @@ KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const Segmenta
         km.within = total.sse;
         km.iterations = it + 1;
         if (total.changed == 0) break;
+        float max_shift2 = 0.f;
         for (int c = 0; c < k; ++c) {
             if (total.count[c] > 0) {
-                for (int j = 0; j < 3; ++j) km.centres[c * 3 + j] = float(total.sum[c][j] / total.count[c]);
+                float moved[3];
+                for (int j = 0; j < 3; ++j) moved[j] = float(total.sum[c][j] / total.count[c]);
+                max_shift2 = std::max(max_shift2, dist2(moved, &km.centres[c * 3]));
+                std::copy_n(moved, 3, &km.centres[c * 3]);
             } else {
+                max_shift2 = std::numeric_limits<float>::infinity();
                 // An empty class takes the sample farthest from its centre (lowest index on ties).
                 size_t far = 0;
                 float fd = -1.f;
@@ -211,6 +219,8 @@ KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const Segmenta
                 std::copy_n(&lab[far * 3], 3, &km.centres[c * 3]);
             }
         }
+        // Natural images rarely reach zero changed samples: stop once no centre moves by kMinShift Delta E.
+        if (max_shift2 < kMinShift * kMinShift) break;
     }
     // The SSE above belongs to the centres before the last update; recompute it for the final centres.
     km.within = chunked_sum(n, [&](size_t i) {
