@@ -143,6 +143,7 @@ int preview_cmd(const std::vector<std::string>& args) {
 
     // One render: load, compile, draw, write. Errors are printed; the watch loop keeps going after them.
     OIIO::ImageBuf sheet_img, object_img;
+    std::shared_ptr<const render::ShadingMaterial> previous;  // reused parts across watch renders
     auto render_once = [&](int index) {
         std::string err;
         render::Material m;
@@ -150,11 +151,12 @@ int preview_cmd(const std::vector<std::string>& args) {
             fail(cmd, err);
             return false;
         }
-        auto sm = render::ShadingMaterial::build(m, err);
+        auto sm = render::ShadingMaterial::rebuild(previous.get(), m, err);
         if (!sm) {
             fail(cmd, material_dir + ": " + err);
             return false;
         }
+        previous = sm;
         if (!sheet_file.empty() &&
             (!render::render_design_sheet(*sm, layout, sheet_img, err, shading) ||
              !render::write_preview_image(sheet_img, sheet_file, err, display))) {

@@ -1,6 +1,7 @@
 // bench_preview: the paper's preview workload (SPEC section 8) and the POM layer count trade-off.
 //   bench_preview [OUT_DIR=bench/results] [SECONDS_PER_MODE=3]
-// Workload per frame: one map changed (the height: the normal is recomputed), the ShadingMaterial rebuilt,
+// Workload per frame: one map changed (the height: the normal is recomputed), the ShadingMaterial rebuilt
+// incrementally (ShadingMaterial::rebuild),
 // one 512x512 object viewport and nine 170x170 design viewports rendered; 256x256 maps, three specular maps.
 // Paper: 1450 fps on a GTX 260 (2008). Writes preview_fps.csv and preview_pom_layers.csv.
 #include <chrono>
@@ -91,15 +92,18 @@ FrameTimes run_mode(Material m, const std::vector<ImagePtr>& heights, const Prev
     OIIO::ImageBuf sheet, object;
     FrameTimes t;
     std::string err;
+    std::shared_ptr<const ShadingMaterial> prev;
     const auto start = clock_type::now();
     while (std::chrono::duration<double>(clock_type::now() - start).count() < seconds || t.frames < 3) {
         m.height = Map(heights[size_t(t.frames) % heights.size()]);
         auto t0 = clock_type::now();
-        auto sm = ShadingMaterial::build(m, err);
+        // Only what changed is recomputed: the height texture and its Sobel normal; tables are reused.
+        auto sm = ShadingMaterial::rebuild(prev.get(), m, err);
         if (!sm) {
             std::cerr << "build failed: " << err << "\n";
             std::exit(1);
         }
+        prev = sm;
         t.build += ms_since(t0);
         t0 = clock_type::now();
         render_design_sheet(*sm, layout, sheet, err, o);

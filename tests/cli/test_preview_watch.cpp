@@ -88,7 +88,7 @@ TEST(PreviewWatch, CliRerendersWhenAMapFileChanges) {
     {
         OIIO::ImageBuf img(sheet.string());
         ASSERT_TRUE(img.read()) << img.geterror();
-        img.getpixel(4 + 85, 4 + 85, before, 3);  // centre of the middle viewport
+        img.getpixel(4 + 85, 4 + 85, before, 3);  // centre of the first viewport
     }
     // Repaint the diffuse map in place, as a paint program would.
     std::filesystem::path diffuse;
