@@ -136,6 +136,13 @@ int main(int argc, char** argv) {
         o.smooth_radius = 2;
         wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
         row("feather_smth2", 4, 65536, wall, cpu, 0.0, r);
+        o.smooth_radius = 0;
+        o.feather = 0.f;
+        o.restarts = 3;
+        wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
+        SegmentationOptions fo = o;
+        fo.max_samples = all;
+        row("restarts3", 4, 65536, wall, cpu, label_error(r.labels, run(diffuse, fo).labels, 4), r);
         SegmentationOptions a;
         a.auto_k = true;
         wall = time_ms(3, [&] { r = run(diffuse, a); }, &cpu);

@@ -152,10 +152,10 @@ inline int nearest(const float* p, const float* centres, int k, float* best_out 
     return best;
 }
 
-KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const SegmentationOptions& o) {
+KMeans lloyd(const std::vector<float>& lab, size_t n, int k, const SegmentationOptions& o, uint64_t seed) {
     KMeans km;
     km.k = k;
-    km.centres = init_centres(lab, n, k, o.seed);
+    km.centres = init_centres(lab, n, k, seed);
     km.assign.assign(n, 255);
     const size_t nchunks = (n + kChunk - 1) / kChunk;
     struct Partial {
@@ -231,6 +231,17 @@ KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const Segmenta
     return km;
 }
 
+// Several seeded starts, keeping the lowest within-class sum (the first on ties): a photo without clear colour
+// clusters has many local optima, and one start lands in a poor one now and then.
+KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const SegmentationOptions& o) {
+    KMeans best = lloyd(lab, n, k, o, o.seed);
+    for (int r = 1; r < o.restarts; ++r) {
+        KMeans km = lloyd(lab, n, k, o, o.seed + 0x9E3779B97F4A7C15ull * uint64_t(r));
+        if (km.within < best.within) best = std::move(km);
+    }
+    return best;
+}
+
 // Separable box filter with clamped borders over a w x h x k float image, in place.
 void box_smooth(float* img, int w, int h, int k, int radius) {
     std::vector<float> tmp(size_t(w) * h * k);
@@ -282,6 +293,8 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
     if (!(o.feather >= 0.f) || !std::isfinite(o.feather))
         return error = "segmentation: parameter 'feather' must be >= 0", false;
     if (o.max_samples < 1) return error = "segmentation: parameter 'max_samples' must be >= 1", false;
+    if (o.restarts < 1 || o.restarts > 32)
+        return error = "segmentation: parameter 'restarts' must be in 1..32", false;
     if (o.smooth_radius < 0) return error = "segmentation: parameter 'smooth_radius' must be >= 0", false;
 
     // Read the input in place when possible: at 1024^2 a copy costs as much as the k-means iterations.

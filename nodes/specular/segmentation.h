@@ -26,6 +26,7 @@ struct SegmentationOptions {
     float explained = 0.9f;    ///< auto_k target: 1 - within-class / total variance (in Lab), 0..1
     int max_samples = 65536;   ///< pixels used by the k-means iterations (all pixels are then assigned)
     uint64_t seed = 1;         ///< seeds the sample choice and k-means++; same seed = same result
+    int restarts = 1;          ///< k-means++ starts per K (1..32); the one with the lowest within-class sum wins
     int max_iterations = 50;   ///< Lloyd iterations (stops earlier: no sample changes class, or no centre
                                ///< moves by 0.05 Delta E)
     /// Soft weights: w_k = softmax(-dist_k / feather), dist_k = Lab distance (Delta E 76) to centre k.

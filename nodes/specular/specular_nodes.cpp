@@ -30,6 +30,7 @@ const matgraph::NodeRegistrar reg_segmentation([] {
         .param_int("smooth_radius", 0, 0, 64, "box-filter radius in pixels applied to the weights (0 = none)")
         .param_int("max_samples", 65536, 256, 16777216, "pixels used for the k-means iterations")
         .param_int("seed", 1, 0, 2147483647, "seed of the sampling and k-means++ initialisation")
+        .param_int("restarts", 1, 1, 32, "k-means++ starts; the best (lowest within-class variance) is kept")
         .output("index", t::image, "K channels, weights summing to 1; channel 0 = darkest class")
         .output("labels", t::image, "1 channel, class id 0..K-1 as float")
         .output("palette", t::image, "K x 1 RGB: the mean linear colour of each class")
@@ -45,6 +46,7 @@ const matgraph::NodeRegistrar reg_segmentation([] {
             o.smooth_radius = int(ctx.param_int("smooth_radius"));
             o.max_samples = int(ctx.param_int("max_samples"));
             o.seed = uint64_t(ctx.param_int("seed"));
+            o.restarts = int(ctx.param_int("restarts"));
             SegmentationResult r;
             std::string error;
             if (!segmentation_to_index(*img, o, r, error)) return ctx.fail(error);

@@ -159,6 +159,25 @@ TEST(Segmentation, DeterministicAcrossRunsAndThreadCounts) {
     expect_weights_sum_to_one(d.index, 5);
 }
 
+TEST(Segmentation, RestartsNeverWorse) {
+    // A smooth colour ramp has no natural clusters, so starts differ; the first start is the single-start run,
+    // so keeping the best can only raise the explained variance.
+    const auto ramp = test::make_image(96, 64, 3, [](int x, int y, int c) {
+        return c == 0 ? x / 95.f : c == 1 ? y / 63.f : 0.5f * (x + y) / 159.f;
+    });
+    SegmentationOptions o;
+    o.k = 6;
+    SegmentationResult one, many;
+    std::string error;
+    ASSERT_TRUE(segmentation_to_index(ramp, o, one, error)) << error;
+    o.restarts = 4;
+    ASSERT_TRUE(segmentation_to_index(ramp, o, many, error)) << error;
+    EXPECT_GE(many.explained, one.explained);
+    o.restarts = 0;
+    EXPECT_FALSE(segmentation_to_index(ramp, o, many, error));
+    EXPECT_NE(error.find("restarts"), std::string::npos);
+}
+
 TEST(Segmentation, FeatheredAndSmoothedWeightsSumToOne) {
     const auto img = four_regions();
     SegmentationOptions o;
