@@ -33,7 +33,7 @@ for r in rows:
     if r["series"] == "samples":
         series.setdefault((r["image"], int(r["k"])), []).append(r)
 for (image, k), rs in sorted(series.items()):
-    t = [float(r["wall_ms"]) for r in rs]
+    t = [float(r["cpu_ms"]) for r in rs]
     e = [max(float(r["error"]), 1e-4) for r in rs]
     b.plot(t, e, "o-", label=f"{image}, K={k}")
     for r, x, y in zip(rs, t, e):
@@ -42,7 +42,7 @@ for (image, k), rs in sorted(series.items()):
                    fontsize=7)
 b.set_xscale("log")
 b.set_yscale("log")
-b.set_xlabel("wall time, ms (log)")
+b.set_xlabel("CPU time, ms, all threads (log); wall time is in the CSV")
 b.set_ylabel("pixels labelled unlike the all-pixel run\n(fraction, best class matching; 0 drawn at 1e-4)")
 b.set_title("error against time; labels: max_samples")
 b.legend()
