@@ -1,18 +1,18 @@
 // bench_segmentation: segmentation_to_index (k-means in CIELAB) at 1024x1024: time against K, and time and
-// error against max_samples, where the error is the fraction of pixels labelled differently from a run on every
-// pixel (same K, same seed; classes are ordered by L*, so labels compare directly). Also times
+// error against max_samples, where the error is the fraction of pixels labelled differently from a run on
+// every pixel (same K, same seed; classes are ordered by L*, so labels compare directly). Also times
 // mask_fresnel_init, which is re-run on every slider move (goal < 20 ms at 1024^2).
 //   bench_segmentation [OUT_DIR] [PHOTO]
-// OUT_DIR defaults to bench/results; PHOTO (an sRGB 8-bit diffuse) defaults to samples/photos/rusty_metal.png.
-// It is resized to 1024x1024 and converted to linear with the sRGB curve.
+// OUT_DIR defaults to bench/results; PHOTO (an sRGB 8-bit diffuse) defaults to
+// samples/photos/rusty_metal.png. It is resized to 1024x1024 and converted to linear with the sRGB curve.
 #include <algorithm>
-#include <numeric>
-#include <ctime>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 
 #include <OpenImageIO/imagebufalgo.h>
 #include <tbb/info.h>
@@ -82,8 +82,10 @@ SegmentationResult run(const OIIO::ImageBuf& img, SegmentationOptions o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    const std::filesystem::path out_dir = argc > 1 ? argv[1] : std::string(MATGRAPH_SOURCE_DIR) + "/bench/results";
-    const std::string photo = argc > 2 ? argv[2] : std::string(MATGRAPH_SOURCE_DIR) + "/samples/photos/rusty_metal.png";
+    const std::filesystem::path out_dir =
+        argc > 1 ? argv[1] : std::string(MATGRAPH_SOURCE_DIR) + "/bench/results";
+    const std::string photo =
+        argc > 2 ? argv[2] : std::string(MATGRAPH_SOURCE_DIR) + "/samples/photos/rusty_metal.png";
     std::filesystem::create_directories(out_dir);
 
     OIIO::ImageBuf src(photo);
@@ -106,11 +108,12 @@ int main(int argc, char** argv) {
     std::printf("%-9s %-13s %3s %11s %9s %9s %8s %9s %5s\n", "image", "series", "K", "max_samples", "wall_ms",
                 "cpu_ms", "error", "explained", "iter");
     const char* image = "photo";
-    auto row = [&](const char* series, int k, int ns, double wall, double cpu, double err, const SegmentationResult& r) {
+    auto row = [&](const char* series, int k, int ns, double wall, double cpu, double err,
+                   const SegmentationResult& r) {
         std::printf("%-9s %-13s %3d %11d %9.1f %9.1f %8.4f %9.3f %5d\n", image, series, k, ns, wall, cpu, err,
                     r.explained, r.iterations);
-        csv << image << "," << series << "," << k << "," << ns << "," << wall << "," << cpu << "," << err << ","
-            << r.explained << "," << r.iterations << "\n";
+        csv << image << "," << series << "," << k << "," << ns << "," << wall << "," << cpu << "," << err
+            << "," << r.explained << "," << r.iterations << "\n";
     };
     const int all = 1024 * 1024;
 
@@ -120,7 +123,8 @@ int main(int argc, char** argv) {
         o.k = k;
         SegmentationResult r;
         double cpu = 0;
-        const double wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
+        const double wall = time_ms(
+            5, [&] { r = run(diffuse, o); }, &cpu);
         o.max_samples = all;
         const SegmentationResult full = run(diffuse, o);
         row("by_k", k, 65536, wall, cpu, label_error(r.labels, full.labels, k), r);
@@ -131,21 +135,25 @@ int main(int argc, char** argv) {
         o.feather = 5.f;
         SegmentationResult r;
         double cpu = 0;
-        double wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
+        double wall = time_ms(
+            5, [&] { r = run(diffuse, o); }, &cpu);
         row("feathered", 4, 65536, wall, cpu, 0.0, r);
         o.smooth_radius = 2;
-        wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
+        wall = time_ms(
+            5, [&] { r = run(diffuse, o); }, &cpu);
         row("feather_smth2", 4, 65536, wall, cpu, 0.0, r);
         o.smooth_radius = 0;
         o.feather = 0.f;
         o.restarts = 3;
-        wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
+        wall = time_ms(
+            5, [&] { r = run(diffuse, o); }, &cpu);
         SegmentationOptions fo = o;
         fo.max_samples = all;
         row("restarts3", 4, 65536, wall, cpu, label_error(r.labels, run(diffuse, fo).labels, 4), r);
         SegmentationOptions a;
         a.auto_k = true;
-        wall = time_ms(3, [&] { r = run(diffuse, a); }, &cpu);
+        wall = time_ms(
+            3, [&] { r = run(diffuse, a); }, &cpu);
         row("auto_k_0.9", r.k, 65536, wall, cpu, 0.0, r);
     }
 
@@ -162,13 +170,14 @@ int main(int argc, char** argv) {
                 const float shade = 0.9f + 0.1f * std::sin(x * 0.01f) * std::cos(y * 0.013f);
                 for (int c = 0; c < 3; ++c) {
                     h = h * 1664525u + 1013904223u;
-                    px[(size_t(y) * 1024 + x) * 3 + c] =
-                        std::max(0.f, colours[region][c] * shade + (float(h >> 8) / 16777216.f - 0.5f) * 0.03f);
+                    px[(size_t(y) * 1024 + x) * 3 + c] = std::max(
+                        0.f, colours[region][c] * shade + (float(h >> 8) / 16777216.f - 0.5f) * 0.03f);
                 }
             }
         return image_from_pixels(1024, 1024, 3, px);
     }();
-    const std::vector<std::pair<const OIIO::ImageBuf*, int>> sample_runs{{&diffuse, 4}, {&diffuse, 8}, {&synthetic, 6}};
+    const std::vector<std::pair<const OIIO::ImageBuf*, int>> sample_runs{
+        {&diffuse, 4}, {&diffuse, 8}, {&synthetic, 6}};
     for (const auto& [img_ptr, k] : sample_runs) {
         const OIIO::ImageBuf& diffuse = *img_ptr;
         image = img_ptr == &synthetic ? "synthetic" : "photo";
@@ -177,12 +186,14 @@ int main(int argc, char** argv) {
         o.max_samples = all;
         SegmentationResult full;
         double cpu_full = 0;
-        const double wall_full = time_ms(3, [&] { full = run(diffuse, o); }, &cpu_full);
+        const double wall_full = time_ms(
+            3, [&] { full = run(diffuse, o); }, &cpu_full);
         for (int ns : {1024, 4096, 16384, 65536, 262144}) {
             o.max_samples = ns;
             SegmentationResult r;
             double cpu = 0;
-            const double wall = time_ms(5, [&] { r = run(diffuse, o); }, &cpu);
+            const double wall = time_ms(
+                5, [&] { r = run(diffuse, o); }, &cpu);
             row("samples", k, ns, wall, cpu, label_error(r.labels, full.labels, k), r);
         }
         row("samples", k, all, wall_full, cpu_full, 0.0, full);
@@ -194,7 +205,10 @@ int main(int argc, char** argv) {
     std::string error;
     double cpu = 0;
     const double wall = time_ms(
-        21, [&] { mask_fresnel_init(diffuse, {0.1f, 1.5f, false}, {-0.3f, 0.8f, false}, mask, fresnel, error); },
+        21,
+        [&] {
+            mask_fresnel_init(diffuse, {0.1f, 1.5f, false}, {-0.3f, 0.8f, false}, mask, fresnel, error);
+        },
         &cpu);
     std::printf("mask_fresnel_init 1024^2: wall %.2f ms, cpu %.2f ms\n", wall, cpu);
     csv << "photo,mask_fresnel,1,," << wall << "," << cpu << ",,,\n";

@@ -14,7 +14,8 @@ namespace matgraph::nodes {
 namespace {
 bool check_levels(const Levels& l, const char* which, std::string& error) {
     if (!std::isfinite(l.brightness) || !std::isfinite(l.contrast) || l.contrast < 0.f) {
-        error = std::string("mask_fresnel: ") + which + " brightness/contrast must be finite with contrast >= 0";
+        error =
+            std::string("mask_fresnel: ") + which + " brightness/contrast must be finite with contrast >= 0";
         return false;
     }
     return true;
@@ -30,15 +31,15 @@ float luminance709(const float* p, int nc) {
     return nc >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
 }
 
-bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Levels& fl, OIIO::ImageBuf& mask,
-                       OIIO::ImageBuf& fresnel, std::string& error) {
+bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Levels& fl,
+                       OIIO::ImageBuf& mask, OIIO::ImageBuf& fresnel, std::string& error) {
     const OIIO::ImageSpec& spec = diffuse.spec();
     const int w = spec.width, h = spec.height, nc = spec.nchannels;
     if (w <= 0 || h <= 0 || nc <= 0) return error = "mask_fresnel: diffuse image is empty", false;
     if (!check_levels(ml, "mask", error) || !check_levels(fl, "fresnel", error)) return false;
 
-    // This node is re-run on every slider move: read float pixels in place when the buffer allows it, and write
-    // straight into the output buffers.
+    // This node is re-run on every slider move: read float pixels in place when the buffer allows it, and
+    // write straight into the output buffers.
     std::vector<float> copy;
     const float* src = contiguous_float_pixels(diffuse);
     if (!src) {
@@ -68,7 +69,8 @@ bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Le
         }
     });
     if (bad_row.load() >= 0)
-        return error = "mask_fresnel: diffuse image has a NaN/Inf pixel (row " + std::to_string(bad_row.load()) + ")",
+        return error = "mask_fresnel: diffuse image has a NaN/Inf pixel (row " +
+                       std::to_string(bad_row.load()) + ")",
                false;
     mask = std::move(m);
     fresnel = std::move(f);

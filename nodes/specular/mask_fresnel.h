@@ -21,7 +21,8 @@ struct Levels {
 /// Applies `l` to one value (the formula above).
 float apply_levels(float luminance, const Levels& l);
 
-/// Rec.709 luminance of a linear pixel (0.2126 R + 0.7152 G + 0.0722 B); 1- and 2-channel images use channel 0.
+/// Rec.709 luminance of a linear pixel (0.2126 R + 0.7152 G + 0.0722 B); 1- and 2-channel images use channel
+/// 0.
 float luminance709(const float* pixel, int channels);
 
 /// Computes both maps in one pass over `diffuse` (linear RGB, or 1 channel = luminance): mask and fresnel are

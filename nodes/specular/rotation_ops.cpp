@@ -72,7 +72,8 @@ OIIO::ImageBuf rotation_angle_to_hue(const OIIO::ImageBuf& angle) {
 }
 
 bool rotation_resize(const OIIO::ImageBuf& hue_rgb, int w, int h, OIIO::ImageBuf& out, std::string& error) {
-    if (hue_rgb.spec().width <= 0 || hue_rgb.spec().height <= 0) return error = "rotation_resize: empty image", false;
+    if (hue_rgb.spec().width <= 0 || hue_rgb.spec().height <= 0)
+        return error = "rotation_resize: empty image", false;
     if (w <= 0 || h <= 0) return error = "rotation_resize: target size must be positive", false;
     const OIIO::ImageBuf cs = rotation_hue_to_cossin(hue_rgb);
     OIIO::ImageBuf resized = OIIO::ImageBufAlgo::resize(cs, "", 0.f, OIIO::ROI(0, w, 0, h, 0, 1, 0, 2));
@@ -81,8 +82,8 @@ bool rotation_resize(const OIIO::ImageBuf& hue_rgb, int w, int h, OIIO::ImageBuf
     return true;
 }
 
-bool rotation_angle_field(const RotationFieldOptions& o, const OIIO::ImageBuf* direction, OIIO::ImageBuf& angle,
-                          std::string& error) {
+bool rotation_angle_field(const RotationFieldOptions& o, const OIIO::ImageBuf* direction,
+                          OIIO::ImageBuf& angle, std::string& error) {
     if (!std::isfinite(o.angle_deg) || !std::isfinite(o.offset_deg) || !std::isfinite(o.centre_u) ||
         !std::isfinite(o.centre_v))
         return error = "hsv_rotation_encode: angle, offset and centre must be finite", false;

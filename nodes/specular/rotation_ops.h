@@ -35,19 +35,19 @@ enum class RotationField {
 /// Parameters of rotation_angle_field.
 struct RotationFieldOptions {
     RotationField field = RotationField::constant;
-    float angle_deg = 0.f;                  ///< constant field's angle
-    float centre_u = 0.5f, centre_v = 0.5f; ///< radial/circular centre in texture coordinates (v up)
-    int width = 256, height = 256;          ///< output size (direction field: the direction image's size)
-    float offset_deg = 0.f;                 ///< added to every angle
-    bool invert = false;                    ///< negate the final angle (offset included): the paper's Fig. 12
-    bool direction_encoded = false;         ///< direction image holds v*0.5+0.5 (a normal map file), not [-1,1]
-    bool direction_directx = false;         ///< direction image's y points down the image (DirectX normals)
+    float angle_deg = 0.f;                   ///< constant field's angle
+    float centre_u = 0.5f, centre_v = 0.5f;  ///< radial/circular centre in texture coordinates (v up)
+    int width = 256, height = 256;           ///< output size (direction field: the direction image's size)
+    float offset_deg = 0.f;                  ///< added to every angle
+    bool invert = false;             ///< negate the final angle (offset included): the paper's Fig. 12
+    bool direction_encoded = false;  ///< direction image holds v*0.5+0.5 (a normal map file), not [-1,1]
+    bool direction_directx = false;  ///< direction image's y points down the image (DirectX normals)
 };
 
 /// Draws an angle field: a 1-channel float image of angles in radians, wrapped to [0, 2pi). The pixel centre
-/// convention is SPEC 1 (u = (i+0.5)/W, v = 1 - (j+0.5)/H). A zero-length direction (and the exact centre of a
-/// radial/circular field) gives angle 0 before offset/invert. `direction` is required for the direction field
-/// and ignored otherwise. False with a message on bad options or a NaN/Inf direction.
+/// convention is SPEC 1 (u = (i+0.5)/W, v = 1 - (j+0.5)/H). A zero-length direction (and the exact centre of
+/// a radial/circular field) gives angle 0 before offset/invert. `direction` is required for the direction
+/// field and ignored otherwise. False with a message on bad options or a NaN/Inf direction.
 bool rotation_angle_field(const RotationFieldOptions& options, const OIIO::ImageBuf* direction,
                           OIIO::ImageBuf& angle, std::string& error);
 

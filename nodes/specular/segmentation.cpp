@@ -82,9 +82,9 @@ double chunked_sum(size_t n, F&& f) {
 }
 
 struct KMeans {
-    std::vector<float> centres;     // k x 3, Lab
-    std::vector<uint8_t> assign;    // per sample
-    double within = 0.0;            // sum of squared distances to the assigned centre
+    std::vector<float> centres;   // k x 3, Lab
+    std::vector<uint8_t> assign;  // per sample
+    double within = 0.0;          // sum of squared distances to the assigned centre
     int k = 0;
     int iterations = 0;
 };
@@ -231,8 +231,8 @@ KMeans lloyd(const std::vector<float>& lab, size_t n, int k, const SegmentationO
     return km;
 }
 
-// Several seeded starts, keeping the lowest within-class sum (the first on ties): a photo without clear colour
-// clusters has many local optima, and one start lands in a poor one now and then.
+// Several seeded starts, keeping the lowest within-class sum (the first on ties): a photo without clear
+// colour clusters has many local optima, and one start lands in a poor one now and then.
 KMeans run_kmeans(const std::vector<float>& lab, size_t n, int k, const SegmentationOptions& o) {
     KMeans best = lloyd(lab, n, k, o, o.seed);
     for (int r = 1; r < o.restarts; ++r) {
@@ -279,15 +279,16 @@ std::array<float, 3> linear_rgb_to_lab(float r, float g, float b) {
     return lab;
 }
 
-bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOptions& o, SegmentationResult& out,
-                           std::string& error) {
+bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOptions& o,
+                           SegmentationResult& out, std::string& error) {
     const OIIO::ImageSpec& spec = diffuse.spec();
     const int w = spec.width, h = spec.height, nc = spec.nchannels;
     if (w <= 0 || h <= 0 || nc <= 0) return error = "segmentation: diffuse image is empty", false;
     if (!o.auto_k && (o.k < 1 || o.k > kMaxSegments))
         return error = "segmentation: parameter 'k' must be in 1..8, got " + std::to_string(o.k), false;
     if (o.auto_k && (o.max_k < 1 || o.max_k > kMaxSegments))
-        return error = "segmentation: parameter 'max_k' must be in 1..8, got " + std::to_string(o.max_k), false;
+        return error = "segmentation: parameter 'max_k' must be in 1..8, got " + std::to_string(o.max_k),
+               false;
     if (!(o.explained >= 0.f && o.explained <= 1.f))
         return error = "segmentation: parameter 'explained' must be in [0,1]", false;
     if (!(o.feather >= 0.f) || !std::isfinite(o.feather))
@@ -322,11 +323,13 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
         });
         for (int y = 0; y < h; ++y)
             if (bad_row[y])
-                return error = "segmentation: diffuse image has a NaN/Inf pixel in row " + std::to_string(y), false;
+                return error = "segmentation: diffuse image has a NaN/Inf pixel in row " + std::to_string(y),
+                       false;
     }
 
-    // Deterministic stratified subsample: one jittered pixel per stratum of the raster order. Only the samples
-    // are kept in Lab; the assignment pass converts each pixel again, which is cheaper than storing them all.
+    // Deterministic stratified subsample: one jittered pixel per stratum of the raster order. Only the
+    // samples are kept in Lab; the assignment pass converts each pixel again, which is cheaper than storing
+    // them all.
     const size_t ns = std::min(npx, size_t(o.max_samples));
     std::vector<size_t> sample_idx(ns);
     if (ns < npx) {
@@ -342,7 +345,8 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
     tbb::parallel_for(size_t(0), ns, [&](size_t i) { pixel_lab(sample_idx[i], &sl[i * 3]); });
 
     double mean[3] = {0, 0, 0};
-    for (int j = 0; j < 3; ++j) mean[j] = chunked_sum(ns, [&](size_t i) { return double(sl[i * 3 + j]); }) / ns;
+    for (int j = 0; j < 3; ++j)
+        mean[j] = chunked_sum(ns, [&](size_t i) { return double(sl[i * 3 + j]); }) / ns;
     const double total = chunked_sum(ns, [&](size_t i) {
         double s = 0;
         for (int j = 0; j < 3; ++j) s += (sl[i * 3 + j] - mean[j]) * (sl[i * 3 + j] - mean[j]);
@@ -399,8 +403,8 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
             if (inv_feather == 0.f) {
                 for (int c = 0; c < k; ++c) wi[c] = c == best ? 1.f : 0.f;
             } else {
-                // Softmax of -distance/feather, shifted by the nearest distance so that exp() never underflows
-                // to an all-zero row.
+                // Softmax of -distance/feather, shifted by the nearest distance so that exp() never
+                // underflows to an all-zero row.
                 const float dmin = std::sqrt(d[best]);
                 float sum = 0.f;
                 for (int c = 0; c < k; ++c) {
@@ -435,7 +439,8 @@ bool segmentation_to_index(const OIIO::ImageBuf& diffuse, const SegmentationOpti
     }
     std::vector<float> palette(size_t(k) * 3, 0.f);
     for (int c = 0; c < k; ++c)
-        for (int j = 0; j < 3; ++j) palette[c * 3 + j] = pcount[c] > 0 ? float(psum[c * 3 + j] / pcount[c]) : 0.f;
+        for (int j = 0; j < 3; ++j)
+            palette[c * 3 + j] = pcount[c] > 0 ? float(psum[c * 3 + j] / pcount[c]) : 0.f;
 
     out.index = std::move(index_img);
     out.labels = std::move(label_img);

@@ -26,9 +26,9 @@ struct SegmentationOptions {
     float explained = 0.9f;    ///< auto_k target: 1 - within-class / total variance (in Lab), 0..1
     int max_samples = 65536;   ///< pixels used by the k-means iterations (all pixels are then assigned)
     uint64_t seed = 1;         ///< seeds the sample choice and k-means++; same seed = same result
-    int restarts = 1;          ///< k-means++ starts per K (1..32); the one with the lowest within-class sum wins
-    int max_iterations = 50;   ///< Lloyd iterations (stops earlier: no sample changes class, or no centre
-                               ///< moves by 0.05 Delta E)
+    int restarts = 1;  ///< k-means++ starts per K (1..32); the one with the lowest within-class sum wins
+    int max_iterations = 50;  ///< Lloyd iterations (stops earlier: no sample changes class, or no centre
+                              ///< moves by 0.05 Delta E)
     /// Soft weights: w_k = softmax(-dist_k / feather), dist_k = Lab distance (Delta E 76) to centre k.
     /// 0 = hard (one-hot) weights.
     float feather = 0.f;
@@ -38,12 +38,12 @@ struct SegmentationOptions {
 
 /// What segmentation_to_index returns.
 struct SegmentationResult {
-    OIIO::ImageBuf index;   ///< K channels, float, weights >= 0 summing to 1 at every pixel
-    OIIO::ImageBuf labels;  ///< 1 channel, float class id 0..K-1 of the nearest centre
-    OIIO::ImageBuf palette; ///< K x 1 pixels, 3 channels: mean linear RGB of each class (its samples)
-    int k = 0;              ///< number of classes (chosen when auto_k)
-    float explained = 0.f;  ///< explained variance of the chosen K on the samples
-    int iterations = 0;     ///< Lloyd iterations run for the chosen K
+    OIIO::ImageBuf index;    ///< K channels, float, weights >= 0 summing to 1 at every pixel
+    OIIO::ImageBuf labels;   ///< 1 channel, float class id 0..K-1 of the nearest centre
+    OIIO::ImageBuf palette;  ///< K x 1 pixels, 3 channels: mean linear RGB of each class (its samples)
+    int k = 0;               ///< number of classes (chosen when auto_k)
+    float explained = 0.f;   ///< explained variance of the chosen K on the samples
+    int iterations = 0;      ///< Lloyd iterations run for the chosen K
     std::vector<std::array<float, 3>> centres_lab;  ///< class centres in Lab, ordered by L* ascending
     std::vector<float> explained_by_k;  ///< auto_k: explained variance of each K tried (index K-1)
 };

@@ -34,9 +34,11 @@ bool finite_all(std::initializer_list<float> v) {
 
 bool specular_lobe(const LobeOptions& o, const OIIO::ImageBuf* paint, PaintMode mode, OIIO::ImageBuf& out,
                    std::string& error) {
-    if (o.size < 2 || o.size > 4096) return error = "specular_lobe: parameter 'size' must be in 2..4096", false;
-    if (!finite_all({o.color[0], o.color[1], o.color[2], o.intensity, o.width_deg, o.width_x_deg, o.width_y_deg,
-                     o.angle_deg, o.theta_deg, o.belt_start_deg, o.belt_end_deg, o.belt_soft_deg, o.hue_offset_deg}))
+    if (o.size < 2 || o.size > 4096)
+        return error = "specular_lobe: parameter 'size' must be in 2..4096", false;
+    if (!finite_all({o.color[0], o.color[1], o.color[2], o.intensity, o.width_deg, o.width_x_deg,
+                     o.width_y_deg, o.angle_deg, o.theta_deg, o.belt_start_deg, o.belt_end_deg,
+                     o.belt_soft_deg, o.hue_offset_deg}))
         return error = "specular_lobe: every parameter must be finite", false;
     if (o.intensity < 0.f) return error = "specular_lobe: parameter 'intensity' must be >= 0", false;
     if (!(o.width_deg > 0.f) || !(o.width_x_deg > 0.f) || !(o.width_y_deg > 0.f))
@@ -54,7 +56,8 @@ bool specular_lobe(const LobeOptions& o, const OIIO::ImageBuf* paint, PaintMode 
         if (ps.width == n && ps.height == n) {
             paint_px = read_pixels(*paint);
         } else {
-            OIIO::ImageBuf r = OIIO::ImageBufAlgo::resize(*paint, "", 0.f, OIIO::ROI(0, n, 0, n, 0, 1, 0, paint_nc));
+            OIIO::ImageBuf r =
+                OIIO::ImageBufAlgo::resize(*paint, "", 0.f, OIIO::ROI(0, n, 0, n, 0, 1, 0, paint_nc));
             if (r.has_error()) return error = "specular_lobe: resizing 'paint': " + r.geterror(), false;
             paint_px = read_pixels(r);
         }
@@ -85,8 +88,8 @@ bool specular_lobe(const LobeOptions& o, const OIIO::ImageBuf* paint, PaintMode 
                     break;
                 }
                 case LobeShape::ellipse: {
-                    // theta * (cos phi, sin phi) is the half vector's angular offset from the normal; rotate it
-                    // into the ellipse's axes.
+                    // theta * (cos phi, sin phi) is the half vector's angular offset from the normal; rotate
+                    // it into the ellipse's axes.
                     const float ex = theta * std::cos(phi), ey = theta * std::sin(phi);
                     const float qx = (ca * ex + sa * ey) * inv_wx, qy = (-sa * ex + ca * ey) * inv_wy;
                     value = std::exp(-kLn2 * (qx * qx + qy * qy));

@@ -24,7 +24,8 @@ const matgraph::NodeRegistrar reg_segmentation([] {
         .param_bool("auto_k", false, "choose the smallest K in 1..max_k that explains the image")
         .param_int("max_k", kMaxSegments, 1, kMaxSegments, "auto_k: largest K tried")
         .param_float("explained", 0.9, 0.0, 1.0, "auto_k: explained variance (1 - within/total) to reach")
-        .param_enum("mode", "hard", {"hard", "feathered"}, "one-hot weights, or soft weights by colour distance")
+        .param_enum("mode", "hard", {"hard", "feathered"},
+                    "one-hot weights, or soft weights by colour distance")
         .param_float("feather", 5.0, 0.01, 100.0,
                      "feathered: softmax temperature in Lab Delta E (larger = softer transitions)")
         .param_int("smooth_radius", 0, 0, 64, "box-filter radius in pixels applied to the weights (0 = none)")
@@ -58,9 +59,10 @@ const matgraph::NodeRegistrar reg_segmentation([] {
 });
 
 const matgraph::NodeRegistrar reg_mask_fresnel([] {
-    return NodeDecl("mask_fresnel_init", "specular",
-                    "Specular mask and Fresnel r0 from the luminance of diffuse, each with brightness/contrast "
-                    "(SPEC 7.5).")
+    return NodeDecl(
+               "mask_fresnel_init", "specular",
+               "Specular mask and Fresnel r0 from the luminance of diffuse, each with brightness/contrast "
+               "(SPEC 7.5).")
         .input("diffuse", t::image, "linear diffuse colour (3 channels) or a luminance (1 channel)")
         .param_float("mask_brightness", 0.0, -1.0, 1.0, "mask: offset added after contrast")
         .param_float("mask_contrast", 1.0, 0.0, 20.0, "mask: slope around 0.5")
@@ -73,8 +75,8 @@ const matgraph::NodeRegistrar reg_mask_fresnel([] {
         .set_kernel([](NodeContext& ctx) {
             const ImagePtr img = ctx.input_image("diffuse");
             if (!require_image(ctx, "diffuse", img)) return false;
-            const Levels ml{float(ctx.param_float("mask_brightness")), float(ctx.param_float("mask_contrast")),
-                            ctx.param_bool("mask_invert")};
+            const Levels ml{float(ctx.param_float("mask_brightness")),
+                            float(ctx.param_float("mask_contrast")), ctx.param_bool("mask_invert")};
             const Levels fl{float(ctx.param_float("fresnel_brightness")),
                             float(ctx.param_float("fresnel_contrast")), ctx.param_bool("fresnel_invert")};
             OIIO::ImageBuf mask, fresnel;
@@ -88,10 +90,13 @@ const matgraph::NodeRegistrar reg_mask_fresnel([] {
 
 const matgraph::NodeRegistrar reg_rotation_encode([] {
     return NodeDecl("hsv_rotation_encode", "specular",
-                    "Rotation map from an angle field, encoded as hue (SPEC 6, 7.6). Angles go from +u towards +v.")
-        .input("direction", t::image, "direction_image field: 2- or 3-channel vectors (flow map, normal xy)", true)
-        .param_enum("field", "constant", {"constant", "radial", "circular", "direction_image"},
-                    "constant angle, away from the centre, tangent to circles around it, or a direction image")
+                    "Rotation map from an angle field, encoded as hue (SPEC 6, 7.6). Angles go from +u "
+                    "towards +v.")
+        .input("direction", t::image, "direction_image field: 2- or 3-channel vectors (flow map, normal xy)",
+               true)
+        .param_enum(
+            "field", "constant", {"constant", "radial", "circular", "direction_image"},
+            "constant angle, away from the centre, tangent to circles around it, or a direction image")
         .param_float("angle", 0.0, -360.0, 360.0, "constant field: angle in degrees")
         .param_float("centre_u", 0.5, -10.0, 10.0, "radial/circular: centre u")
         .param_float("centre_v", 0.5, -10.0, 10.0, "radial/circular: centre v (up)")
@@ -139,7 +144,8 @@ const matgraph::NodeRegistrar reg_rotation_decode([] {
         .set_kernel([](NodeContext& ctx) {
             const ImagePtr img = ctx.input_image("rotation");
             if (!require_image(ctx, "rotation", img)) return false;
-            if (img->spec().nchannels < 3) return ctx.fail("input 'rotation': expected RGB (3 or 4 channels)");
+            if (img->spec().nchannels < 3)
+                return ctx.fail("input 'rotation': expected RGB (3 or 4 channels)");
             if (!all_finite(*img)) return ctx.fail("input 'rotation': has a NaN/Inf pixel");
             ctx.set_output_image("angle", rotation_hue_to_angle(*img));
             ctx.set_output_image("cossin", rotation_hue_to_cossin(*img));
@@ -181,7 +187,8 @@ const matgraph::NodeRegistrar reg_specular_lobe([] {
         .input("paint", t::image, "a painted parabolic map to add or multiply (resized to size)", true)
         .param_int("size", 128, 2, 4096, "map width and height in pixels")
         .param_enum("shape", "dot", {"dot", "ellipse", "ring", "color_belt"}, "lobe shape")
-        .param_color3("color", Color3{1.f, 1.f, 1.f}, "linear RGB colour (color_belt: multiplies the hue wheel)")
+        .param_color3("color", Color3{1.f, 1.f, 1.f},
+                      "linear RGB colour (color_belt: multiplies the hue wheel)")
         .param_float("intensity", 1.0, 0.0, 1000.0, "peak value")
         .param_float("width", 10.0, 0.1, 180.0, "dot/ring/color_belt: half width at half maximum, degrees")
         .param_float("width_x", 20.0, 0.1, 180.0, "ellipse: half width along 'angle', degrees")
@@ -190,7 +197,8 @@ const matgraph::NodeRegistrar reg_specular_lobe([] {
         .param_float("theta", 45.0, 0.0, 90.0, "ring/color_belt: inclination of the ring, degrees")
         .param_bool("partial", false, "ring/color_belt: only between belt_start and belt_end")
         .param_float("belt_start", 0.0, -360.0, 360.0, "partial belt: first azimuth, degrees")
-        .param_float("belt_end", 180.0, -360.0, 360.0, "partial belt: last azimuth (counter-clockwise), degrees")
+        .param_float("belt_end", 180.0, -360.0, 360.0,
+                     "partial belt: last azimuth (counter-clockwise), degrees")
         .param_float("belt_soft", 5.0, 0.0, 180.0, "partial belt: fade at each end, degrees")
         .param_float("hue_offset", 0.0, -360.0, 360.0, "color_belt: hue at azimuth 0, degrees")
         .param_enum("paint_mode", "add", {"add", "multiply"}, "how 'paint' combines with the lobe")
@@ -217,7 +225,8 @@ const matgraph::NodeRegistrar reg_specular_lobe([] {
             o.hue_offset_deg = float(ctx.param_float("hue_offset"));
             const ImagePtr paint = ctx.input_image("paint");
             if (paint && !require_image(ctx, "paint", paint)) return false;
-            const PaintMode mode = ctx.param_string("paint_mode") == "multiply" ? PaintMode::multiply : PaintMode::add;
+            const PaintMode mode =
+                ctx.param_string("paint_mode") == "multiply" ? PaintMode::multiply : PaintMode::add;
             OIIO::ImageBuf map;
             std::string error;
             if (!specular_lobe(o, paint.get(), mode, map, error)) return ctx.fail(error);

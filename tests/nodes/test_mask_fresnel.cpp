@@ -20,7 +20,9 @@ OIIO::ImageBuf ramp(int w = 64, int h = 8) {
         return float(x) / float(w - 1);
     });
 }
-float at(const std::vector<float>& px, int w, int x, int y) { return px[size_t(y) * w + x]; }
+float at(const std::vector<float>& px, int w, int x, int y) {
+    return px[size_t(y) * w + x];
+}
 }  // namespace
 
 TEST(MaskFresnel, IdentityIsLuminance) {
@@ -60,10 +62,12 @@ TEST(MaskFresnel, BrightnessContrastInvertBehave) {
 
 TEST(MaskFresnel, OutputsClampedToUnitRange) {
     // Out-of-range linear values (HDR highlights, negative from a colour transform) and strong settings.
-    const auto img = test::make_image(32, 32, 3, [](int x, int y, int) { return (x - 8) * 0.3f + y * 0.01f; });
+    const auto img =
+        test::make_image(32, 32, 3, [](int x, int y, int) { return (x - 8) * 0.3f + y * 0.01f; });
     OIIO::ImageBuf mask, fresnel;
     std::string error;
-    ASSERT_TRUE(mask_fresnel_init(img, {0.9f, 10.f, false}, {-0.9f, 20.f, true}, mask, fresnel, error)) << error;
+    ASSERT_TRUE(mask_fresnel_init(img, {0.9f, 10.f, false}, {-0.9f, 20.f, true}, mask, fresnel, error))
+        << error;
     for (const auto* im : {&mask, &fresnel}) {
         for (float v : read_pixels(*im)) {
             ASSERT_GE(v, 0.f);

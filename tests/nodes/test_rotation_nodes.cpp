@@ -25,8 +25,8 @@ float adist(float a, float b) {
     return std::min(d, 2.f * kPi - d);
 }
 
-OIIO::ImageBuf angle_field(RotationField f, int w, int h, float cu = 0.5f, float cv = 0.5f, bool invert = false,
-                           float offset = 0.f, float angle = 0.f) {
+OIIO::ImageBuf angle_field(RotationField f, int w, int h, float cu = 0.5f, float cv = 0.5f,
+                           bool invert = false, float offset = 0.f, float angle = 0.f) {
     RotationFieldOptions o;
     o.field = f;
     o.width = w;
@@ -50,15 +50,15 @@ float pixel(const OIIO::ImageBuf& img, int x, int y, int c = 0) {
 
 // A hue RGB image from a function giving the hue (0..1) of each pixel.
 OIIO::ImageBuf hue_image(int w, int h, const std::function<float(int, int)>& hue) {
-    return test::make_image(w, h, 3, [&](int x, int y, int c) {
-        return render::rotation_to_rgb(2.f * kPi * hue(x, y))[c];
-    });
+    return test::make_image(
+        w, h, 3, [&](int x, int y, int c) { return render::rotation_to_rgb(2.f * kPi * hue(x, y))[c]; });
 }
 }  // namespace
 
 TEST(Rotation, EncodeDecodeRoundTrip) {
     // 360 angles over the full turn, encoded as hue and decoded again.
-    const auto angles = test::make_image(360, 1, 1, [](int x, int, int) { return (x + 0.25f) * 2.f * kPi / 360.f; });
+    const auto angles =
+        test::make_image(360, 1, 1, [](int x, int, int) { return (x + 0.25f) * 2.f * kPi / 360.f; });
     const OIIO::ImageBuf hue = rotation_angle_to_hue(angles);
     ASSERT_EQ(hue.spec().nchannels, 3);
     const OIIO::ImageBuf back = rotation_hue_to_angle(hue);
@@ -121,15 +121,15 @@ TEST(Rotation, ConstantRadialCircularFields) {
         for (int x = 0; x < 16; ++x) ASSERT_NEAR(pixel(c, x, y), 30.f * kPi / 180.f, 1e-6f);
 
     const OIIO::ImageBuf r = angle_field(RotationField::radial, 101, 101);
-    EXPECT_LT(adist(pixel(r, 90, 50), 0.f), 1e-5f);            // right of the centre: +u
-    EXPECT_LT(adist(pixel(r, 50, 10), 0.5f * kPi), 1e-5f);     // above (row 10 has v > 0.5): +v
-    EXPECT_LT(adist(pixel(r, 10, 50), kPi), 1e-5f);            // left
-    EXPECT_LT(adist(pixel(r, 50, 90), 1.5f * kPi), 1e-5f);     // below
-    EXPECT_LT(adist(pixel(r, 80, 20), 0.25f * kPi), 1e-5f);    // up-right diagonal
-    EXPECT_EQ(pixel(r, 50, 50), 0.f);                          // the centre itself
+    EXPECT_LT(adist(pixel(r, 90, 50), 0.f), 1e-5f);          // right of the centre: +u
+    EXPECT_LT(adist(pixel(r, 50, 10), 0.5f * kPi), 1e-5f);   // above (row 10 has v > 0.5): +v
+    EXPECT_LT(adist(pixel(r, 10, 50), kPi), 1e-5f);          // left
+    EXPECT_LT(adist(pixel(r, 50, 90), 1.5f * kPi), 1e-5f);   // below
+    EXPECT_LT(adist(pixel(r, 80, 20), 0.25f * kPi), 1e-5f);  // up-right diagonal
+    EXPECT_EQ(pixel(r, 50, 50), 0.f);                        // the centre itself
 
     const OIIO::ImageBuf ci = angle_field(RotationField::circular, 101, 101);
-    EXPECT_LT(adist(pixel(ci, 90, 50), 0.5f * kPi), 1e-5f);    // counter-clockwise tangent
+    EXPECT_LT(adist(pixel(ci, 90, 50), 0.5f * kPi), 1e-5f);  // counter-clockwise tangent
     EXPECT_LT(adist(pixel(ci, 50, 10), kPi), 1e-5f);
     EXPECT_LT(adist(pixel(ci, 10, 50), 1.5f * kPi), 1e-5f);
 
@@ -198,13 +198,14 @@ TEST(Rotation, EncodeDecodeNodes) {
     const NodeDecl* dec = Registry::global().find("hsv_rotation_decode");
     ASSERT_NE(enc, nullptr);
     ASSERT_NE(dec, nullptr);
-    NodeContext e(*enc, "enc", {}, {{"field", "circular"}, {"width", 41}, {"height", 41}, {"invert", true}}, {},
-                  nullptr);
+    NodeContext e(*enc, "enc", {}, {{"field", "circular"}, {"width", 41}, {"height", 41}, {"invert", true}},
+                  {}, nullptr);
     ASSERT_TRUE(enc->kernel(e)) << e.error();
     const auto hue = e.outputs().at("rotation").shared<OIIO::ImageBuf>();
     const auto angle = e.outputs().at("angle").shared<OIIO::ImageBuf>();
     ASSERT_EQ(hue->spec().nchannels, 3);
-    NodeContext d(*dec, "dec", {{"rotation", e.outputs().at("rotation")}}, nlohmann::json::object(), {}, nullptr);
+    NodeContext d(*dec, "dec", {{"rotation", e.outputs().at("rotation")}}, nlohmann::json::object(), {},
+                  nullptr);
     ASSERT_TRUE(dec->kernel(d)) << d.error();
     const auto back = d.outputs().at("angle").shared<OIIO::ImageBuf>();
     const auto cs = d.outputs().at("cossin").shared<OIIO::ImageBuf>();

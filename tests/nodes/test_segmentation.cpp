@@ -19,7 +19,8 @@ using namespace matgraph::nodes;
 namespace {
 
 // Four flat linear colours (far apart in Lab: no three of them explain 90% of the variance) + mild
-// deterministic noise, on diagonal bands of about equal area with unequal widths, so a wrong assignment shows.
+// deterministic noise, on diagonal bands of about equal area with unequal widths, so a wrong assignment
+// shows.
 const std::array<std::array<float, 3>, 4> kColours{{
     {0.35f, 0.03f, 0.03f},  // red, L* 37
     {0.04f, 0.30f, 0.04f},  // green, L* 55
@@ -27,7 +28,9 @@ const std::array<std::array<float, 3>, 4> kColours{{
     {0.85f, 0.85f, 0.85f},  // light grey, L* 94
 }};
 
-int truth(int x, int y) { return ((x / 13) + (y / 9)) % 4; }
+int truth(int x, int y) {
+    return ((x / 13) + (y / 9)) % 4;
+}
 
 float noise(int x, int y, int c) {
     uint32_t h = uint32_t(x) * 73856093u ^ uint32_t(y) * 19349663u ^ uint32_t(c) * 83492791u;
@@ -38,13 +41,16 @@ float noise(int x, int y, int c) {
 }
 
 OIIO::ImageBuf four_regions(int w = 128, int h = 128) {
-    return test::make_image(w, h, 3, [](int x, int y, int c) { return kColours[truth(x, y)][c] + noise(x, y, c); });
+    return test::make_image(w, h, 3,
+                            [](int x, int y, int c) { return kColours[truth(x, y)][c] + noise(x, y, c); });
 }
 
-std::vector<float> pixels(const OIIO::ImageBuf& img) { return read_pixels(img); }
+std::vector<float> pixels(const OIIO::ImageBuf& img) {
+    return read_pixels(img);
+}
 
-// Fraction of pixels whose label equals the truth under the best one-to-one mapping (majority per class, which
-// must be a permutation).
+// Fraction of pixels whose label equals the truth under the best one-to-one mapping (majority per class,
+// which must be a permutation).
 double agreement(const OIIO::ImageBuf& labels, int w, int h, int k) {
     const auto lab = pixels(labels);
     std::vector<std::vector<int>> conf(4, std::vector<int>(k, 0));
@@ -79,7 +85,9 @@ void expect_weights_sum_to_one(const OIIO::ImageBuf& index, int k) {
     EXPECT_GE(lo, 0.f);
 }
 
-float lum(const float* rgb) { return 0.2126f * rgb[0] + 0.7152f * rgb[1] + 0.0722f * rgb[2]; }
+float lum(const float* rgb) {
+    return 0.2126f * rgb[0] + 0.7152f * rgb[1] + 0.0722f * rgb[2];
+}
 
 }  // namespace
 
@@ -136,7 +144,7 @@ TEST(Segmentation, ClassesOrderedByLuminance) {
 TEST(Segmentation, DeterministicAcrossRunsAndThreadCounts) {
     const auto img = four_regions();
     SegmentationOptions o;
-    o.k = 5;  // one class more than regions: the split of a region depends on every reduction
+    o.k = 5;                // one class more than regions: the split of a region depends on every reduction
     o.max_samples = 12000;  // several reduction chunks
     o.feather = 3.f;
     auto run = [&](int threads) {
@@ -160,8 +168,8 @@ TEST(Segmentation, DeterministicAcrossRunsAndThreadCounts) {
 }
 
 TEST(Segmentation, RestartsNeverWorse) {
-    // A smooth colour ramp has no natural clusters, so starts differ; the first start is the single-start run,
-    // so keeping the best can only raise the explained variance.
+    // A smooth colour ramp has no natural clusters, so starts differ; the first start is the single-start
+    // run, so keeping the best can only raise the explained variance.
     const auto ramp = test::make_image(96, 64, 3, [](int x, int y, int c) {
         return c == 0 ? x / 95.f : c == 1 ? y / 63.f : 0.5f * (x + y) / 159.f;
     });

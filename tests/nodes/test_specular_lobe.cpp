@@ -18,7 +18,8 @@ namespace {
 constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kDeg = kPi / 180.f;
 
-OIIO::ImageBuf lobe(const LobeOptions& o, const OIIO::ImageBuf* paint = nullptr, PaintMode m = PaintMode::add) {
+OIIO::ImageBuf lobe(const LobeOptions& o, const OIIO::ImageBuf* paint = nullptr,
+                    PaintMode m = PaintMode::add) {
     OIIO::ImageBuf out;
     std::string error;
     EXPECT_TRUE(specular_lobe(o, paint, m, out, error)) << error;
@@ -32,7 +33,9 @@ struct Map {
     // Disc coordinate of a texel index along s (columns) or t (rows, t up).
     float s(float i) const { return 2.f * (i + 0.5f) / n - 1.f; }
 };
-Map as_map(const OIIO::ImageBuf& img) { return {read_pixels(img), img.spec().width}; }
+Map as_map(const OIIO::ImageBuf& img) {
+    return {read_pixels(img), img.spec().width};
+}
 
 // Walks from the centre texel outwards along +s (dir 0) or +t (dir 1) and returns the inclination, in
 // degrees, where the lobe first falls to half its centre value (linear interpolation between texels).
@@ -212,7 +215,7 @@ TEST(SpecularLobe, DiscOutline) {
     EXPECT_EQ(m.at(64, 64), 0.f);   // centre untouched
     EXPECT_EQ(m.at(2, 2), 0.f);     // corner untouched
     const auto [i, j] = texel(128, 45.f, 0.f);
-    EXPECT_EQ(m.at(i, j), 1.f);     // the 45-degree circle
+    EXPECT_EQ(m.at(i, j), 1.f);  // the 45-degree circle
     EXPECT_EQ(m.at(i, j, 1), 0.f);
     EXPECT_FALSE(draw_disc_outline(img, {1.f, 1.f, 1.f}, 0.f, {}, error));
 }
@@ -220,8 +223,8 @@ TEST(SpecularLobe, DiscOutline) {
 TEST(SpecularLobe, Node) {
     const NodeDecl* d = Registry::global().find("specular_lobe");
     ASSERT_NE(d, nullptr);
-    NodeContext ctx(*d, "lobe", {}, {{"size", 65}, {"shape", "ellipse"}, {"width_x", 30.0}, {"width_y", 10.0}},
-                    {}, nullptr);
+    NodeContext ctx(*d, "lobe", {},
+                    {{"size", 65}, {"shape", "ellipse"}, {"width_x", 30.0}, {"width_y", 10.0}}, {}, nullptr);
     ASSERT_TRUE(d->kernel(ctx)) << ctx.error();
     const auto img = ctx.outputs().at("map").shared<OIIO::ImageBuf>();
     ASSERT_EQ(img->spec().width, 65);
