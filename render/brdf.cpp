@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "render/shading.h"
 #include "render/tilt.h"
@@ -249,6 +250,25 @@ float Eq3Brdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     float p = (1.0f - m.p_spec) * std::min(wi.z, 1.0f) * kInvPi;
     if (m.p_spec > 0.0f) p += m.p_spec * specular_pdf(*this, m, wo, wi);
     return std::isfinite(p) ? p : 0.0f;
+}
+
+glm::vec3 directional_albedo(const Eq3Brdf& f, const glm::vec3& wo, int n) {
+    n = std::max(n, 1);
+    glm::dvec3 sum(0.0);
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            // Base-2 radical inverse of the sample number: stratifies the lobe choice across the grid.
+            uint32_t b = uint32_t(j * n + i);
+            b = (b << 16) | (b >> 16);
+            b = ((b & 0x00ff00ffu) << 8) | ((b & 0xff00ff00u) >> 8);
+            b = ((b & 0x0f0f0f0fu) << 4) | ((b & 0xf0f0f0f0u) >> 4);
+            b = ((b & 0x33333333u) << 2) | ((b & 0xccccccccu) >> 2);
+            b = ((b & 0x55555555u) << 1) | ((b & 0xaaaaaaaau) >> 1);
+            const float ul = float(b) * 2.3283064365386963e-10f;
+            const glm::vec2 u((float(i) + 0.5f) / float(n), (float(j) + 0.5f) / float(n));
+            if (const auto s = f.sample(wo, u, ul)) sum += glm::dvec3(s->f_cos) / double(s->pdf);
+        }
+    return glm::vec3(sum / double(n * n));
 }
 
 }  // namespace matgraph::render

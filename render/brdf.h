@@ -52,4 +52,9 @@ struct Eq3Brdf {
     glm::vec3 specular_cos(const glm::vec3& wo, const glm::vec3& wi) const;
 };
 
+/// Directional albedo: the integral of eval_cos(wo, wi) over the hemisphere of wi, estimated with n x n
+/// stratified, deterministic samples of sample() (a radical inverse picks the lobe). A diagnostic for
+/// "albedo > 1": energy is not normalised (SPEC 4), so a painted material may reflect more than arrives.
+glm::vec3 directional_albedo(const Eq3Brdf& f, const glm::vec3& wo, int n = 32);
+
 }  // namespace matgraph::render

@@ -15,6 +15,8 @@
 
 namespace matgraph::render {
 
+class ShadingMaterial;
+
 /// A plain float texture (row 0 = top, v up), channels interleaved; constant maps are 1x1.
 struct Texture {
     int width = 1, height = 1, channels = 1;
@@ -53,6 +55,12 @@ private:
     float integral_ = 0.f;
     int grid_w_ = 0, grid_h_ = 0;
 };
+
+/// Diagnostic: the largest RGB channel of the directional albedo (directional_albedo in brdf.h) for the
+/// view direction `wo` (tangent space, before the normal perturbation) at the centre of each of width x height
+/// cells of one tile. Values above 1 mark where the painted material reflects more light than arrives.
+/// Rows in parallel; identical results for any thread count.
+Texture albedo_map(const ShadingMaterial& s, const glm::vec3& wo, int width, int height, int samples = 16);
 
 /// The runtime normal of SPEC section 3 (3x3 Sobel / 8, per texture width, wrap borders):
 /// n = normalize(-depth * W * sx / 8, +depth * H * sy_rows / 8, 1). Returns a 3-channel texture of the

@@ -256,3 +256,36 @@ TEST(Brdf, IndexKeepsLargestWeights) {
     EXPECT_EQ(g.lobe_count, 1);
     EXPECT_EQ(g.weights[0], 1.0f);
 }
+
+TEST(Brdf, DirectionalAlbedoDiagnostic) {
+    Material lam;
+    lam.diffuse = Map(std::vector<float>{0.5f, 0.25f, 0.125f});
+    lam.specular_maps.push_back(Map(std::vector<float>{0, 0, 0}));
+    auto s = build_or_die(lam);
+    const glm::vec3 wo = spherical(0.6f, 1.0f);
+    const glm::vec3 a = directional_albedo(s->brdf_at({0.5f, 0.5f}), wo);
+    EXPECT_NEAR(a.x, 0.5f, 1e-4f);
+    EXPECT_NEAR(a.z, 0.125f, 1e-4f);
+
+    // Against a fine numerical integral of eval_cos, for a glossy lobe.
+    Material m = lobe_material(0.2f);
+    auto sg = build_or_die(m);
+    const Eq3Brdf f = sg->brdf_at({0.5f, 0.5f});
+    double ref = 0;
+    for (int i = 0; i < 400; ++i)
+        for (int j = 0; j < 800; ++j) {
+            const float c = 1 - (i + 0.5f) / 400, p = (j + 0.5f) / 800 * 2 * kPi;
+            ref += f.eval_cos(wo, spherical(std::acos(c), p)).x * (1.0 / 400) * (2 * kPi / 800);
+        }
+    EXPECT_NEAR(directional_albedo(f, wo, 64).x, ref, 0.02 * ref);
+
+    // The map marks where the albedo exceeds 1.
+    m.specular_scale = 30.f;
+    auto hot = build_or_die(m);
+    const Texture am = albedo_map(*hot, glm::vec3(0, 0, 1), 4, 4);
+    ASSERT_EQ(am.pixels.size(), 16u);
+    for (float v : am.pixels) EXPECT_GT(v, 1.0f);
+    m.specular_scale = 0.2f;
+    const Texture cool = albedo_map(*build_or_die(m), glm::vec3(0, 0, 1), 4, 4);
+    for (float v : cool.pixels) EXPECT_LT(v, 1.0f);
+}
