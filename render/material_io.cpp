@@ -124,14 +124,14 @@ bool read_image(const fs::path& file, Pixels& p, std::string& error) {
     return true;
 }
 
-// Channel subset / expansion: first `c` channels; a grey image fills every channel.
+// Channel subset / expansion: first `c` channels; a grey (or grey + alpha) image fills every channel.
 Pixels take_channels(const Pixels& in, int c) {
     if (in.c == c) return in;
     Pixels out;
     out.w = in.w, out.h = in.h, out.c = c;
     out.px.resize(size_t(in.w) * in.h * c);
     for (size_t i = 0; i < size_t(in.w) * in.h; ++i)
-        for (int k = 0; k < c; ++k) out.px[i * c + k] = in.px[i * in.c + (in.c == 1 ? 0 : std::min(k, in.c - 1))];
+        for (int k = 0; k < c; ++k) out.px[i * c + k] = in.px[i * in.c + (in.c <= 2 ? 0 : std::min(k, in.c - 1))];
     return out;
 }
 

@@ -273,3 +273,39 @@ TEST(Material, SrgbCurveIsExactAndInvertible) {
         EXPECT_LT(std::fabs(linear_to_srgb(srgb_to_linear(e)) - e), 0.5f / 65535 * 0.05f) << i;
     }
 }
+
+TEST(Material, LoadsMapsEditedInAPaintProgram) {
+    // A grey + alpha diffuse and an RGBA (8-bit) mask, as a paint program may save them.
+    test::TempDir tmp("matgraph-material");
+    const fs::path d = tmp / "m";
+    fs::create_directories(d);
+    auto write = [&](const char* name, int c, std::function<float(int, int, int)> f) {
+        auto out = OIIO::ImageOutput::create((d / name).string());
+        ASSERT_TRUE(out);
+        OIIO::ImageSpec spec(4, 4, c, OIIO::TypeDesc::UINT8);
+        spec.alpha_channel = c - 1;
+        std::vector<unsigned char> px(16 * c);
+        for (int i = 0; i < 16 * c; ++i) px[i] = (unsigned char)std::lround(f(i / c % 4, i / c / 4, i % c) * 255);
+        ASSERT_TRUE(out->open((d / name).string(), spec));
+        ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()));
+        out->close();
+    };
+    write("diffuse.png", 2, [](int x, int, int c) { return c == 0 ? x / 3.f : 0.5f; });  // alpha 0.5
+    write("mask.png", 4, [](int, int y, int c) { return c == 3 ? 0.2f : y / 3.f; });
+    test::write_bytes(d / "material.json", R"({"matgraph_material": 1, "maps": {
+        "diffuse": {"file": "diffuse.png", "encoding": "srgb"},
+        "specular_mask": {"file": "mask.png", "encoding": "data"},
+        "specular": [{"constant": [1, 1, 1]}]}})");
+    Material l;
+    std::string err;
+    ASSERT_TRUE(load_material(d, l, err)) << err;
+    float c[3];
+    l.diffuse.image->getpixel(3, 0, c);  // grey 1.0 everywhere in RGB, alpha neither premultiplied nor used
+    EXPECT_FLOAT_EQ(c[0], 1.f);
+    EXPECT_FLOAT_EQ(c[1], 1.f);
+    EXPECT_FLOAT_EQ(c[2], 1.f);
+    float m;
+    l.specular_mask.image->getpixel(0, 3, &m);
+    EXPECT_FLOAT_EQ(m, 1.f);  // not premultiplied by the 0.2 alpha
+    EXPECT_EQ(l.specular_mask.channels(), 1);
+}
