@@ -114,7 +114,7 @@ public:
             py::gil_scoped_release release;
             EvalOptions opt;
             opt.threads = threads;
-            report = evaluator_.evaluate(doc_, outputs, results, opt);
+            report = evaluator_->evaluate(doc_, outputs, results, opt);
         }
         last_report_ = report;
         if (!report.ok) {
@@ -156,7 +156,7 @@ public:
 
 private:
     GraphDocument doc_;
-    Evaluator evaluator_;
+    std::unique_ptr<Evaluator> evaluator_ = std::make_unique<Evaluator>();  // owns a mutex: keep PyGraph movable
     EvalReport last_report_;
 };
 

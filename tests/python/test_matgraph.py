@@ -56,7 +56,7 @@ def _graph(tmp_path, image_file):
 def test_graph_evaluate_set_and_incremental(tmp_path):
     rng = np.random.default_rng(3)
     height = rng.random((24, 20, 1)).astype(np.float32)
-    matgraph.run_node("save_image", {"image": height}, {"file": str(tmp_path / "h.exr"), "kind": "data"})
+    matgraph.run_node("save_image", {"image": height}, {"file": str(tmp_path / "h.exr"), "kind": "data", "bits": "float"})
     g = _graph(tmp_path, "h.exr")  # relative to the graph's folder
     out = g.evaluate()
     assert np.allclose(out["height"], height, atol=1e-6)
