@@ -31,8 +31,38 @@ float luminance709(const float* p, int nc) {
     return nc >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
 }
 
+void luminance_percentiles(const OIIO::ImageBuf& img, float& low, float& high) {
+    const OIIO::ImageSpec& spec = img.spec();
+    const size_t n = size_t(spec.width) * spec.height;
+    const int nc = spec.nchannels;
+    low = 0.f;
+    high = 1.f;
+    if (n == 0 || nc <= 0) return;
+    std::vector<float> copy;
+    const float* src = contiguous_float_pixels(img);
+    if (!src) {
+        copy = read_pixels(img);
+        src = copy.data();
+    }
+    const size_t stride = std::max<size_t>(1, n / 262144);
+    std::vector<float> lum;
+    lum.reserve(n / stride + 1);
+    for (size_t i = 0; i < n; i += stride) {
+        const float y = luminance709(src + i * nc, nc);
+        if (std::isfinite(y)) lum.push_back(y);
+    }
+    if (lum.empty()) return;
+    auto at = [&](double q) {
+        const size_t k = std::min(lum.size() - 1, size_t(q * double(lum.size() - 1)));
+        std::nth_element(lum.begin(), lum.begin() + k, lum.end());
+        return lum[k];
+    };
+    low = at(0.01);
+    high = at(0.99);
+}
+
 bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Levels& fl,
-                       OIIO::ImageBuf& mask, OIIO::ImageBuf& fresnel, std::string& error) {
+                       OIIO::ImageBuf& mask, OIIO::ImageBuf& fresnel, std::string& error, bool normalize) {
     const OIIO::ImageSpec& spec = diffuse.spec();
     const int w = spec.width, h = spec.height, nc = spec.nchannels;
     if (w <= 0 || h <= 0 || nc <= 0) return error = "mask_fresnel: diffuse image is empty", false;
@@ -46,6 +76,14 @@ bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Le
         copy = read_pixels(diffuse);
         src = copy.data();
     }
+    // A flat image has no range to stretch: leave its luminance as it is rather than divide by ~0.
+    float lum_low = 0.f, lum_scale = 1.f;
+    if (normalize) {
+        float hi = 1.f;
+        luminance_percentiles(diffuse, lum_low, hi);
+        if (hi - lum_low > 1e-6f) lum_scale = 1.f / (hi - lum_low);
+        else lum_low = 0.f;
+    }
     OIIO::ImageBuf m = new_float_image(w, h, 1);
     OIIO::ImageBuf f = new_float_image(w, h, 1);
     float* mp = contiguous_float_pixels(m);
@@ -58,7 +96,7 @@ bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Le
         bool bad = false;
         for (int x = 0; x < w; ++x) {
             const float* p = row + size_t(x) * nc;
-            const float lum = luminance709(p, nc);
+            const float lum = (luminance709(p, nc) - lum_low) * lum_scale;
             bad |= !std::isfinite(lum);
             mr[x] = apply_levels(lum, ml);
             fr[x] = apply_levels(lum, fl);

@@ -25,10 +25,16 @@ float apply_levels(float luminance, const Levels& l);
 /// 0.
 float luminance709(const float* pixel, int channels);
 
+/// The 1st and 99th percentiles of the luminance of `img` (from at most ~256k evenly strided pixels, so it is
+/// cheap and deterministic). Used to stretch a photo's luminance to 0..1 before the levels: real photos are
+/// often far darker than 0.5 in linear light, where fixed brightness/contrast settings clamp to 0.
+void luminance_percentiles(const OIIO::ImageBuf& img, float& low, float& high);
+
 /// Computes both maps in one pass over `diffuse` (linear RGB, or 1 channel = luminance): mask and fresnel are
-/// 1-channel float images of the same size, values in [0,1]. Returns false with a message on an empty image,
-/// bad levels (non-finite, contrast < 0) or a NaN/Inf pixel (an error, not repaired).
+/// 1-channel float images of the same size, values in [0,1]. With `normalize`, the luminance is first mapped
+/// from its [1st, 99th] percentile range to [0,1]. Returns false with a message on an empty image, bad levels
+/// (non-finite, contrast < 0) or a NaN/Inf pixel (an error, not repaired).
 bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& mask_levels, const Levels& fresnel_levels,
-                       OIIO::ImageBuf& mask, OIIO::ImageBuf& fresnel, std::string& error);
+                       OIIO::ImageBuf& mask, OIIO::ImageBuf& fresnel, std::string& error, bool normalize = false);
 
 }  // namespace matgraph::nodes

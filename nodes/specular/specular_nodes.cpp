@@ -70,6 +70,8 @@ const matgraph::NodeRegistrar reg_mask_fresnel([] {
         .param_float("fresnel_brightness", 0.0, -1.0, 1.0, "Fresnel r0: offset added after contrast")
         .param_float("fresnel_contrast", 1.0, 0.0, 20.0, "Fresnel r0: slope around 0.5")
         .param_bool("fresnel_invert", false, "Fresnel r0: 1 - value")
+        .param_bool("normalize", false,
+                    "stretch the luminance from its 1st..99th percentile to 0..1 first (for dark photos)")
         .output("mask", t::image, "specular mask, 1 channel, 0..1")
         .output("fresnel", t::image, "Fresnel r0, 1 channel, 0..1")
         .set_kernel([](NodeContext& ctx) {
@@ -81,7 +83,8 @@ const matgraph::NodeRegistrar reg_mask_fresnel([] {
                             float(ctx.param_float("fresnel_contrast")), ctx.param_bool("fresnel_invert")};
             OIIO::ImageBuf mask, fresnel;
             std::string error;
-            if (!mask_fresnel_init(*img, ml, fl, mask, fresnel, error)) return ctx.fail(error);
+            if (!mask_fresnel_init(*img, ml, fl, mask, fresnel, error, ctx.param_bool("normalize")))
+                return ctx.fail(error);
             ctx.set_output_image("mask", std::move(mask));
             ctx.set_output_image("fresnel", std::move(fresnel));
             return true;

@@ -7,6 +7,8 @@
 #include "graph/registry.h"
 #include "nodes/common.h"
 #include "nodes/specular/mask_fresnel.h"
+#include <algorithm>
+#include <OpenImageIO/imagebufalgo.h>
 #include "support/test_support.h"
 
 using namespace matgraph;
@@ -109,4 +111,35 @@ TEST(MaskFresnel, Node) {
     const auto f = read_pixels(*ctx.outputs().at("fresnel").shared<OIIO::ImageBuf>());
     EXPECT_NEAR(at(m, 64, 21, 2), 21 / 63.f + 0.1f, 1e-6f);
     EXPECT_NEAR(at(f, 64, 21, 2), 1.f - 21 / 63.f, 1e-6f);
+}
+
+// A dark photo (linear luminance ~0.01..0.05, as real photos are) clamps to a constant with fixed levels;
+// normalisation stretches it to use the whole range, and keeps the order of pixels.
+TEST(MaskFresnel, NormalizeStretchesADarkPhoto) {
+    using namespace matgraph;
+    OIIO::ImageBuf dark(OIIO::ImageSpec(64, 64, 3, OIIO::TypeDesc::FLOAT));
+    std::vector<float> px(64 * 64 * 3);
+    for (int i = 0; i < 64 * 64; ++i)
+        for (int c = 0; c < 3; ++c) px[i * 3 + c] = 0.01f + 0.04f * float(i) / (64 * 64 - 1);
+    dark.set_pixels(dark.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    const nodes::Levels identity{};
+    OIIO::ImageBuf mask, fresnel;
+    std::string error;
+    ASSERT_TRUE(nodes::mask_fresnel_init(dark, identity, identity, mask, fresnel, error, false)) << error;
+    std::vector<float> m(64 * 64);
+    mask.get_pixels(mask.roi(), OIIO::TypeDesc::FLOAT, m.data());
+    EXPECT_LT(*std::max_element(m.begin(), m.end()), 0.06f);  // stays dark without normalisation
+    ASSERT_TRUE(nodes::mask_fresnel_init(dark, identity, identity, mask, fresnel, error, true)) << error;
+    mask.get_pixels(mask.roi(), OIIO::TypeDesc::FLOAT, m.data());
+    EXPECT_LT(m.front(), 0.02f);
+    EXPECT_GT(m.back(), 0.98f);
+    EXPECT_NEAR(m[64 * 32], 0.5f, 0.03f);
+    for (size_t i = 1; i < m.size(); ++i) ASSERT_GE(m[i], m[i - 1]);
+    // A flat image has no range: normalisation leaves it alone instead of dividing by zero.
+    OIIO::ImageBuf flat(OIIO::ImageSpec(8, 8, 1, OIIO::TypeDesc::FLOAT));
+    OIIO::ImageBufAlgo::fill(flat, {0.3f});
+    ASSERT_TRUE(nodes::mask_fresnel_init(flat, identity, identity, mask, fresnel, error, true)) << error;
+    std::vector<float> f(64);
+    mask.get_pixels(mask.roi(), OIIO::TypeDesc::FLOAT, f.data());
+    for (float v : f) EXPECT_NEAR(v, 0.3f, 1e-6f);
 }
