@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
         const ParamDecl* pd = Registry::global().find("mask_fresnel_init")->find_param(mf_param);
         const double lo = pd->min.value_or(0.0), hi = pd->max.value_or(1.0);
         for (int i = 0; i < 21; ++i) {
-            doc.nodes[mf_id].params[mf_param] = lo + (hi - lo) * (0.25 + 0.5 * (i % 7) / 7.0);
+            doc.nodes[mf_id].params[mf_param] = lo + (hi - lo) * (0.2 + 0.6 * i / 21.0);  // a new value each time
             const auto t0 = clock_type::now();
             EvalReport rep = ev.evaluate(doc, wanted, res);
             warm.push_back(std::chrono::duration<double>(clock_type::now() - t0).count());

@@ -45,11 +45,7 @@ OIIO::ImageBuf image_from_pixels(int w, int h, int c, const std::vector<float>& 
     return img;
 }
 
-bool all_finite(const OIIO::ImageBuf& img) {
-    for (float v : read_pixels(img))
-        if (!std::isfinite(v)) return false;
-    return true;
-}
+bool all_finite(const OIIO::ImageBuf& img) { return render::count_non_finite(img) == 0; }
 
 void ensure_registered() {}
 

@@ -3,11 +3,43 @@
 
 #include <cmath>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+
 namespace matgraph::render {
 
 int Map::channels() const {
     if (image) return image->spec().nchannels;
     return int(constant.size());
+}
+
+size_t count_non_finite(const OIIO::ImageBuf& img) {
+    const auto& spec = img.spec();
+    const size_t row_values = size_t(spec.width) * spec.nchannels;
+    if (row_values == 0 || spec.height <= 0) return 0;
+    const bool in_place = spec.format == OIIO::TypeDesc::FLOAT && img.localpixels() &&
+                          img.pixel_stride() == OIIO::stride_t(spec.nchannels * sizeof(float)) &&
+                          img.scanline_stride() == OIIO::stride_t(row_values * sizeof(float));
+    const float* base = in_place ? static_cast<const float*>(img.localpixels()) : nullptr;
+    // An integer count summed per block: the total is the same whatever the split.
+    return tbb::parallel_reduce(
+        tbb::blocked_range<int>(0, spec.height), size_t(0),
+        [&](const tbb::blocked_range<int>& rows, size_t bad) {
+            std::vector<float> row;
+            for (int y = rows.begin(); y != rows.end(); ++y) {
+                const float* p = base ? base + size_t(y) * row_values : nullptr;
+                if (!p) {
+                    row.resize(row_values);
+                    img.get_pixels(OIIO::ROI(spec.x, spec.x + spec.width, spec.y + y, spec.y + y + 1, 0, 1, 0,
+                                             spec.nchannels),
+                                   OIIO::TypeDesc::FLOAT, row.data());
+                    p = row.data();
+                }
+                for (size_t i = 0; i < row_values; ++i) bad += !std::isfinite(p[i]);
+            }
+            return bad;
+        },
+        [](size_t a, size_t b) { return a + b; });
 }
 
 namespace {
@@ -25,13 +57,7 @@ void check_map(const Map& m, const std::string& name, int required, std::vector<
         if (required > 0 && spec.nchannels != required)
             out.push_back("map '" + name + "': expected " + std::to_string(required) + " channel(s), got " +
                           std::to_string(spec.nchannels));
-        std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
-        if (!m.image->get_pixels(m.image->roi(), OIIO::TypeDesc::FLOAT, px.data())) {
-            out.push_back("map '" + name + "': pixels cannot be read");
-            return;
-        }
-        size_t bad = 0;
-        for (float v : px) bad += !std::isfinite(v);
+        const size_t bad = count_non_finite(*m.image);
         if (bad) out.push_back("map '" + name + "': " + std::to_string(bad) + " NaN/Inf value(s)");
     } else {
         if (m.constant.empty()) {

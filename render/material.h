@@ -28,6 +28,10 @@ struct Map {
     int channels() const;
 };
 
+/// Number of NaN/Inf values in `img` (0 = all finite). Scans float buffers in place, in parallel; other pixel
+/// types are converted a row at a time. Deterministic.
+size_t count_non_finite(const OIIO::ImageBuf& img);
+
 /// The tilt curve T: theta/(pi/2) in [0,1] -> [0,1] (SPEC section 6), by control points.
 struct TiltCurve {
     std::vector<std::pair<float, float>> points{{0.f, 0.f}, {1.f, 1.f}};

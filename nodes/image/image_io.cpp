@@ -13,6 +13,8 @@
 
 #include <OpenColorIO/OpenColorIO.h>
 #include <OpenImageIO/imageio.h>
+#include <tbb/parallel_for.h>
+#include <limits>
 
 namespace OCIO = OCIO_NAMESPACE;
 namespace fs = std::filesystem;
@@ -82,6 +84,48 @@ bool apply_per_channel(OIIO::ImageBuf& image, const OCIO::ConstCPUProcessorRcPtr
     for (size_t i = 0; i < px.size() && k < n; ++i)
         if (int(i % nc) != alpha) px[i] = packed[k++];
     image.set_pixels(image.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    return true;
+}
+
+// The decoded value of every code of an n-bit integer file, through the same OCIO processor. An 8- or 16-bit
+// file holds at most 65536 distinct values per channel, so decoding them once and looking each pixel up is
+// exact and avoids a pow() per value (the photo load was most of the creation flow's time).
+const std::vector<float>& srgb_decode_lut(int bits) {
+    auto make = [](int levels) {
+        std::vector<float> ramp(size_t(levels) * 3);
+        for (int i = 0; i < levels; ++i)
+            for (int c = 0; c < 3; ++c) ramp[size_t(i) * 3 + c] = float(i) / float(levels - 1);
+        OCIO::PackedImageDesc desc(ramp.data(), long(levels), 1, 3);
+        srgb_processor(true)->apply(desc);
+        std::vector<float> lut(levels);
+        for (int i = 0; i < levels; ++i) lut[i] = ramp[size_t(i) * 3];
+        return lut;
+    };
+    static const std::vector<float> lut8 = make(256);
+    static const std::vector<float> lut16 = make(65536);
+    return bits == 8 ? lut8 : lut16;
+}
+
+// Reads an 8/16-bit file straight into a float ImageBuf through the decode LUT (alpha stays linear).
+template <class Code>
+bool load_integer_srgb(OIIO::ImageInput& in, const OIIO::ImageSpec& spec, OIIO::ImageBuf& out) {
+    const size_t n = size_t(spec.width) * spec.height * spec.nchannels;
+    std::vector<Code> codes(n);
+    if (!in.read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc(OIIO::BaseTypeFromC<Code>::value), codes.data()))
+        return false;
+    const std::vector<float>& lut = srgb_decode_lut(sizeof(Code) == 1 ? 8 : 16);
+    const float to_unit = 1.0f / float(std::numeric_limits<Code>::max());
+    const int nc = spec.nchannels, alpha = alpha_channel(spec);
+    float* dst = static_cast<float*>(out.localpixels());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, size_t(spec.height)), [&](const tbb::blocked_range<size_t>& rows) {
+        for (size_t y = rows.begin(); y != rows.end(); ++y) {
+            const size_t base = y * size_t(spec.width) * nc;
+            for (size_t i = 0; i < size_t(spec.width) * nc; ++i) {
+                const Code c = codes[base + i];
+                dst[base + i] = int(i % nc) == alpha ? float(c) * to_unit : lut[c];
+            }
+        }
+    });
     return true;
 }
 
@@ -190,6 +234,28 @@ bool load_image(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& op
         error = "load_image: " + quoted(file) + " has no pixels (" + std::to_string(spec.width) + " x " +
                 std::to_string(spec.height) + " x " + std::to_string(spec.nchannels) + ")";
         return false;
+    }
+    {
+        // Fast path: an sRGB colour file of 8/16-bit codes (the common case: a photo or a painted map).
+        const std::string cs0 = lower(options.colorspace);
+        const auto base = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
+        const bool integer = base == OIIO::TypeDesc::UINT8 || base == OIIO::TypeDesc::UINT16;
+        if (options.kind == ImageKind::color && integer && (cs0.empty() || cs0 == "auto" || cs0 == "srgb")) {
+            OIIO::ImageSpec fspec(spec.width, spec.height, spec.nchannels, OIIO::TypeDesc::FLOAT);
+            fspec.channelnames = spec.channelnames;
+            fspec.alpha_channel = spec.alpha_channel;
+            fspec.attribute("matgraph:source_format", spec.format.c_str());
+            out.reset(fspec);
+            const bool ok = base == OIIO::TypeDesc::UINT8 ? load_integer_srgb<uint8_t>(*in, spec, out)
+                                                           : load_integer_srgb<uint16_t>(*in, spec, out);
+            if (!ok) {
+                error = "load_image: " + quoted(file) + " is corrupt or truncated: " + in->geterror();
+                out.clear();
+                return false;
+            }
+            in->close();
+            return true;
+        }
     }
     std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
     if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data())) {

@@ -5,6 +5,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <OpenImageIO/imageio.h>
 
 #include "render/material.h"
 #include "render/preview/watch.h"
@@ -72,6 +73,18 @@ TEST(PreviewWatch, NoChangeMeansNoRerenderAndLimitsStopTheLoop) {
     EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
 }
 
+// Reads one pixel straight from the file: ImageBuf(filename) goes through OIIO's shared ImageCache, which can
+// hand back the previous contents of a file rewritten under the same name.
+static bool read_pixel_uncached(const std::filesystem::path& file, int x, int y, float* rgb) {
+    auto in = OIIO::ImageInput::open(file.string());
+    if (!in) return false;
+    const auto& spec = in->spec();
+    std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+    if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data())) return false;
+    for (int c = 0; c < 3; ++c) rgb[c] = px[(size_t(y) * spec.width + x) * spec.nchannels + std::min(c, spec.nchannels - 1)];
+    return true;
+}
+
 TEST(PreviewWatch, CliRerendersWhenAMapFileChanges) {
     test::TempDir dir("preview-watch-cli");
     const auto mat = dir / "mat";
@@ -86,11 +99,7 @@ TEST(PreviewWatch, CliRerendersWhenAMapFileChanges) {
     ASSERT_NE(std::fgets(line, sizeof line, p), nullptr);
     EXPECT_EQ(std::string(line).rfind("rendered 1", 0), 0u) << line;
     float before[3] = {0, 0, 0};
-    {
-        OIIO::ImageBuf img(sheet.string());
-        ASSERT_TRUE(img.read()) << img.geterror();
-        img.getpixel(4 + 85, 4 + 85, before, 3);  // centre of the first viewport
-    }
+    ASSERT_TRUE(read_pixel_uncached(sheet, 4 + 85, 4 + 85, before));  // centre of the first viewport
     // Repaint the diffuse map in place, as a paint program would.
     std::filesystem::path diffuse;
     for (const auto& e : std::filesystem::directory_iterator(mat))
@@ -106,10 +115,8 @@ TEST(PreviewWatch, CliRerendersWhenAMapFileChanges) {
     EXPECT_EQ(rc, 0) << rest;
     EXPECT_NE(rest.find("rendered 2"), std::string::npos) << rest;
     EXPECT_EQ(rest.find("rendered 3"), std::string::npos) << rest;
-    OIIO::ImageBuf img(sheet.string());
-    ASSERT_TRUE(img.read()) << img.geterror();
     float after[3];
-    img.getpixel(4 + 85, 4 + 85, after, 3);
+    ASSERT_TRUE(read_pixel_uncached(sheet, 4 + 85, 4 + 85, after));
     // The second render saw the repainted map: the sheet changed.
     EXPECT_GT(std::abs(after[0] - before[0]), 0.02f);
 }
