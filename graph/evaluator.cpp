@@ -283,9 +283,13 @@ EvalReport Evaluator::evaluate(const GraphDocument& doc, const std::vector<std::
     const int cores = tbb::this_task_arena::max_concurrency();
     const int threads = options.threads > 0 ? std::min(options.threads, cores) : cores;
     tbb::task_arena arena(threads);
+    // Snapshot the initially ready nodes before any task runs: finished tasks decrement `pending` concurrently,
+    // and reading it while spawning would schedule a node twice (and its dependents before their inputs).
+    std::vector<std::string> initial;
+    for (const auto& [id, count] : pending)
+        if (count == 0) initial.push_back(id);
     arena.execute([&] {
-        for (const auto& [id, count] : pending)
-            if (count == 0) group.run([&, id = id] { run_node(id); });
+        for (const auto& id : initial) group.run([&, id] { run_node(id); });
         group.wait();
     });
 
