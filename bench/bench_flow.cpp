@@ -89,6 +89,9 @@ int main(int argc, char** argv) {
             EvalReport rep = ev.evaluate(doc, wanted, res);
             warm.push_back(std::chrono::duration<double>(clock_type::now() - t0).count());
             warm_calls = rep.kernel_calls;
+            if (i == 20)
+                for (const auto& n : rep.nodes)
+                    if (n.ran) std::printf("    re-ran %-30s %8.2f ms\n", n.id.c_str(), n.seconds * 1e3);
         }
     }
 
