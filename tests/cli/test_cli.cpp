@@ -14,34 +14,10 @@ using namespace matgraph;
 
 namespace {
 
-struct CliResult {
-    int code = -1;
-    std::string out, err;
-};
+using test::CliResult;
+using test::run_cli;
 
-std::string slurp(const std::filesystem::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-CliResult run_cli(const std::string& args, const std::string& env = "") {
-    static int counter = 0;
-    const auto tmp = std::filesystem::temp_directory_path();
-    const auto out = tmp / ("mg-cli-out-" + std::to_string(::getpid()) + "-" + std::to_string(counter));
-    const auto err = tmp / ("mg-cli-err-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    const std::string cmd = env + " '" + std::string(MATGRAPH_CLI) + "' " + args + " >'" + out.string() + "' 2>'" +
-                            err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    CliResult r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    std::filesystem::remove(out);
-    std::filesystem::remove(err);
-    return r;
-}
+std::string slurp(const std::filesystem::path& p) { return test::read_text(p); }
 
 void write_text(const std::filesystem::path& p, const std::string& text) {
     std::ofstream o(p);

@@ -18,28 +18,11 @@ using namespace matgraph::nodes;
 
 namespace {
 
-struct CliRun {
-    int code = -1;
-    std::string out, err;
-};
+using CliRun = test::CliResult;
 
-std::string slurp(const std::filesystem::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
+std::string slurp(const std::filesystem::path& p) { return test::read_text(p); }
 
-CliRun run_ps(const test::TempDir& dir, const std::string& args) {
-    const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string cmd = "'" + std::string(MATGRAPH_CLI) + "' ps " + args + " >'" + out.string() +
-                            "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out), r.err = slurp(err);
-    return r;
-}
+CliRun run_ps(const test::TempDir& dir, const std::string& args) { return test::run_cli("ps " + args); }
 
 // A bump lit by `count` lights, written as float EXR photos with a lights file. Returns the true normals.
 std::vector<float> write_set(const test::TempDir& dir, int count, int w = 40, int h = 32) {

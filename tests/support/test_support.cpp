@@ -5,6 +5,9 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
+
+#include <sys/wait.h>
 
 #include <unistd.h>
 
@@ -51,6 +54,32 @@ float max_abs_diff(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b) {
 void write_bytes(const std::filesystem::path& file, const std::string& bytes) {
     std::ofstream out(file, std::ios::binary);
     out << bytes;
+}
+
+std::string read_text(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+CliResult run_cli(const std::string& args, const std::string& env) {
+    static std::atomic<int> counter{0};
+    const int n = counter++;
+    const auto tmp = std::filesystem::temp_directory_path();
+    const auto tag = std::to_string(::getpid()) + "-" + std::to_string(n);
+    const auto out = tmp / ("mg-cli-out-" + tag), err = tmp / ("mg-cli-err-" + tag);
+    const std::string cmd = env + " '" + std::string(MATGRAPH_CLI) + "' " + args + " >'" + out.string() + "' 2>'" +
+                            err.string() + "'";
+    const int status = std::system(cmd.c_str());
+    CliResult r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = read_text(out);
+    r.err = read_text(err);
+    std::error_code ec;
+    std::filesystem::remove(out, ec);
+    std::filesystem::remove(err, ec);
+    return r;
 }
 
 }  // namespace matgraph::test

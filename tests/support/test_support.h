@@ -32,4 +32,15 @@ float max_abs_diff(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b);
 /// Writes raw bytes to a file (for corrupt-input tests).
 void write_bytes(const std::filesystem::path& file, const std::string& bytes);
 
+/// The whole text of a file ("" if it cannot be read).
+std::string read_text(const std::filesystem::path& file);
+
+/// Exit code and captured output of one run of the matgraph CLI (MATGRAPH_CLI).
+struct CliResult {
+    int code = -1;
+    std::string out, err;
+};
+/// Runs `matgraph ARGS` through the shell (ARGS quoted by the caller), with `env` ("NAME=value ...") in front.
+CliResult run_cli(const std::string& args, const std::string& env = "");
+
 }  // namespace matgraph::test
