@@ -12,6 +12,7 @@
 #include <iostream>
 #include <string>
 #include <thread>
+#include <time.h>
 
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -76,8 +77,16 @@ Material workload_material(int n) {
 
 struct FrameTimes {
     double build = 0, sheet = 0, object = 0;
+    double cpu = 0;  // process CPU time over all threads, ms
     int frames = 0;
 };
+
+// CPU time of the whole process: on a shared machine, wall time measures the neighbours too.
+double process_cpu_ms() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
 
 double ms_since(clock_type::time_point t0) {
     return std::chrono::duration<double, std::milli>(clock_type::now() - t0).count();
@@ -94,6 +103,7 @@ FrameTimes run_mode(Material m, const std::vector<ImagePtr>& heights, const Prev
     std::string err;
     std::shared_ptr<const ShadingMaterial> prev;
     const auto start = clock_type::now();
+    const double cpu0 = process_cpu_ms();
     while (std::chrono::duration<double>(clock_type::now() - start).count() < seconds || t.frames < 3) {
         m.height = Map(heights[size_t(t.frames) % heights.size()]);
         auto t0 = clock_type::now();
@@ -113,6 +123,7 @@ FrameTimes run_mode(Material m, const std::vector<ImagePtr>& heights, const Prev
         t.object += ms_since(t0);
         ++t.frames;
     }
+    t.cpu = process_cpu_ms() - cpu0;
     return t;
 }
 
@@ -146,7 +157,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 8; ++i) heights.push_back(height_map(n, 0.35f * i));
 
     std::ofstream fps_csv(out_dir / "preview_fps.csv");
-    fps_csv << "mode,frames,fps,build_ms,sheet_ms,object_ms,frame_ms,ratio_vs_paper_1450fps\n";
+    fps_csv << "mode,frames,fps,build_ms,sheet_ms,object_ms,frame_ms,cpu_ms_per_frame,ratio_vs_paper_1450fps\n";
     struct Mode {
         const char* name;
         MesoMode mode;
@@ -154,18 +165,18 @@ int main(int argc, char** argv) {
     };
     const Mode modes[] = {{"pom+shadow", MesoMode::pom, true}, {"pom", MesoMode::pom, false},
                           {"normal", MesoMode::normal, false}, {"flat", MesoMode::flat, false}};
-    std::printf("%-11s %7s %8s %9s %9s %10s %9s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
-                "object ms", "frame ms", "vs 1450 fps");
+    std::printf("%-11s %7s %8s %9s %9s %10s %9s %8s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
+                "object ms", "frame ms", "cpu ms", "vs 1450 fps");
     for (const Mode& md : modes) {
         PreviewOptions o;
         o.meso.mode = md.mode;
         o.meso.self_shadow = md.shadow;
         const FrameTimes t = run_mode(m, heights, o, seconds);
         const double f = t.frames, frame_ms = (t.build + t.sheet + t.object) / f, fps = 1000.0 / frame_ms;
-        std::printf("%-11s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %11.4fx\n", md.name, t.frames, fps, t.build / f,
-                    t.sheet / f, t.object / f, frame_ms, fps / 1450.0);
+        std::printf("%-11s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %8.2f %11.4fx\n", md.name, t.frames, fps, t.build / f,
+                    t.sheet / f, t.object / f, frame_ms, t.cpu / f, fps / 1450.0);
         fps_csv << md.name << "," << t.frames << "," << fps << "," << t.build / f << "," << t.sheet / f << ","
-                << t.object / f << "," << frame_ms << "," << fps / 1450.0 << "\n";
+                << t.object / f << "," << frame_ms << "," << t.cpu / f << "," << fps / 1450.0 << "\n";
     }
 
     // POM layer count against error (vs a 256-layer reference) and render time (no rebuild), object+sheet.

@@ -6,3 +6,8 @@ target_include_directories(matgraph_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SO
 target_link_libraries(matgraph_render
   PUBLIC OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json glm::glm TBB::tbb
   PRIVATE OpenColorIO::OpenColorIO embree tinyobjloader::tinyobjloader Threads::Threads)
+# The shading loops call across translation units of this library (brdf.cpp -> shading.cpp): without
+# semantic interposition those calls bind locally and inline; errno-free math lets sqrt inline too.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(matgraph_render PRIVATE -fno-semantic-interposition -fno-math-errno)
+endif()

@@ -46,8 +46,8 @@ inline HalfVectors tilt_and_rotate(const Eq3Brdf& f, const glm::vec3& h) {
     } else {
         out.ht = h;
     }
-    if (f.rotation != 0.0f) {
-        const float cr = std::cos(f.rotation), sr = std::sin(f.rotation);
+    if (f.rotation_sin != 0.0f || f.rotation_cos != 1.0f) {
+        const float cr = f.rotation_cos, sr = f.rotation_sin;
         out.hrt = glm::vec3(st * (cphi * cr - sphi * sr), st * (sphi * cr + cphi * sr), ct);
     } else {
         out.hrt = out.ht;
@@ -72,9 +72,10 @@ inline glm::vec3 specular_numerator(const Eq3Brdf& f, const glm::vec3& wo, const
     const HalfVectors hv = tilt_and_rotate(f, h);
     glm::vec3 s(0.0f);
     const int n = std::min(f.lobe_count, kMaxLobesPerPoint);
+    const glm::vec2 ab = SpecularMapTable::disc_ab(hv.hrt);  // one parabolic mapping for every lobe
     for (int k = 0; k < n; ++k) {
         const float w = pos(f.weights[size_t(k)]);
-        if (w > 0.0f && f.maps[size_t(k)]) s += w * f.maps[size_t(k)]->lookup(hv.hrt);
+        if (w > 0.0f && f.maps[size_t(k)]) s += w * f.maps[size_t(k)]->lookup_ab(ab);
     }
     const float F = schlick(unit01(f.r0), glm::dot(wi, hv.ht));
     denom = a + b - a * b;  // >= max(a, b) > 0 for a, b in (0, 1]
@@ -145,7 +146,7 @@ inline float specular_pdf(const Eq3Brdf& f, const Mixture& m, const glm::vec3& w
         // d(omega')/d(omega) of (theta, phi) -> (T(theta), phi + rotation): sin T(theta) T'(theta) / sin theta.
         jac = st * f.tilt->derivative(theta) / std::max(sin_t, 1e-6f);
     }
-    const float cr = std::cos(f.rotation), sr = std::sin(f.rotation);
+    const float cr = f.rotation_cos, sr = f.rotation_sin;
     const glm::vec3 hp(st * (cphi * cr - sphi * sr), st * (sphi * cr + cphi * sr), ct);
     float p = 0.0f;
     const int n = std::min(f.lobe_count, kMaxLobesPerPoint);
@@ -172,6 +173,13 @@ inline glm::vec3 cosine_hemisphere(const glm::vec2& u) {
 }
 
 }  // namespace
+
+void Eq3Brdf::set_rotation(float radians) {
+    rotation_cos = std::cos(radians);
+    rotation_sin = std::sin(radians);
+}
+
+float Eq3Brdf::rotation() const { return std::atan2(rotation_sin, rotation_cos); }
 
 glm::vec3 Eq3Brdf::eval(const glm::vec3& wo, const glm::vec3& wi) const {
     glm::vec3 out(0.0f);
@@ -225,7 +233,7 @@ std::optional<BrdfSample> Eq3Brdf::sample(const glm::vec3& wo, const glm::vec2& 
             if (theta < 0.0f) return std::nullopt;  // H' outside the curve's range: no H maps there
             sin_t = std::sin(theta), cos_t = std::cos(theta);
         }
-        const float cr = std::cos(rotation), sr = std::sin(rotation);
+        const float cr = rotation_cos, sr = rotation_sin;
         const glm::vec3 h(sin_t * (cphp * cr + sphp * sr), sin_t * (sphp * cr - cphp * sr), cos_t);
         const float wo_h = glm::dot(wo, h);
         if (!(wo_h > 0.0f)) return std::nullopt;

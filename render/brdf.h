@@ -31,12 +31,18 @@ struct Eq3Brdf {
     glm::vec3 diffuse{0.f};      ///< C_d, linear
     float mask = 0.f;            ///< C_mask
     float r0 = 0.f;              ///< Fresnel at normal incidence
-    float rotation = 0.f;        ///< delta_phi, radians
+    float rotation_cos = 1.f;    ///< cos(delta_phi): the rotation is kept as a unit (cos, sin) pair
+    float rotation_sin = 0.f;    ///< sin(delta_phi)
     float specular_scale = 1.f;
     int lobe_count = 0;
     std::array<float, kMaxLobesPerPoint> weights{};              ///< w_k (sum <= 1)
     std::array<const SpecularMapTable*, kMaxLobesPerPoint> maps{};  ///< S_k
     const TiltLut* tilt = nullptr;  ///< nullptr = identity
+
+    /// Sets delta_phi (radians).
+    void set_rotation(float radians);
+    /// delta_phi in (-pi, pi].
+    float rotation() const;
 
     /// f(wo, wi) (RGB). 0 below either horizon for the specular term; never NaN.
     glm::vec3 eval(const glm::vec3& wo, const glm::vec3& wi) const;

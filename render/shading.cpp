@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdint>
 
+#include "render/bilinear.h"
 #include "render/parabolic.h"
 #include "render/tilt.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace matgraph::render {
@@ -25,45 +27,10 @@ inline float luminance(float r, float g, float b) {
     return 0.2126f * std::max(r, 0.0f) + 0.7152f * std::max(g, 0.0f) + 0.0722f * std::max(b, 0.0f);
 }
 
-// Bilinear filter, wrapped (tiling) or clamped to the edge texels. Division-free: this is the inner loop of
-// every lookup.
 template <bool Wrap>
 inline void bilinear(const Texture& t, float u, float v, float* out) {
-    const int c = t.channels;
-    if (t.width == 1 && t.height == 1) {
-        for (int k = 0; k < c; ++k) out[k] = t.pixels[size_t(k)];
-        return;
-    }
-    u = finite_or_zero(u), v = finite_or_zero(v);
-    if constexpr (Wrap) {
-        u -= std::floor(u);  // [0, 1]; 1 only by rounding, handled by the index wrap below
-        v -= std::floor(v);
-    } else {
-        u = std::clamp(u, 0.0f, 1.0f);
-        v = std::clamp(v, 0.0f, 1.0f);
-    }
-    // Texel centres at u = (i + 0.5) / W, v = 1 - (j + 0.5) / H (SPEC section 1).
-    const float x = u * float(t.width) - 0.5f;
-    const float y = (1.0f - v) * float(t.height) - 0.5f;
-    const float xf = std::floor(x), yf = std::floor(y);
-    const float fx = x - xf, fy = y - yf;
-    int xa = int(xf), ya = int(yf), xb = xa + 1, yb = ya + 1;  // xa in [-1, W], ya in [-1, H]
-    const int W = t.width, H = t.height;
-    if constexpr (Wrap) {
-        xa = xa < 0 ? xa + W : (xa >= W ? xa - W : xa);
-        xb = xb < 0 ? xb + W : (xb >= W ? xb - W : xb);
-        ya = ya < 0 ? ya + H : (ya >= H ? ya - H : ya);
-        yb = yb < 0 ? yb + H : (yb >= H ? yb - H : yb);
-    } else {
-        xa = std::clamp(xa, 0, W - 1), xb = std::clamp(xb, 0, W - 1);
-        ya = std::clamp(ya, 0, H - 1), yb = std::clamp(yb, 0, H - 1);
-    }
-    const float* p00 = &t.pixels[(size_t(ya) * W + xa) * c];
-    const float* p10 = &t.pixels[(size_t(ya) * W + xb) * c];
-    const float* p01 = &t.pixels[(size_t(yb) * W + xa) * c];
-    const float* p11 = &t.pixels[(size_t(yb) * W + xb) * c];
-    const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
-    for (int k = 0; k < c; ++k) out[k] = w00 * p00[k] + w10 * p10[k] + w01 * p01[k] + w11 * p11[k];
+    const Footprint f = bilinear_footprint<Wrap>(t.width, t.height, finite_or_zero(u), finite_or_zero(v));
+    bilinear_gather(t.pixels.data(), t.channels, f, out);
 }
 
 }  // namespace
@@ -97,23 +64,29 @@ Texture sobel_normal_texture(const Texture& h, float depth) {
     n.height = h.height;
     n.channels = 3;
     n.pixels.assign(size_t(n.width) * n.height * 3, 0.0f);
-    const int W = h.width, H = h.height, c = h.channels;
-    auto at = [&](int x, int y) { return h.pixels[(size_t(wrap_index(y, H)) * W + wrap_index(x, W)) * c]; };
-    for (int y = 0; y < H; ++y) {
-        for (int x = 0; x < W; ++x) {
-            // Sobel / 8 = per-texel derivative; rows grow downwards while v grows upwards.
-            const float sx = (at(x + 1, y - 1) + 2 * at(x + 1, y) + at(x + 1, y + 1)) -
-                             (at(x - 1, y - 1) + 2 * at(x - 1, y) + at(x - 1, y + 1));
-            const float sr = (at(x - 1, y + 1) + 2 * at(x, y + 1) + at(x + 1, y + 1)) -
-                             (at(x - 1, y - 1) + 2 * at(x, y - 1) + at(x + 1, y - 1));
-            const float dhdu = float(W) * sx / 8.0f;
-            const float dhdv = -float(H) * sr / 8.0f;
-            glm::vec3 v(-depth * dhdu, -depth * dhdv, 1.0f);
-            v = glm::normalize(v);
-            float* o = &n.pixels[(size_t(y) * W + x) * 3];
-            o[0] = v.x, o[1] = v.y, o[2] = v.z;
+    const int W = h.width, H = h.height;
+    const size_t c = size_t(h.channels);
+    // Wrapped neighbour columns, once: a modulo per tap made this the slowest part of a height edit.
+    std::vector<int> col_left(static_cast<size_t>(W)), col_right(static_cast<size_t>(W));
+    for (int x = 0; x < W; ++x) col_left[size_t(x)] = wrap_index(x - 1, W), col_right[size_t(x)] = wrap_index(x + 1, W);
+    tbb::parallel_for(tbb::blocked_range<int>(0, H, 16), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y < rows.end(); ++y) {
+            const float* up = &h.pixels[size_t(wrap_index(y - 1, H)) * W * c];
+            const float* mid = &h.pixels[size_t(y) * W * c];
+            const float* down = &h.pixels[size_t(wrap_index(y + 1, H)) * W * c];
+            float* o = &n.pixels[size_t(y) * W * 3];
+            for (int x = 0; x < W; ++x) {
+                const size_t l = size_t(col_left[size_t(x)]) * c, r = size_t(col_right[size_t(x)]) * c, m = size_t(x) * c;
+                // Sobel / 8 = per-texel derivative; rows grow downwards while v grows upwards.
+                const float sx = (up[r] + 2 * mid[r] + down[r]) - (up[l] + 2 * mid[l] + down[l]);
+                const float sr = (down[l] + 2 * down[m] + down[r]) - (up[l] + 2 * up[m] + up[r]);
+                const float dhdu = float(W) * sx / 8.0f;
+                const float dhdv = -float(H) * sr / 8.0f;
+                const glm::vec3 v = glm::normalize(glm::vec3(-depth * dhdu, -depth * dhdv, 1.0f));
+                o[3 * x] = v.x, o[3 * x + 1] = v.y, o[3 * x + 2] = v.z;
+            }
         }
-    }
+    });
     return n;
 }
 
@@ -215,13 +188,17 @@ void SpecularMapTable::build_tables() {
     marginal_cdf_[size_t(H)] = 1.0f;
 }
 
-glm::vec3 SpecularMapTable::lookup(const glm::vec3& h) const {
+glm::vec2 SpecularMapTable::disc_ab(const glm::vec3& h) {
     glm::vec2 st = direction_to_disc(h);
     const float r2 = glm::dot(st, st);
     if (!(r2 <= 1.0f)) st = (r2 > 0.0f && std::isfinite(r2)) ? st / std::sqrt(r2) : glm::vec2(0.0f);
-    const glm::vec2 ab = disc_to_ab(st);
+    return disc_to_ab(st);
+}
+
+glm::vec3 SpecularMapTable::lookup_ab(const glm::vec2& ab) const {
+    const Footprint f = bilinear_footprint<false>(tex_.width, tex_.height, finite_or_zero(ab.x), finite_or_zero(ab.y));
     float out[3];
-    tex_.sample_clamp(ab.x, ab.y, out);
+    bilinear_gather<3>(tex_.pixels.data(), f, out);
     return glm::vec3(std::max(out[0], 0.0f), std::max(out[1], 0.0f), std::max(out[2], 0.0f));
 }
 
@@ -275,10 +252,66 @@ float SpecularMapTable::pdf_half(const glm::vec3& h) const {
 // ShadingMaterial
 
 namespace {
+
+static_assert(7 + kMaxLobesPerPoint <= kSurfaceChannels, "index weights must fit the surface texel");
+
 bool same_map(const Map& a, const Map& b) {
     if (a.image || b.image) return a.image == b.image;
     return a.constant == b.constant;
 }
+
+glm::ivec2 map_size(const Map& m) {
+    if (!m.image) return {1, 1};
+    return {m.image->spec().width, m.image->spec().height};
+}
+
+// Interleaves the Eq. 3 inputs of every texel. The spatial maps share one size or are constants (validated),
+// so the surface takes the size of the first image among them.
+std::shared_ptr<const Texture> pack_surface(const Material& m, bool pack_weights) {
+    glm::ivec2 size(1, 1);
+    for (const Map* map : {&m.diffuse, &m.specular_mask, &m.fresnel, &m.rotation, &m.index})
+        if (map->image) {
+            size = map_size(*map);
+            break;
+        }
+    auto t = std::make_shared<Texture>();
+    t->width = size.x, t->height = size.y, t->channels = kSurfaceChannels;
+    const size_t texels = size_t(size.x) * size_t(size.y);
+    t->pixels.assign(texels * kSurfaceChannels, 0.0f);
+    float* out = t->pixels.data();
+    // Writes channels [first, first + count) of every surface texel from a map (a constant fills them all).
+    auto scatter = [&](const Map& map, int first, int count, auto&& transform) {
+        const Texture src = texture_from_map(map);
+        const bool constant = src.width == 1 && src.height == 1;
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, texels, 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i < r.end(); ++i) {
+                const float* p = &src.pixels[(constant ? 0 : i) * size_t(src.channels)];
+                transform(p, src.channels, out + i * kSurfaceChannels + first, count);
+            }
+        });
+    };
+    auto copy = [](const float* p, int channels, float* o, int count) {
+        for (int k = 0; k < count; ++k) o[k] = p[std::min(k, channels - 1)];
+    };
+    scatter(m.diffuse, 0, 3, copy);
+    scatter(m.specular_mask, 3, 1, copy);
+    scatter(m.fresnel, 4, 1, copy);
+    // The rotation as (cos, sin): interpolates correctly across the 2*pi wrap.
+    scatter(m.rotation, 5, 2, [](const float* p, int, float* o, int) {
+        o[0] = std::cos(p[0]);
+        o[1] = std::sin(p[0]);
+    });
+    if (pack_weights) {
+        if (m.index.channels() > 0)
+            scatter(m.index, 7, kMaxLobesPerPoint, [](const float* p, int channels, float* o, int count) {
+                for (int k = 0; k < count; ++k) o[k] = k < channels ? p[k] : 0.0f;
+            });
+        else
+            for (size_t i = 0; i < texels; ++i) out[i * kSurfaceChannels + 7] = 1.0f;  // K = 1, no index map
+    }
+    return t;
+}
+
 }  // namespace
 
 std::shared_ptr<const ShadingMaterial> ShadingMaterial::build(const Material& m, std::string& error) {
@@ -298,37 +331,26 @@ std::shared_ptr<const ShadingMaterial> ShadingMaterial::rebuild(const ShadingMat
     const Material* pm = prev ? &prev->material_ : nullptr;
     if (pm && same_map(pm->height, m.height)) {
         s->height_ = prev->height_;
-        s->normal_ = (pm->depth == m.depth) ? prev->normal_ : sobel_normal_texture(s->height_, m.depth);
+        s->normal_ = (pm->depth == m.depth) ? prev->normal_
+                                            : std::make_shared<const Texture>(sobel_normal_texture(*s->height_, m.depth));
     } else {
-        s->height_ = texture_from_map(m.height);
-        s->normal_ = sobel_normal_texture(s->height_, m.depth);
+        s->height_ = std::make_shared<const Texture>(texture_from_map(m.height));
+        s->normal_ = std::make_shared<const Texture>(sobel_normal_texture(*s->height_, m.depth));
     }
-    s->diffuse_ = (pm && same_map(pm->diffuse, m.diffuse)) ? prev->diffuse_ : texture_from_map(m.diffuse);
-    s->mask_ = (pm && same_map(pm->specular_mask, m.specular_mask)) ? prev->mask_ : texture_from_map(m.specular_mask);
-    s->fresnel_ = (pm && same_map(pm->fresnel, m.fresnel)) ? prev->fresnel_ : texture_from_map(m.fresnel);
-    if (m.index.channels() > 0)
-        s->index_ = (pm && same_map(pm->index, m.index)) ? prev->index_ : texture_from_map(m.index);
-    else
-        s->index_ = Texture{1, 1, 1, {1.0f}};
-    if (pm && same_map(pm->rotation, m.rotation)) {
-        s->rotation_cos_sin_ = prev->rotation_cos_sin_;
-    } else {
-        const Texture rot = texture_from_map(m.rotation);
-        Texture& cs = s->rotation_cos_sin_;
-        cs.width = rot.width, cs.height = rot.height, cs.channels = 2;
-        cs.pixels.resize(size_t(rot.width) * rot.height * 2);
-        for (size_t i = 0; i < size_t(rot.width) * rot.height; ++i) {
-            const float a = rot.pixels[i * size_t(rot.channels)];
-            cs.pixels[2 * i] = std::cos(a);
-            cs.pixels[2 * i + 1] = std::sin(a);
-        }
-    }
+    const int K = int(m.specular_maps.size());
+    const bool pack_weights = K <= kMaxLobesPerPoint;
+    const bool surface_same = pm && int(pm->specular_maps.size()) == K && same_map(pm->diffuse, m.diffuse) &&
+                              same_map(pm->specular_mask, m.specular_mask) && same_map(pm->fresnel, m.fresnel) &&
+                              same_map(pm->rotation, m.rotation) && same_map(pm->index, m.index);
+    s->surface_ = surface_same ? prev->surface_ : pack_surface(m, pack_weights);
+    if (!pack_weights)
+        s->index_ = (surface_same && prev->index_) ? prev->index_ : std::make_shared<const Texture>(texture_from_map(m.index));
     for (const Map& sm : m.specular_maps) {
-        const SpecularMapTable* reuse = nullptr;
+        std::shared_ptr<const SpecularMapTable> reuse;
         if (pm)
             for (size_t k = 0; k < pm->specular_maps.size() && !reuse; ++k)
-                if (same_map(pm->specular_maps[k], sm)) reuse = prev->spec_[k].get();
-        s->spec_.push_back(reuse ? std::make_unique<SpecularMapTable>(*reuse) : std::make_unique<SpecularMapTable>(sm));
+                if (same_map(pm->specular_maps[k], sm)) reuse = prev->spec_[k];
+        s->spec_.push_back(reuse ? reuse : std::make_shared<const SpecularMapTable>(sm));
     }
     if (pm && prev->tilt_ && pm->tilt.points == m.tilt.points && pm->tilt.linear == m.tilt.linear)
         s->tilt_ = prev->tilt_;  // immutable: shared
@@ -337,35 +359,31 @@ std::shared_ptr<const ShadingMaterial> ShadingMaterial::rebuild(const ShadingMat
     return s;
 }
 
-Eq3Brdf ShadingMaterial::brdf_at(const glm::vec2& uv) const {
-    const float u = finite_or_zero(uv.x) * material_.tiling_u, v = finite_or_zero(uv.y) * material_.tiling_v;
-    Eq3Brdf f;
-    float c[3];
-    diffuse_.sample_wrap(u, v, c);
+void ShadingMaterial::fill_brdf(const float* c, float u, float v, Eq3Brdf& f) const {
     f.diffuse = glm::vec3(std::max(c[0], 0.f), std::max(c[1], 0.f), std::max(c[2], 0.f));
-    mask_.sample_wrap(u, v, c);
-    f.mask = std::max(c[0], 0.0f);
-    fresnel_.sample_wrap(u, v, c);
-    f.r0 = std::clamp(c[0], 0.0f, 1.0f);
-    rotation_cos_sin_.sample_wrap(u, v, c);
-    // (cos, sin) interpolate correctly across the 2*pi wrap; a cancelled pair means no rotation.
-    f.rotation = (c[0] * c[0] + c[1] * c[1] > 1e-12f) ? std::atan2(c[1], c[0]) : 0.0f;
+    f.mask = std::max(c[3], 0.0f);
+    f.r0 = std::clamp(c[4], 0.0f, 1.0f);
+    // Interpolated (cos, sin) renormalised; a cancelled pair means no rotation.
+    const float l2 = c[5] * c[5] + c[6] * c[6];
+    if (l2 > 1e-12f) {
+        const float inv = 1.0f / std::sqrt(l2);
+        f.rotation_cos = c[5] * inv, f.rotation_sin = c[6] * inv;
+    }
     f.specular_scale = std::max(material_.specular_scale, 0.0f);
     f.tilt = (tilt_ && !tilt_->identity()) ? tilt_.get() : nullptr;
 
     const int K = int(spec_.size());
-    if (K == 1 && index_.width == 1 && index_.height == 1 && index_.channels == 1 && index_.pixels[0] == 1.0f) {
-        f.lobe_count = 1;
-        f.weights[0] = 1.0f;
-        f.maps[0] = spec_[0].get();
-        return f;
-    }
     float w[kMaxSpecularMaps];
-    index_.sample_wrap(u, v, w);
+    const float* weights = c + 7;
+    if (index_) {
+        index_->sample_wrap(u, v, w);
+        weights = w;
+    }
     // Keep the kMaxLobesPerPoint largest weights (insertion into a short sorted list: K is small).
     int n = 0;
-    for (int k = 0; k < std::min(K, index_.channels); ++k) {
-        const float wk = w[k];
+    const int channels = index_ ? std::min(K, index_->channels) : K;
+    for (int k = 0; k < channels; ++k) {
+        const float wk = weights[k];
         if (!(wk > 0.0f)) continue;
         int pos = n < kMaxLobesPerPoint ? n : kMaxLobesPerPoint;
         while (pos > 0 && f.weights[size_t(pos - 1)] < wk) {
@@ -382,23 +400,53 @@ Eq3Brdf ShadingMaterial::brdf_at(const glm::vec2& uv) const {
         }
     }
     f.lobe_count = n;
+}
+
+namespace {
+inline glm::vec3 unit_normal(const float* c) {
+    const glm::vec3 n(c[0], c[1], c[2]);
+    const float l2 = glm::dot(n, n);
+    if (!(l2 > 1e-12f) || !(n.z > 0.0f)) return glm::vec3(0, 0, 1);
+    return n / std::sqrt(l2);
+}
+}  // namespace
+
+Eq3Brdf ShadingMaterial::brdf_at(const glm::vec2& uv) const {
+    const float u = finite_or_zero(uv.x) * material_.tiling_u, v = finite_or_zero(uv.y) * material_.tiling_v;
+    float c[kSurfaceChannels];
+    bilinear_gather<kSurfaceChannels>(surface_->pixels.data(),
+                                      bilinear_footprint<true>(surface_->width, surface_->height, u, v), c);
+    Eq3Brdf f;
+    fill_brdf(c, u, v, f);
     return f;
+}
+
+SurfacePoint ShadingMaterial::surface_at(const glm::vec2& uv) const {
+    const float u = finite_or_zero(uv.x) * material_.tiling_u, v = finite_or_zero(uv.y) * material_.tiling_v;
+    const Footprint fs = bilinear_footprint<true>(surface_->width, surface_->height, u, v);
+    float c[kSurfaceChannels];
+    bilinear_gather<kSurfaceChannels>(surface_->pixels.data(), fs, c);
+    SurfacePoint p;
+    fill_brdf(c, u, v, p.brdf);
+    const bool same_grid = normal_->width == surface_->width && normal_->height == surface_->height;
+    float n[3];
+    bilinear_gather<3>(normal_->pixels.data(),
+                       same_grid ? fs : bilinear_footprint<true>(normal_->width, normal_->height, u, v), n);
+    p.normal = unit_normal(n);
+    return p;
 }
 
 glm::vec3 ShadingMaterial::normal_at(const glm::vec2& uv) const {
     const float u = finite_or_zero(uv.x) * material_.tiling_u, v = finite_or_zero(uv.y) * material_.tiling_v;
     float c[3];
-    normal_.sample_wrap(u, v, c);
-    glm::vec3 n(c[0], c[1], c[2]);
-    const float l2 = glm::dot(n, n);
-    if (!(l2 > 1e-12f) || !(n.z > 0.0f)) return glm::vec3(0, 0, 1);
-    return n / std::sqrt(l2);
+    bilinear_gather<3>(normal_->pixels.data(), bilinear_footprint<true>(normal_->width, normal_->height, u, v), c);
+    return unit_normal(c);
 }
 
 float ShadingMaterial::height_at(const glm::vec2& uv) const {
     const float u = finite_or_zero(uv.x) * material_.tiling_u, v = finite_or_zero(uv.y) * material_.tiling_v;
     float c[1];
-    height_.sample_wrap(u, v, c);
+    height_->sample_wrap(u, v, c);
     return c[0];
 }
 

@@ -29,6 +29,12 @@ struct Texture {
     const float* texel(int x, int y) const { return &pixels[(size_t(y) * width + x) * channels]; }
 };
 
+/// A Eq. 3 shading point: the BRDF and the perturbed normal N' at one uv, from one bilinear footprint.
+struct SurfacePoint {
+    Eq3Brdf brdf;
+    glm::vec3 normal{0.f, 0.f, 1.f};  ///< N' in tangent space (T=+u, B=+v, N=+z)
+};
+
 /// A specular colour map S_k over the parabolic disc, with a 2-D tabulated distribution for sampling
 /// half vectors proportional to its luminance times the disc-to-solid-angle Jacobian.
 class SpecularMapTable {
@@ -37,7 +43,11 @@ public:
     /// From a texture (3 channels, or 1 channel read as grey) — what the constructor above builds on.
     explicit SpecularMapTable(Texture tex);
     /// S_k at the half vector h (local frame, h.z >= 0), bilinear, clamped to the disc's edge.
-    glm::vec3 lookup(const glm::vec3& h) const;
+    glm::vec3 lookup(const glm::vec3& h) const { return lookup_ab(disc_ab(h)); }
+    /// The map's texture coordinates (a, b) of h (parabolic mapping, clamped to the disc): shared by every map.
+    static glm::vec2 disc_ab(const glm::vec3& h);
+    /// S_k at texture coordinates (a, b) from disc_ab, bilinear, clamped to the edge texels, never negative.
+    glm::vec3 lookup_ab(const glm::vec2& ab) const;
     /// Samples a half vector; returns its solid-angle pdf in `pdf` (0 if the map is black).
     glm::vec3 sample_half(const glm::vec2& u, float& pdf) const;
     /// Solid-angle pdf of sample_half producing h.
@@ -70,6 +80,11 @@ Texture sobel_normal_texture(const Texture& height, float depth);
 /// A map (image or constant) as a float texture; constants become 1x1.
 Texture texture_from_map(const Map& map);
 
+/// Channels of ShadingMaterial::surface_texture(), in this order: diffuse R, G, B (linear), specular mask, r0,
+/// cos and sin of the rotation, the kMaxLobesPerPoint index weights w_0.. (when the material has at most
+/// that many specular maps; 0 beyond K), one unused.
+inline constexpr int kSurfaceChannels = 12;
+
 /// Everything shading needs from a Material.
 class ShadingMaterial {
 public:
@@ -85,21 +100,33 @@ public:
     /// Eq. 3 at texture coordinate uv (tiling applied). The BRDF points into this object's tables, so it must
     /// not outlive it.
     Eq3Brdf brdf_at(const glm::vec2& uv) const;
+    /// brdf_at(uv) and normal_at(uv) together, sharing the texel footprint (what every shading loop wants).
+    SurfacePoint surface_at(const glm::vec2& uv) const;
     /// Perturbed normal N' (tangent space: T=+u, B=+v, N=+z) from the runtime Sobel normal.
     glm::vec3 normal_at(const glm::vec2& uv) const;
     /// Height in 0..1 at uv.
     float height_at(const glm::vec2& uv) const;
 
     const Material& material() const { return material_; }
-    const Texture& normal_texture() const { return normal_; }
+    const Texture& normal_texture() const { return *normal_; }
+    /// The per-texel Eq. 3 inputs interleaved (layout at kSurfaceChannels), for batched shading kernels.
+    const Texture& surface_texture() const { return *surface_; }
+    /// True when surface_texture() carries the index weights (K <= kMaxLobesPerPoint).
+    bool surface_has_weights() const { return index_ == nullptr; }
     const TiltLut* tilt() const { return tilt_.get(); }
-    const std::vector<std::unique_ptr<SpecularMapTable>>& specular_tables() const { return spec_; }
+    const std::vector<std::shared_ptr<const SpecularMapTable>>& specular_tables() const { return spec_; }
 
 private:
     ShadingMaterial() = default;
+    void fill_brdf(const float* surface, float u, float v, Eq3Brdf& f) const;
     Material material_;
-    Texture height_, normal_, diffuse_, mask_, fresnel_, index_, rotation_cos_sin_;
-    std::vector<std::unique_ptr<SpecularMapTable>> spec_;
+    // Immutable once built, so rebuild() shares rather than copies whatever did not change.
+    std::shared_ptr<const Texture> height_, normal_;
+    // The per-texel inputs of Eq. 3 interleaved (kSurfaceChannels floats: diffuse RGB, mask, r0, cos and sin
+    // of the rotation, up to kMaxLobesPerPoint index weights) so that one bilinear footprint reads them all.
+    std::shared_ptr<const Texture> surface_;
+    std::shared_ptr<const Texture> index_;  // only when K > kMaxLobesPerPoint (weights do not fit the surface)
+    std::vector<std::shared_ptr<const SpecularMapTable>> spec_;
     std::shared_ptr<const TiltLut> tilt_;
 };
 

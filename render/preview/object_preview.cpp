@@ -1,4 +1,5 @@
 // matgraph — render/preview/object_preview.cpp: a sphere, plane or mesh under one directional light.
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -163,9 +164,15 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
     const float el = std::clamp(o.plane_view_elevation_deg, 5.f, 90.f) * kPi / 180.f;
     const float se = std::sin(el), ce = std::cos(el);
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 4), [&](const tbb::blocked_range<int>& r) {
+        // The covered pixels of a row are shaded together (shade_points), then scattered back.
+        ShadeBatch batch;
+        batch.resize(size_t(n));
+        std::vector<int> column(static_cast<size_t>(n));
+        std::vector<float> rgb(static_cast<size_t>(n) * 3);
         for (int j = r.begin(); j < r.end(); ++j) {
             float* row = px + size_t(j) * n * 3;
             const float y = 1.f - 2.f * (float(j) + 0.5f) / float(n);
+            size_t count = 0;
             for (int i = 0; i < n; ++i) {
                 const float x = 2.f * (float(i) + 0.5f) / float(n) - 1.f;
                 if (o.shape == PreviewShape::sphere) {
@@ -178,11 +185,14 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
                     const glm::vec3 p(sx, sy, std::sqrt(1.f - r2));
                     const float phi = std::atan2(p.x, p.z);
                     const glm::vec2 uv(0.5f + phi / (2.f * kPi), 0.5f + std::asin(std::clamp(p.y, -1.f, 1.f)) / kPi);
-                    const glm::vec3 tan(std::cos(phi), 0.f, -std::sin(phi));  // dP/dphi: +u
-                    const glm::vec3 bit = glm::cross(p, tan);                   // +v (north)
-                    const glm::vec3 v_ts(tan.z, bit.z, p.z);                    // view = +z
+                    // dP/dphi = (cos phi, 0, -sin phi) = (p.z, 0, -p.x) / |(p.x, p.z)|: +u. At the poles any
+                    // horizontal tangent does.
+                    const float ring = std::sqrt(p.x * p.x + p.z * p.z);
+                    const glm::vec3 tan = ring > 1e-7f ? glm::vec3(p.z / ring, 0.f, -p.x / ring) : glm::vec3(1, 0, 0);
+                    const glm::vec3 bit = glm::cross(p, tan);  // +v (north)
+                    const glm::vec3 v_ts(tan.z, bit.z, p.z);   // view = +z
                     const glm::vec3 l_ts(glm::dot(light, tan), glm::dot(light, bit), glm::dot(light, p));
-                    put(row + 3 * i, shade_point(sm, hf, uv * scale, v_ts, l_ts, o.shading));
+                    batch.set(count, uv * scale, v_ts, l_ts);
                 } else {
                     // Unit square in the y = 0 plane, T = +x, B = -z (far side up), camera looking down.
                     const float pz = -y / se;
@@ -191,11 +201,13 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
                         continue;
                     }
                     const glm::vec2 uv((x + 1.f) * 0.5f, (1.f - pz) * 0.5f);
-                    const glm::vec3 v_ts(0.f, -ce, se);
-                    const glm::vec3 l_ts(light.x, -light.z, light.y);
-                    put(row + 3 * i, shade_point(sm, hf, uv * scale, v_ts, l_ts, o.shading));
+                    batch.set(count, uv * scale, glm::vec3(0.f, -ce, se), glm::vec3(light.x, -light.z, light.y));
                 }
+                column[count++] = i;
             }
+            if (count == 0) continue;
+            shade_points(sm, hf, batch, count, o.shading, rgb.data());
+            for (size_t k = 0; k < count; ++k) std::copy_n(&rgb[3 * k], 3, row + 3 * column[k]);
         }
     });
     return true;

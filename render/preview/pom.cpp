@@ -54,39 +54,52 @@ int adaptive_layers(const MesoOptions& o, float cos_view) {
     return int(std::lround(float(hi) + (float(lo) - float(hi)) * c));
 }
 
+// A ray's texture-space start and its move over the full relief range, in the height field's texel
+// coordinates (see HeightField::sample_texel), so that layer i is at start + delta * i / n.
+struct TexelRay {
+    glm::vec2 start, delta;
+};
+
+inline TexelRay texel_ray(const HeightField& hf, glm::vec2 t, glm::vec2 shift) {
+    const float W = float(hf.width), H = float(hf.height);
+    return {{fract(t.x) * W - 0.5f, (1.0f - fract(t.y)) * H - 0.5f}, {shift.x * W, -shift.y * H}};
+}
+
 ParallaxHit parallax_march(const HeightField& hf, glm::vec2 t, const glm::vec3& v_ts, const MesoOptions& o,
                            int layers) {
     ParallaxHit hit;
     hit.t = t;
     if (o.mode != MesoMode::pom || !hf.has_relief()) return hit;
-    const float range = hf.depth * (hf.h_max - hf.h_min);  // deepest possible descent
-    // Surface depth below the polygon at t; the ray is below the surface once its depth exceeds this.
-    auto surface_depth = [&](glm::vec2 p) { return hf.depth * (hf.h_max - hf.sample(p)); };
-    float e_prev = surface_depth(t);  // surface depth minus ray depth at the entry (ray depth 0)
-    if (e_prev <= 0.f) return hit;    // entered on the highest point: no parallax
+    // Work in height units (texture-width units / depth): surface below the polygon = h_max - h(p), ray
+    // below the polygon = r * i / n. The ray is below the surface once the second exceeds the first.
+    const float r = hf.h_max - hf.h_min;
+    const TexelRay ray = texel_ray(hf, t, glm::vec2(0.f));
+    float e_prev = hf.h_max - hf.sample_texel(ray.start.x, ray.start.y);
+    if (e_prev <= 0.f) return hit;  // entered on the highest point: no parallax
     const float vz = std::max(v_ts.z, o.min_cos);
-    const glm::vec2 shift = -glm::vec2(v_ts.x, v_ts.y) / vz * range;  // texture-space move over the full range
+    const glm::vec2 shift = -glm::vec2(v_ts.x, v_ts.y) / vz * (hf.depth * r);  // texture-space move over the range
+    const TexelRay tr = texel_ray(hf, t, shift);
     const int n = layers > 0 ? layers : adaptive_layers(o, v_ts.z);
     const float inv_n = 1.0f / float(n);
-    glm::vec2 t_prev = t;
-    float d_prev = 0.f;
+    const glm::vec2 step = tr.delta * inv_n;
+    glm::vec2 p = tr.start;
+    float f_prev = 0.f;
     for (int i = 1; i <= n; ++i) {
+        p += step;
         const float f = float(i) * inv_n;
-        const glm::vec2 ti = t + shift * f;
-        const float di = range * f;
-        const float e = surface_depth(ti) - di;
+        const float e = (hf.h_max - hf.sample_texel(p.x, p.y)) - r * f;
         if (e <= 0.f || i == n) {
             // Secant between the last layer above the surface and the first below it.
             const float denom = e_prev - e;
             const float a = denom > 1e-12f ? std::clamp(e_prev / denom, 0.f, 1.f) : 1.f;
-            hit.t = t_prev + (ti - t_prev) * a;
-            hit.depth_below = d_prev + (di - d_prev) * a;
+            const float fh = f_prev + (f - f_prev) * a;
+            hit.t = t + shift * fh;
+            hit.depth_below = hf.depth * r * fh;
             hit.steps = i;
             return hit;
         }
         e_prev = e;
-        t_prev = ti;
-        d_prev = di;
+        f_prev = f;
     }
     return hit;
 }
@@ -95,22 +108,30 @@ float parallax_shadow(const HeightField& hf, const ParallaxHit& hit, const glm::
                       int layers) {
     if (o.mode != MesoMode::pom || !o.self_shadow || !hf.has_relief()) return 1.f;
     if (l_ts.z <= 0.f || hit.depth_below <= 0.f) return 1.f;  // nothing is higher than the top of the relief
-    const float range = hf.depth * (hf.h_max - hf.h_min);
+    const float r = hf.h_max - hf.h_min;
     const float lz = std::max(l_ts.z, o.min_cos);
     // Rising from the hit to the polygon: the ray climbs depth_below while moving this far in texture space.
     const glm::vec2 shift = glm::vec2(l_ts.x, l_ts.y) / lz * hit.depth_below;
     const int n = std::max(2, (layers > 0 ? layers : adaptive_layers(o, l_ts.z)) / 2);
     const float inv_n = 1.0f / float(n);
+    const TexelRay tr = texel_ray(hf, hit.t, shift);
+    const glm::vec2 step = tr.delta * inv_n;
+    // In height units: the ray's depth below the polygon and the occluder's height above the ray.
+    const float below = hit.depth_below / hf.depth;
+    const float scale = o.shadow_sharpness / r;
+    glm::vec2 p = tr.start;
     float occlusion = 0.f;
     for (int i = 1; i <= n; ++i) {
+        p += step;
         const float f = float(i) * inv_n;
-        const float ray_depth = hit.depth_below * (1.f - f);
-        const float surface = hf.depth * (hf.h_max - hf.sample(hit.t + shift * f));
+        const float surface = hf.h_max - hf.sample_texel(p.x, p.y);
         // Occluders near the point cast darker shadows than far ones (penumbra widens with distance).
-        const float above = (ray_depth - surface) / range * (1.f - f);
+        const float rest = std::max(1.f - f, 0.f);  // f may round above 1 (fused multiply-add)
+        const float above = (below * rest - surface) * rest;
         occlusion = std::max(occlusion, above);
+        if (occlusion * scale >= 1.f) return 0.f;  // fully shadowed: further layers cannot change it
     }
-    return 1.f - std::clamp(occlusion * o.shadow_sharpness, 0.f, 1.f);
+    return 1.f - std::clamp(occlusion * scale, 0.f, 1.f);
 }
 
 }  // namespace matgraph::render

@@ -15,6 +15,8 @@
 
 #include <glm/glm.hpp>
 
+#include "render/bilinear.h"
+
 namespace matgraph::render {
 
 class ShadingMaterial;
@@ -55,19 +57,28 @@ struct HeightField {
 
     /// Bilinear, wrapped, at texture-space t (texel centres at (i+0.5)/W, v up, row 0 on top).
     float sample(glm::vec2 t) const {
-        const float x = t.x * float(width) - 0.5f;
-        const float y = (1.0f - t.y) * float(height) - 0.5f;
-        const float fx = std::floor(x), fy = std::floor(y);
-        const float ax = x - fx, ay = y - fy;
-        int x0 = int(fx) % width, y0 = int(fy) % height;
-        if (x0 < 0) x0 += width;
-        if (y0 < 0) y0 += height;
+        return sample_texel(fract(t.x) * float(width) - 0.5f, (1.0f - fract(t.y)) * float(height) - 0.5f);
+    }
+    /// Bilinear, wrapped, at texel coordinates: x = u * W - 0.5, y = (1 - v) * H - 0.5 (rows down), any
+    /// finite value below 2^30. The ray marcher's inner loop steps these linearly, so it needs no fract, no
+    /// modulo and no library floor per layer.
+    float sample_texel(float x, float y) const {
+        const FloorSplit sx = floor_split(x), sy = floor_split(y);
+        int x0 = sx.index, y0 = sy.index;
+        if (unsigned(x0) >= unsigned(width)) x0 = wrap(x0, width);
+        if (unsigned(y0) >= unsigned(height)) y0 = wrap(y0, height);
         const int x1 = x0 + 1 == width ? 0 : x0 + 1, y1 = y0 + 1 == height ? 0 : y0 + 1;
-        const float* r0 = &h[size_t(y0) * width];
-        const float* r1 = &h[size_t(y1) * width];
-        const float top = r0[x0] + (r0[x1] - r0[x0]) * ax;
-        const float bot = r1[x0] + (r1[x1] - r1[x0]) * ax;
-        return top + (bot - top) * ay;
+        const float* r0 = &h[size_t(y0) * size_t(width)];
+        const float* r1 = &h[size_t(y1) * size_t(width)];
+        const float top = r0[x0] + (r0[x1] - r0[x0]) * sx.frac;
+        const float bot = r1[x0] + (r1[x1] - r1[x0]) * sx.frac;
+        return top + (bot - top) * sy.frac;
+    }
+
+private:
+    static int wrap(int i, int n) {
+        const int r = i % n;
+        return r < 0 ? r + n : r;
     }
 };
 

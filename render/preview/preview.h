@@ -129,4 +129,28 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
 glm::vec3 shade_point(const ShadingMaterial& sm, const HeightField& hf, glm::vec2 t, const glm::vec3& v_ts,
                       const glm::vec3& l_ts, const PreviewOptions& o);
 
+/// Surface points to shade together (structure of arrays): texture-space entry points, tangent-space view
+/// and light directions, as shade_point takes them.
+struct ShadeBatch {
+    std::vector<float> tx, ty, vx, vy, vz, lx, ly, lz;
+    void resize(size_t n);
+    size_t size() const { return tx.size(); }
+    void set(size_t i, glm::vec2 t, const glm::vec3& v, const glm::vec3& l) {
+        tx[i] = t.x, ty[i] = t.y, vx[i] = v.x, vy[i] = v.y, vz[i] = v.z, lx[i] = l.x, ly[i] = l.y, lz[i] = l.z;
+    }
+};
+
+/// shade_point for the first `count` points of `b` (count <= b.size()), written to rgb[3 * i ...]. Eight
+/// points at a time through an AVX2 kernel when the CPU has AVX2 and FMA and the material fits it (at most
+/// kMaxLobesPerPoint specular maps, identity tilt); otherwise one shade_point per point. Both agree to float
+/// rounding (tested).
+void shade_points(const ShadingMaterial& sm, const HeightField& hf, const ShadeBatch& b, size_t count,
+                  const PreviewOptions& o, float* rgb);
+
+/// True when shade_points would use the vectorised kernel for this material (for tests and benchmarks).
+bool shade_points_vectorised(const ShadingMaterial& sm);
+
+/// Forces shade_points onto the scalar path (tests compare the two; benchmarks chart them). Process-wide.
+void set_shade_points_scalar(bool scalar_only);
+
 }  // namespace matgraph::render

@@ -158,10 +158,11 @@ glm::vec3 shade_point(const ShadingMaterial& sm, const HeightField& hf, glm::vec
     if (l_ts.z <= 0.f || v_ts.z <= 0.f) return glm::vec3(0.f);
     const ParallaxHit hit = parallax_march(hf, t, v_ts, o.meso, o.forced_layers);
     const glm::vec2 uv = hit.t / hf.tiling;
-    const Eq3Brdf brdf = sm.brdf_at(uv);
+    const SurfacePoint sp = sm.surface_at(uv);
+    const Eq3Brdf& brdf = sp.brdf;
     glm::vec3 wo = v_ts, wi = l_ts;
     if (o.meso.mode != MesoMode::flat) {
-        const glm::vec3 n = sm.normal_at(uv);
+        const glm::vec3& n = sp.normal;
         // SPEC section 4: T' = normalize(T - (T.N')N'), B' = N' x T', with T = +u.
         const glm::vec3 tp = glm::normalize(glm::vec3(1.f, 0.f, 0.f) - n.x * n);
         const glm::vec3 bp = glm::cross(n, tp);
@@ -176,10 +177,11 @@ glm::vec3 shade_point(const ShadingMaterial& sm, const HeightField& hf, glm::vec
 void render_patch(const ShadingMaterial& sm, const SheetViewport& vp, int n, const PreviewOptions& o,
                   const HeightField& hf, float* rgb, size_t row_stride) {
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 4), [&](const tbb::blocked_range<int>& r) {
+        ShadeBatch batch;
+        batch.resize(size_t(n));
         for (int j = r.begin(); j < r.end(); ++j) {
-            float* row = rgb + size_t(j) * row_stride;
-            for (int i = 0; i < n; ++i)
-                put(row + 3 * i, shade_point(sm, hf, viewport_pixel_uv(i, j, n) * hf.tiling, vp.view, vp.light, o));
+            for (int i = 0; i < n; ++i) batch.set(size_t(i), viewport_pixel_uv(i, j, n) * hf.tiling, vp.view, vp.light);
+            shade_points(sm, hf, batch, size_t(n), o, rgb + size_t(j) * row_stride);
         }
     });
 }
@@ -225,6 +227,8 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
             for (int x = 0; x < size.x; ++x) put(px + y * stride + 3 * x, o.background);
     });
     tbb::parallel_for(tbb::blocked_range<int>(0, total_rows, 2), [&](const tbb::blocked_range<int>& r) {
+        ShadeBatch batch;
+        batch.resize(size_t(vs));
         for (int row = r.begin(); row < r.end(); ++row) {
             if (row < vp_rows) {
                 const int k = row / vs, j = row % vs;
@@ -232,8 +236,8 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
                 const glm::ivec2 org = sheet_viewport_origin(layout, k);
                 float* dst = px + size_t(org.y + j) * stride + size_t(org.x) * 3;
                 for (int i = 0; i < vs; ++i)
-                    put(dst + 3 * i, shade_point(sm, hf, viewport_pixel_uv(i, j, vs) * hf.tiling, vp.view,
-                                                 vp.light, o));
+                    batch.set(size_t(i), viewport_pixel_uv(i, j, vs) * hf.tiling, vp.view, vp.light);
+                shade_points(sm, hf, batch, size_t(vs), o, dst);
             } else {
                 const int k = (row - vp_rows) / ds, j = (row - vp_rows) % ds;
                 const glm::ivec2 org = sheet_disc_origin(layout, k);

@@ -64,8 +64,8 @@ TEST(Shading, RotationInterpolatesAcrossTheWrap) {
     std::string err;
     auto s = ShadingMaterial::build(m, err);
     ASSERT_TRUE(s) << err;
-    EXPECT_NEAR(s->brdf_at({0.5f, 0.5f}).rotation, 0.f, 1e-5f);
-    EXPECT_NEAR(s->brdf_at({0.25f, 0.5f}).rotation, 0.1f, 1e-5f);
+    EXPECT_NEAR(s->brdf_at({0.5f, 0.5f}).rotation(), 0.f, 1e-5f);
+    EXPECT_NEAR(s->brdf_at({0.25f, 0.5f}).rotation(), 0.1f, 1e-5f);
 }
 
 TEST(Shading, BuildRejectsInvalidMaterialNamingTheMap) {

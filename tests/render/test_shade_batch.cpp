@@ -1,0 +1,152 @@
+// shade_points (the vectorised preview kernel) against shade_point (the scalar reference), with idiff-style
+// thresholds: the two may differ by rounding, and a parallax ray that grazes a layer boundary may pick the
+// neighbouring layer, so a few pixels may differ more; the bulk must agree tightly.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "preview_test_util.h"
+#include "render/preview/preview.h"
+
+using namespace matgraph;
+using namespace matgraph::render;
+
+namespace {
+
+constexpr float kTwoPi = 6.2831853f;
+
+std::shared_ptr<const ShadingMaterial> build(const Material& m) {
+    std::string err;
+    auto s = ShadingMaterial::build(m, err);
+    EXPECT_TRUE(s) << err;
+    return s;
+}
+
+// Three specular maps blended by a soft index, a rotation map that wraps through 2*pi, relief for POM.
+Material three_lobe_material(int n = 64) {
+    Material m = test::textured_material(n, 0.06f);
+    m.specular_maps.clear();
+    for (int k = 0; k < 3; ++k) m.specular_maps.push_back(test::glossy_lobe(32 + 16 * k, 0.15f + 0.1f * k));
+    m.index = Map(test::share(test::make_image(n, n, 3, [=](int x, int y, int c) {
+        const float a = 0.5f + 0.5f * std::sin(kTwoPi * x / n), b = 0.5f + 0.5f * std::cos(kTwoPi * y / n);
+        const float w[3] = {a * b, (1 - a) * b, 1 - b};
+        return w[c];
+    })));
+    m.rotation = Map(test::share(test::make_image(n, n, 1, [=](int x, int y, int) {
+        return std::fmod(std::atan2(y - n / 2.f, x - n / 2.f) + kTwoPi, kTwoPi);  // jumps 2*pi -> 0
+    })));
+    m.tiling_u = 2.f;
+    return m;
+}
+
+struct Agreement {
+    double rms = 0, worst = 0, fraction_over = 0;
+};
+
+// Random entry points and directions, including grazing and below-horizon ones.
+Agreement compare(const ShadingMaterial& sm, const PreviewOptions& o, int points, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u01(0.f, 1.f);
+    auto direction = [&](float min_z) {
+        const float z = min_z + (1.f - min_z) * u01(rng), phi = kTwoPi * u01(rng), r = std::sqrt(std::max(0.f, 1 - z * z));
+        return glm::vec3(r * std::cos(phi), r * std::sin(phi), z);
+    };
+    const HeightField hf = make_height_field(sm);
+    ShadeBatch b;
+    b.resize(size_t(points));
+    for (int i = 0; i < points; ++i)
+        b.set(size_t(i), {3.f * u01(rng) - 1.f, 3.f * u01(rng) - 1.f}, direction(-0.1f), direction(-0.1f));
+    std::vector<float> fast(size_t(points) * 3);
+    shade_points(sm, hf, b, size_t(points), o, fast.data());
+    Agreement a;
+    int over = 0;
+    for (int i = 0; i < points; ++i) {
+        const glm::vec3 want = shade_point(sm, hf, {b.tx[i], b.ty[i]}, {b.vx[i], b.vy[i], b.vz[i]},
+                                           {b.lx[i], b.ly[i], b.lz[i]}, o);
+        for (int c = 0; c < 3; ++c) {
+            const float got = fast[size_t(3 * i + c)];
+            EXPECT_TRUE(std::isfinite(got)) << "point " << i;
+            const double d = std::abs(double(got) - want[c]);
+            a.rms += d * d;
+            a.worst = std::max(a.worst, d);
+            over += d > 1e-3 + 1e-3 * std::abs(want[c]);
+        }
+    }
+    a.rms = std::sqrt(a.rms / (3.0 * points));
+    a.fraction_over = double(over) / (3.0 * points);
+    return a;
+}
+
+}  // namespace
+
+TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
+    auto sm = build(three_lobe_material());
+    ASSERT_TRUE(sm);
+#if defined(__x86_64__)
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) EXPECT_TRUE(shade_points_vectorised(*sm));
+#endif
+    // What the kernel does not model falls back to the scalar path.
+    Material tilted = three_lobe_material();
+    tilted.tilt.points = {{0.f, 0.f}, {0.5f, 0.7f}, {1.f, 1.f}};
+    EXPECT_FALSE(shade_points_vectorised(*build(tilted)));
+    Material many = three_lobe_material();
+    many.specular_maps.resize(5, test::glossy_lobe(16));
+    many.index = Map(test::share(test::make_image(64, 64, 5, [](int, int, int c) { return 0.2f + 0.0f * c; })));
+    EXPECT_FALSE(shade_points_vectorised(*build(many)));
+}
+
+TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
+    auto sm = build(three_lobe_material());
+    ASSERT_TRUE(sm);
+    for (MesoMode mode : {MesoMode::flat, MesoMode::normal, MesoMode::pom}) {
+        for (bool shadow : {false, true}) {
+            PreviewOptions o;
+            o.meso.mode = mode;
+            o.meso.self_shadow = shadow;
+            const Agreement a = compare(*sm, o, 4003, 7u + unsigned(mode) * 2u + shadow);
+            SCOPED_TRACE(std::string(meso_mode_name(mode)) + (shadow ? " + shadow" : ""));
+            EXPECT_LT(a.rms, 2e-4);
+            EXPECT_LT(a.fraction_over, 0.005);
+            if (mode != MesoMode::pom) EXPECT_LT(a.worst, 1e-3);  // no layer choices without parallax
+        }
+    }
+}
+
+TEST(ShadeBatch, AgreesOnConstantMapsAndOneLobeWithoutIndex) {
+    Material m;  // every map a constant, one specular map, no index map
+    m.specular_maps.push_back(test::glossy_lobe(16));
+    m.rotation = Map(std::vector<float>{1.0f});
+    auto sm = build(m);
+    ASSERT_TRUE(sm);
+    PreviewOptions o;
+    const Agreement a = compare(*sm, o, 1001, 3u);
+    EXPECT_LT(a.worst, 1e-4);
+}
+
+TEST(ShadeBatch, ForcedLayersAndTheScalarSwitchGiveTheSameImage) {
+    auto sm = build(three_lobe_material());
+    ASSERT_TRUE(sm);
+    PreviewOptions o;
+    o.forced_layers = 48;
+    SheetViewport vp;
+    vp.view = glm::normalize(glm::vec3(0.5f, 0.2f, 0.6f));
+    vp.light = glm::normalize(glm::vec3(-0.6f, 0.1f, 0.4f));
+    OIIO::ImageBuf fast, slow;
+    std::string err;
+    ASSERT_TRUE(render_patch(*sm, vp, 61, o, fast, err)) << err;  // 61: rows end in a partial group of 8
+    set_shade_points_scalar(true);
+    ASSERT_TRUE(render_patch(*sm, vp, 61, o, slow, err)) << err;
+    set_shade_points_scalar(false);
+    EXPECT_LT(test::max_abs_diff(fast, slow), 0.05f);
+    // idiff-style: nearly every pixel within 1e-3.
+    int over = 0;
+    for (int y = 0; y < 61; ++y)
+        for (int x = 0; x < 61; ++x) {
+            float a[3], b[3];
+            fast.getpixel(x, y, a, 3);
+            slow.getpixel(x, y, b, 3);
+            for (int c = 0; c < 3; ++c) over += std::abs(a[c] - b[c]) > 1e-3f;
+        }
+    EXPECT_LT(over, 61 * 61 * 3 / 200);
+}
