@@ -78,6 +78,7 @@ Material workload_material(int n) {
 struct FrameTimes {
     double build = 0, sheet = 0, object = 0;
     double cpu = 0;  // process CPU time over all threads, ms
+    double best = 1e30;  // fastest frame, ms: on a shared machine the least disturbed one
     int frames = 0;
 };
 
@@ -106,7 +107,8 @@ FrameTimes run_mode(Material m, const std::vector<ImagePtr>& heights, const Prev
     const double cpu0 = process_cpu_ms();
     while (std::chrono::duration<double>(clock_type::now() - start).count() < seconds || t.frames < 3) {
         m.height = Map(heights[size_t(t.frames) % heights.size()]);
-        auto t0 = clock_type::now();
+        const auto frame_start = clock_type::now();
+        auto t0 = frame_start;
         // Only what changed is recomputed: the height texture and its Sobel normal; tables are reused.
         auto sm = ShadingMaterial::rebuild(prev.get(), m, err);
         if (!sm) {
@@ -121,6 +123,7 @@ FrameTimes run_mode(Material m, const std::vector<ImagePtr>& heights, const Prev
         t0 = clock_type::now();
         render_object_preview(*sm, obj, object, err);
         t.object += ms_since(t0);
+        t.best = std::min(t.best, ms_since(frame_start));
         ++t.frames;
     }
     t.cpu = process_cpu_ms() - cpu0;
@@ -157,7 +160,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 8; ++i) heights.push_back(height_map(n, 0.35f * i));
 
     std::ofstream fps_csv(out_dir / "preview_fps.csv");
-    fps_csv << "mode,frames,fps,build_ms,sheet_ms,object_ms,frame_ms,cpu_ms_per_frame,ratio_vs_paper_1450fps\n";
+    fps_csv << "mode,frames,fps,build_ms,sheet_ms,object_ms,frame_ms,cpu_ms_per_frame,best_frame_ms,best_fps,ratio_vs_paper_1450fps\n";
     struct Mode {
         const char* name;
         MesoMode mode;
@@ -165,18 +168,19 @@ int main(int argc, char** argv) {
     };
     const Mode modes[] = {{"pom+shadow", MesoMode::pom, true}, {"pom", MesoMode::pom, false},
                           {"normal", MesoMode::normal, false}, {"flat", MesoMode::flat, false}};
-    std::printf("%-11s %7s %8s %9s %9s %10s %9s %8s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
-                "object ms", "frame ms", "cpu ms", "vs 1450 fps");
+    std::printf("%-11s %7s %8s %9s %9s %10s %9s %8s %8s %9s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
+                "object ms", "frame ms", "cpu ms", "best ms", "best fps", "vs 1450 fps");
     for (const Mode& md : modes) {
         PreviewOptions o;
         o.meso.mode = md.mode;
         o.meso.self_shadow = md.shadow;
         const FrameTimes t = run_mode(m, heights, o, seconds);
         const double f = t.frames, frame_ms = (t.build + t.sheet + t.object) / f, fps = 1000.0 / frame_ms;
-        std::printf("%-11s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %8.2f %11.4fx\n", md.name, t.frames, fps, t.build / f,
-                    t.sheet / f, t.object / f, frame_ms, t.cpu / f, fps / 1450.0);
+        std::printf("%-11s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %8.2f %8.2f %9.1f %11.4fx\n", md.name, t.frames, fps,
+                    t.build / f, t.sheet / f, t.object / f, frame_ms, t.cpu / f, t.best, 1000.0 / t.best, fps / 1450.0);
         fps_csv << md.name << "," << t.frames << "," << fps << "," << t.build / f << "," << t.sheet / f << ","
-                << t.object / f << "," << frame_ms << "," << t.cpu / f << "," << fps / 1450.0 << "\n";
+                << t.object / f << "," << frame_ms << "," << t.cpu / f << "," << t.best << "," << 1000.0 / t.best << ","
+                << fps / 1450.0 << "\n";
     }
 
     // POM layer count against error (vs a 256-layer reference) and render time (no rebuild), object+sheet.

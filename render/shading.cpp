@@ -118,6 +118,7 @@ SpecularMapTable::SpecularMapTable(Texture tex) : tex_(std::move(tex)) {
         tex_ = std::move(big);
     }
     build_tables();
+    tex_.pad_for_vector_loads();
 }
 
 void SpecularMapTable::build_tables() {
@@ -202,6 +203,27 @@ glm::vec3 SpecularMapTable::lookup_ab(const glm::vec2& ab) const {
     return glm::vec3(std::max(out[0], 0.0f), std::max(out[1], 0.0f), std::max(out[2], 0.0f));
 }
 
+std::shared_ptr<const std::vector<float>> SpecularMapTable::disc_image(int size) const {
+    size = std::max(size, 1);
+    std::lock_guard<std::mutex> lock(disc_mutex_);
+    for (const auto& [s, img] : discs_)
+        if (s == size) return img;
+    auto img = std::make_shared<std::vector<float>>(size_t(size) * size_t(size) * 3, 0.0f);
+    tbb::parallel_for(0, size, [&](int j) {
+        const float b = 1.f - (float(j) + 0.5f) / float(size);
+        for (int i = 0; i < size; ++i) {
+            const glm::vec2 st = ab_to_disc({(float(i) + 0.5f) / float(size), b});
+            if (glm::dot(st, st) > 1.f) continue;
+            const glm::vec3 c = lookup(disc_to_direction(st));
+            float* o = &(*img)[(size_t(j) * size_t(size) + size_t(i)) * 3];
+            o[0] = c.x, o[1] = c.y, o[2] = c.z;
+        }
+    });
+    if (discs_.size() >= 4) discs_.erase(discs_.begin());  // a few sizes at most (sheet, tests)
+    discs_.emplace_back(size, img);
+    return img;
+}
+
 namespace {
 // Index i with cdf[i] <= u < cdf[i+1] (cdf has n+1 entries, cdf[0] = 0, cdf[n] = 1), skipping empty bins.
 inline int find_interval(const float* cdf, int n, float u) {
@@ -258,6 +280,12 @@ static_assert(7 + kMaxLobesPerPoint <= kSurfaceChannels, "index weights must fit
 bool same_map(const Map& a, const Map& b) {
     if (a.image || b.image) return a.image == b.image;
     return a.constant == b.constant;
+}
+
+std::shared_ptr<const Texture> padded_normal(const Texture& height, float depth) {
+    Texture n = sobel_normal_texture(height, depth);
+    n.pad_for_vector_loads();
+    return std::make_shared<const Texture>(std::move(n));
 }
 
 glm::ivec2 map_size(const Map& m) {
@@ -331,11 +359,10 @@ std::shared_ptr<const ShadingMaterial> ShadingMaterial::rebuild(const ShadingMat
     const Material* pm = prev ? &prev->material_ : nullptr;
     if (pm && same_map(pm->height, m.height)) {
         s->height_ = prev->height_;
-        s->normal_ = (pm->depth == m.depth) ? prev->normal_
-                                            : std::make_shared<const Texture>(sobel_normal_texture(*s->height_, m.depth));
+        s->normal_ = (pm->depth == m.depth) ? prev->normal_ : padded_normal(*s->height_, m.depth);
     } else {
         s->height_ = std::make_shared<const Texture>(texture_from_map(m.height));
-        s->normal_ = std::make_shared<const Texture>(sobel_normal_texture(*s->height_, m.depth));
+        s->normal_ = padded_normal(*s->height_, m.depth);
     }
     const int K = int(m.specular_maps.size());
     const bool pack_weights = K <= kMaxLobesPerPoint;

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -20,7 +22,12 @@ class ShadingMaterial;
 /// A plain float texture (row 0 = top, v up), channels interleaved; constant maps are 1x1.
 struct Texture {
     int width = 1, height = 1, channels = 1;
+    /// width * height * channels values, possibly followed by padding (see pad_for_vector_loads).
     std::vector<float> pixels;
+    /// Appends zeros so that a 4-float vector load at the last texel stays inside the buffer.
+    void pad_for_vector_loads() {
+        pixels.resize(size_t(width) * size_t(height) * size_t(channels) + 4, 0.0f);
+    }
     /// Bilinear lookup at (u, v) with wrap (tiling). Writes `channels` floats to out.
     void sample_wrap(float u, float v, float* out) const;
     /// Bilinear lookup at (u, v) clamped to the edge texels (no tiling). Writes `channels` floats to out.
@@ -52,6 +59,10 @@ public:
     glm::vec3 sample_half(const glm::vec2& u, float& pdf) const;
     /// Solid-angle pdf of sample_half producing h.
     float pdf_half(const glm::vec3& h) const;
+    /// The map as the design sheet draws it: lookup() at the centre of each pixel of a size x size square over
+    /// the disc (RGB, row 0 on top; black outside the disc). Computed once per size and kept: the table is
+    /// immutable, and the sheet redraws the same discs every frame.
+    std::shared_ptr<const std::vector<float>> disc_image(int size) const;
     /// Integral of luminance(S_k(h)) over the hemisphere of h (for lobe selection).
     float luminance_integral() const { return integral_; }
     const Texture& texture() const { return tex_; }
@@ -59,6 +70,8 @@ public:
 private:
     void build_tables();
     Texture tex_;
+    mutable std::mutex disc_mutex_;
+    mutable std::vector<std::pair<int, std::shared_ptr<const std::vector<float>>>> discs_;
     // Sampling grid = texels of tex_. marginal_cdf_: grid_h_+1 entries over rows (row 0 = top, b near 1);
     // conditional_cdf_: grid_h_ rows of grid_w_+1 entries over columns.
     std::vector<float> marginal_cdf_, conditional_cdf_;

@@ -2,6 +2,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <vector>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -18,6 +21,30 @@ inline void put(float* p, const glm::vec3& c) {
     p[0] = c.x;
     p[1] = c.y;
     p[2] = c.z;
+}
+
+// The sphere's texture coordinates per pixel, which depend on the image size only. Computed once per size:
+// an atan2 and an asin per pixel cost about as much as shading a flat material.
+std::shared_ptr<const std::vector<glm::vec2>> sphere_uvs(int n) {
+    static std::mutex mutex;
+    static std::shared_ptr<const std::vector<glm::vec2>> cached;
+    static int cached_size = 0;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (cached && cached_size == n) return cached;
+    auto uvs = std::make_shared<std::vector<glm::vec2>>(size_t(n) * size_t(n), glm::vec2(0.f));
+    tbb::parallel_for(0, n, [&](int j) {
+        const float sy = (1.f - 2.f * (float(j) + 0.5f) / float(n)) / 0.95f;
+        for (int i = 0; i < n; ++i) {
+            const float sx = (2.f * (float(i) + 0.5f) / float(n) - 1.f) / 0.95f, r2 = sx * sx + sy * sy;
+            if (r2 >= 1.f) continue;
+            const float phi = std::atan2(sx, std::sqrt(1.f - r2));
+            (*uvs)[size_t(j) * size_t(n) + size_t(i)] =
+                glm::vec2(0.5f + phi / (2.f * kPi), 0.5f + std::asin(std::clamp(sy, -1.f, 1.f)) / kPi);
+        }
+    });
+    cached = uvs;
+    cached_size = n;
+    return cached;
 }
 
 // The mesh case: rasterise into a buffer of (triangle, barycentrics), then shade that buffer in parallel.
@@ -163,6 +190,7 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
 
     const float el = std::clamp(o.plane_view_elevation_deg, 5.f, 90.f) * kPi / 180.f;
     const float se = std::sin(el), ce = std::cos(el);
+    const auto sphere = o.shape == PreviewShape::sphere ? sphere_uvs(n) : nullptr;
     tbb::parallel_for(tbb::blocked_range<int>(0, n, 4), [&](const tbb::blocked_range<int>& r) {
         // The covered pixels of a row are shaded together (shade_points), then scattered back.
         ShadeBatch batch;
@@ -172,6 +200,9 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
         for (int j = r.begin(); j < r.end(); ++j) {
             float* row = px + size_t(j) * n * 3;
             const float y = 1.f - 2.f * (float(j) + 0.5f) / float(n);
+            // On the sphere's row, |(p.x, p.z)| = sqrt(1 - p.y^2) is the same for every pixel.
+            const float ring = std::sqrt(std::max(0.f, 1.f - (y / 0.95f) * (y / 0.95f)));
+            const float inv_ring = ring > 1e-7f ? 1.f / ring : 0.f;
             size_t count = 0;
             for (int i = 0; i < n; ++i) {
                 const float x = 2.f * (float(i) + 0.5f) / float(n) - 1.f;
@@ -183,12 +214,10 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
                         continue;
                     }
                     const glm::vec3 p(sx, sy, std::sqrt(1.f - r2));
-                    const float phi = std::atan2(p.x, p.z);
-                    const glm::vec2 uv(0.5f + phi / (2.f * kPi), 0.5f + std::asin(std::clamp(p.y, -1.f, 1.f)) / kPi);
+                    const glm::vec2 uv = (*sphere)[size_t(j) * size_t(n) + size_t(i)];
                     // dP/dphi = (cos phi, 0, -sin phi) = (p.z, 0, -p.x) / |(p.x, p.z)|: +u. At the poles any
                     // horizontal tangent does.
-                    const float ring = std::sqrt(p.x * p.x + p.z * p.z);
-                    const glm::vec3 tan = ring > 1e-7f ? glm::vec3(p.z / ring, 0.f, -p.x / ring) : glm::vec3(1, 0, 0);
+                    const glm::vec3 tan = ring > 1e-7f ? glm::vec3(p.z * inv_ring, 0.f, -p.x * inv_ring) : glm::vec3(1, 0, 0);
                     const glm::vec3 bit = glm::cross(p, tan);  // +v (north)
                     const glm::vec3 v_ts(tan.z, bit.z, p.z);   // view = +z
                     const glm::vec3 l_ts(glm::dot(light, tan), glm::dot(light, bit), glm::dot(light, p));

@@ -40,6 +40,14 @@ HeightField make_height_field(const ShadingMaterial& sm) {
                                              1),
                                    OIIO::TypeDesc::FLOAT, hf.h.data());
     }
+    const size_t W = size_t(hf.width), H = size_t(hf.height), stride = W + 1;
+    hf.padded.assign(stride * (H + 1) + 4, 0.f);
+    for (size_t y = 0; y <= H; ++y) {
+        const float* src = &hf.h[(y % H) * W];
+        float* dst = &hf.padded[y * stride];
+        std::copy(src, src + W, dst);
+        dst[W] = src[0];
+    }
     hf.h_min = hf.h_max = hf.h[0];
     for (float v : hf.h) {
         hf.h_min = std::min(hf.h_min, v);

@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #include "render/preview/preview.h"
 #include "render/tilt.h"
@@ -41,6 +42,11 @@ void shade_scalar(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
 // The kernel's gathers use 32-bit element offsets.
 bool fits_int32(const Texture& t) {
     return double(t.width) * double(t.height) * double(t.channels) < 2147483647.0;
+}
+
+// The kernel reads whole 4-float vectors at a texel of a 3-channel texture.
+bool padded(const Texture& t) {
+    return t.pixels.size() >= size_t(t.width) * size_t(t.height) * size_t(t.channels) + 1;
 }
 
 }  // namespace
@@ -129,18 +135,143 @@ MG_AVX2 inline Foot foot_clamp(V a, V b, int W, int H, int channels) {
     return f;
 }
 
-// Channel `k` of a texture through a footprint.
-MG_AVX2 inline V gather(const float* base, const Foot& f, int k) {
-    const float* p = base + k;
-    const V a = _mm256_i32gather_ps(p, f.i00, 4), b = _mm256_i32gather_ps(p, f.i10, 4);
-    const V c = _mm256_i32gather_ps(p, f.i01, 4), d = _mm256_i32gather_ps(p, f.i11, 4);
-    const V top = a + (b - a) * f.fx, bot = c + (d - c) * f.fx;
-    return top + (bot - top) * f.fy;
+// Hardware gathers cost ~17 cycles each on the machines we measured (AMD Zen 4), more than the arithmetic they
+// feed. So texels are read per lane with plain vector loads (a texel's channels are contiguous) and the
+// eight lanes transposed into channel vectors.
+
+// Columns of an 8 x 8 block: rows[l] = eight channels of lane l -> cols[c] = channel c of every lane.
+MG_AVX2 inline void transpose8(const V rows[8], V cols[8]) {
+    const V t0 = _mm256_unpacklo_ps(rows[0], rows[1]), t1 = _mm256_unpackhi_ps(rows[0], rows[1]);
+    const V t2 = _mm256_unpacklo_ps(rows[2], rows[3]), t3 = _mm256_unpackhi_ps(rows[2], rows[3]);
+    const V t4 = _mm256_unpacklo_ps(rows[4], rows[5]), t5 = _mm256_unpackhi_ps(rows[4], rows[5]);
+    const V t6 = _mm256_unpacklo_ps(rows[6], rows[7]), t7 = _mm256_unpackhi_ps(rows[6], rows[7]);
+    const V u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+    const V u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+    const V u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+    const V u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+    cols[0] = _mm256_permute2f128_ps(u0, u4, 0x20), cols[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+    cols[2] = _mm256_permute2f128_ps(u2, u6, 0x20), cols[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+    cols[4] = _mm256_permute2f128_ps(u0, u4, 0x31), cols[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+    cols[6] = _mm256_permute2f128_ps(u2, u6, 0x31), cols[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
 }
 
-// The height field's texel-coordinate lookup (HeightField::sample_texel).
-MG_AVX2 inline V height_at(const HeightField& hf, V x, V y) {
-    return gather(hf.h.data(), foot_wrap(x, y, hf.width, hf.height, 1), 0);
+// Columns of an 8 x 4 block: rows[l] = four channels of lane l -> cols[c] = channel c of every lane.
+MG_AVX2 inline void transpose4(const __m128 rows[8], V cols[4]) {
+    V r[4];
+    for (int l = 0; l < 4; ++l) r[l] = _mm256_set_m128(rows[l + 4], rows[l]);
+    const V t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    const V t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    cols[0] = _mm256_shuffle_ps(t0, t2, 0x44), cols[1] = _mm256_shuffle_ps(t0, t2, 0xEE);
+    cols[2] = _mm256_shuffle_ps(t1, t3, 0x44), cols[3] = _mm256_shuffle_ps(t1, t3, 0xEE);
+}
+
+// A footprint spilled to scalars, one entry per lane.
+struct LaneFoot {
+    alignas(32) int i00[8], i10[8], i01[8], i11[8];
+    alignas(32) float w00[8], w10[8], w01[8], w11[8];
+};
+
+MG_AVX2 inline void spill(const Foot& f, LaneFoot& out) {
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.i00), f.i00);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.i10), f.i10);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.i01), f.i01);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.i11), f.i11);
+    const V one = splat(1.f), gx = one - f.fx, gy = one - f.fy;
+    _mm256_store_ps(out.w00, gx * gy);
+    _mm256_store_ps(out.w10, f.fx * gy);
+    _mm256_store_ps(out.w01, gx * f.fy);
+    _mm256_store_ps(out.w11, f.fx * f.fy);
+}
+
+// Bilinear blend of 4 contiguous channels of lane l (element offsets in the footprint).
+MG_AVX2 inline __m128 blend4(const float* base, const LaneFoot& f, int l) {
+    __m128 v = _mm_mul_ps(_mm_set1_ps(f.w00[l]), _mm_loadu_ps(base + f.i00[l]));
+    v = _mm_fmadd_ps(_mm_set1_ps(f.w10[l]), _mm_loadu_ps(base + f.i10[l]), v);
+    v = _mm_fmadd_ps(_mm_set1_ps(f.w01[l]), _mm_loadu_ps(base + f.i01[l]), v);
+    return _mm_fmadd_ps(_mm_set1_ps(f.w11[l]), _mm_loadu_ps(base + f.i11[l]), v);
+}
+
+// The same for 8 contiguous channels.
+MG_AVX2 inline V blend8(const float* base, const LaneFoot& f, int l) {
+    V v = splat(f.w00[l]) * _mm256_loadu_ps(base + f.i00[l]);
+    v = _mm256_fmadd_ps(splat(f.w10[l]), _mm256_loadu_ps(base + f.i10[l]), v);
+    v = _mm256_fmadd_ps(splat(f.w01[l]), _mm256_loadu_ps(base + f.i01[l]), v);
+    return _mm256_fmadd_ps(splat(f.w11[l]), _mm256_loadu_ps(base + f.i11[l]), v);
+}
+
+// The height field for the ray marchers (HeightField::sample_texel), read from its padded copy: a footprint
+// is two adjacent pairs (x0, x0 + 1) on rows y0 and y0 + 1, with no wrap between them.
+struct HeightGrid {
+    const float* p;
+    V w, hgt, inv_w, inv_h, w_last, h_last, stride;
+    int row;  // padded row length
+    bool exact;  // (W + 1) * (H + 1) < 2^24: texel indices are exact in float
+};
+
+MG_AVX2 inline HeightGrid height_grid(const HeightField& hf) {
+    const int W = hf.width, H = hf.height;
+    return {hf.padded.data(), splat(float(W)), splat(float(H)), splat(1.f / float(W)), splat(1.f / float(H)),
+            splat(float(W - 1)), splat(float(H - 1)), splat(float(W + 1)), W + 1,
+            double(W + 1) * double(H + 1) < 16777216.0 && hf.padded.size() >= size_t(W + 1) * size_t(H + 1)};
+}
+
+MG_AVX2 inline __m128 load_pair(const float* p) {
+    double d;
+    std::memcpy(&d, p, sizeof d);  // one 64-bit load; memcpy keeps it free of alignment assumptions
+    return _mm_castpd_ps(_mm_set_sd(d));
+}
+
+// (h[i], h[i + 1]) of every lane at element offset `off` -> the two as lane vectors.
+MG_AVX2 inline void pairs(const float* p, const int* id, int off, V& first, V& second) {
+    __m128 lo_a, lo_b, hi_a, hi_b;
+    {
+        const __m128 q01 = _mm_castpd_ps(_mm_unpacklo_pd(_mm_castps_pd(load_pair(p + id[0] + off)), _mm_castps_pd(load_pair(p + id[1] + off))));
+        const __m128 q23 = _mm_castpd_ps(_mm_unpacklo_pd(_mm_castps_pd(load_pair(p + id[2] + off)), _mm_castps_pd(load_pair(p + id[3] + off))));
+        lo_a = _mm_shuffle_ps(q01, q23, _MM_SHUFFLE(2, 0, 2, 0));
+        lo_b = _mm_shuffle_ps(q01, q23, _MM_SHUFFLE(3, 1, 3, 1));
+    }
+    {
+        const __m128 q45 = _mm_castpd_ps(_mm_unpacklo_pd(_mm_castps_pd(load_pair(p + id[4] + off)), _mm_castps_pd(load_pair(p + id[5] + off))));
+        const __m128 q67 = _mm_castpd_ps(_mm_unpacklo_pd(_mm_castps_pd(load_pair(p + id[6] + off)), _mm_castps_pd(load_pair(p + id[7] + off))));
+        hi_a = _mm_shuffle_ps(q45, q67, _MM_SHUFFLE(2, 0, 2, 0));
+        hi_b = _mm_shuffle_ps(q45, q67, _MM_SHUFFLE(3, 1, 3, 1));
+    }
+    first = _mm256_set_m128(hi_a, lo_a);
+    second = _mm256_set_m128(hi_b, lo_b);
+}
+
+// Bilinear height at texel origin (x0, y0) in [0, W-1] x [0, H-1] with fractions (fx, fy).
+MG_AVX2 inline V height_pairs(const HeightGrid& g, V x0, V y0, V fx, V fy) {
+    alignas(32) int id[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(id), _mm256_cvttps_epi32(y0 * g.stride + x0));
+    V a, b, c, d;
+    pairs(g.p, id, 0, a, b);
+    pairs(g.p, id, g.row, c, d);
+    const V top = a + (b - a) * fx, bot = c + (d - c) * fx;
+    return top + (bot - top) * fy;
+}
+
+// Where every lane's footprint lies inside the grid (no wrap): the common case of a march.
+MG_AVX2 inline V height_inside(const HeightGrid& g, V x, V y) {
+    const V x0 = _mm256_floor_ps(x), y0 = _mm256_floor_ps(y);
+    return height_pairs(g, x0, y0, x - x0, y - y0);
+}
+
+// True when a march from (x, y) over n steps of (sx, sy) keeps every lane inside [0, W) x [0, H), so
+// height_inside may replace height_at for the whole march. The path is a segment: its ends bound it.
+MG_AVX2 inline bool march_inside(const HeightGrid& g, V x, V y, V sx, V sy, V n) {
+    const V ex = x + sx * n, ey = y + sy * n, zero = _mm256_setzero_ps();
+    const V lo = vmin(vmin(x, ex), vmin(y, ey));
+    const V ok = vand(_mm256_cmp_ps(vmax(x, ex), g.w, _CMP_LT_OQ), _mm256_cmp_ps(vmax(y, ey), g.hgt, _CMP_LT_OQ));
+    return _mm256_movemask_ps(vand(ok, _mm256_cmp_ps(lo, zero, _CMP_GE_OQ))) == 0xff;
+}
+
+// Any texel coordinates: wrapped first.
+MG_AVX2 inline V height_at(const HeightGrid& g, V x, V y) {
+    x = x - g.w * _mm256_floor_ps(x * g.inv_w);
+    y = y - g.hgt * _mm256_floor_ps(y * g.inv_h);
+    const V x0 = vmin(_mm256_floor_ps(x), g.w_last), y0 = vmin(_mm256_floor_ps(y), g.h_last);
+    return height_pairs(g, x0, y0, x - x0, y - y0);
 }
 
 // Tatarchuk's layer count (adaptive_layers) per lane, as floats.
@@ -191,30 +322,36 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
 
     // ---- parallax_march
     const bool pom = meso.mode == MesoMode::pom && hf.has_relief();
+    const HeightGrid grid = height_grid(hf);
     V depth_below = zero;
     if (pom) {
         const float W = float(hf.width), H = float(hf.height), r = hf.h_max - hf.h_min;
         const V hmax = splat(hf.h_max), vr = splat(r);
         V px = fract(tx) * splat(W) - splat(0.5f), py = (one - fract(ty)) * splat(H) - splat(0.5f);
-        V e_prev = hmax - height_at(hf, px, py);
+        V e_prev = hmax - height_at(grid, px, py);
         V active = vand(lit, gt(e_prev, zero));
         const V vz = vmax(v.z, splat(meso.min_cos));
         const V sx = -v.x / vz * splat(hf.depth * r), sy = -v.y / vz * splat(hf.depth * r);
         const V n = layers_for(meso, v.z, o.forced_layers), inv_n = one / n;
         const V stx = sx * splat(W) * inv_n, sty = -sy * splat(H) * inv_n;
-        V f_prev = zero, fh = zero;
+        // Each lane keeps the two layers around its crossing; the secant is solved once after the loop.
+        V f_prev = zero, e_at = zero, e_before = one, f_at = zero;
+        const V started = active;
+        const bool inside = march_inside(grid, px, py, stx, sty, n);
         for (int i = 1; any(active); ++i) {
             px = px + stx, py = py + sty;
             const V fi = splat(float(i));
             const V f = fi * inv_n;
-            const V e = hmax - height_at(hf, px, py) - vr * f;
+            const V e = hmax - (inside ? height_inside(grid, px, py) : height_at(grid, px, py)) - vr * f;
             const V hit = vand(active, vor(le(e, zero), ge(fi, n)));
-            const V denom = e_prev - e;
-            const V a = select(gt(denom, splat(1e-12f)), clamp01(e_prev / denom), one);
-            fh = select(hit, f_prev + (f - f_prev) * a, fh);
+            e_at = select(hit, e, e_at), e_before = select(hit, e_prev, e_before), f_at = select(hit, f, f_at);
             active = vandnot(hit, active);
-            e_prev = e, f_prev = f;
+            e_prev = e;
         }
+        f_prev = f_at - inv_n;  // the layer before the crossing
+        const V denom = e_before - e_at;
+        const V a = select(gt(denom, splat(1e-12f)), clamp01(e_before / denom), one);
+        const V fh = vand(started, f_prev + (f_at - f_prev) * a);
         tx = tx + sx * fh, ty = ty + sy * fh;
         depth_below = splat(hf.depth * r) * fh;
     }
@@ -225,17 +362,27 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
                               (one - fract(ty)) * splat(float(st.height)) - splat(0.5f), st.width, st.height,
                               kSurfaceChannels);
     const float* sp = st.pixels.data();
-    const Vec3 diffuse{vmax(gather(sp, fs, 0), zero), vmax(gather(sp, fs, 1), zero), vmax(gather(sp, fs, 2), zero)};
-    const V mask = vmax(gather(sp, fs, 3), zero);
-    const V r0 = clamp01(gather(sp, fs, 4));
-    V rc = gather(sp, fs, 5), rs = gather(sp, fs, 6);
+    V ch[12];
+    {
+        LaneFoot lf;
+        spill(fs, lf);
+        V rows[8];
+        __m128 tail[8];
+        for (int j = 0; j < 8; ++j) rows[j] = blend8(sp, lf, j), tail[j] = blend4(sp + 8, lf, j);
+        transpose8(rows, ch);
+        transpose4(tail, ch + 8);
+    }
+    const Vec3 diffuse{vmax(ch[0], zero), vmax(ch[1], zero), vmax(ch[2], zero)};
+    const V mask = vmax(ch[3], zero);
+    const V r0 = clamp01(ch[4]);
+    V rc = ch[5], rs = ch[6];
     {
         const V l2 = rc * rc + rs * rs, ok = gt(l2, splat(1e-12f));
         const V inv = one / _mm256_sqrt_ps(select(ok, l2, one));
         rc = select(ok, rc * inv, one), rs = select(ok, rs * inv, zero);
     }
     V w[kMaxLobesPerPoint];
-    for (int j = 0; j < k.lobes; ++j) w[j] = vmax(gather(sp, fs, 7 + j), zero);
+    for (int j = 0; j < k.lobes; ++j) w[j] = vmax(ch[7 + j], zero);
 
     Vec3 wo = v, wi = l;
     if (meso.mode != MesoMode::flat) {
@@ -244,7 +391,15 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
         const Foot fnn = foot_wrap(fract(tx) * splat(float(nt.width)) - splat(0.5f),
                                    (one - fract(ty)) * splat(float(nt.height)) - splat(0.5f), nt.width, nt.height, 3);
         const float* np = nt.pixels.data();
-        Vec3 n{gather(np, fnn, 0), gather(np, fnn, 1), gather(np, fnn, 2)};
+        V nc[4];
+        {
+            LaneFoot lf;
+            spill(fnn, lf);
+            __m128 rows[8];
+            for (int j = 0; j < 8; ++j) rows[j] = blend4(np, lf, j);  // the texture is padded for this
+            transpose4(rows, nc);
+        }
+        Vec3 n{nc[0], nc[1], nc[2]};
         const V l2 = dot(n, n), ok = vand(gt(l2, splat(1e-12f)), gt(n.z, zero));
         const V inv = one / _mm256_sqrt_ps(select(ok, l2, one));
         n = {select(ok, n.x * inv, zero), select(ok, n.y * inv, zero), select(ok, n.z * inv, one)};
@@ -279,16 +434,22 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
         const V rinv = one / _mm256_sqrt_ps(select(out, r2, one));
         s = select(out, s * rinv, s), t = select(out, t * rinv, t);
         const V ua = (s + one) * splat(0.5f), ub = (t + one) * splat(0.5f);
-        Vec3 sum{zero, zero, zero};
-        Foot fsp = foot_clamp(ua, ub, k.spec[0]->width, k.spec[0]->height, 3);
+        // sum_k w_k max(S_k, 0), accumulated per lane on whole texels, then transposed.
+        alignas(32) float wl[kMaxLobesPerPoint][8];
+        for (int j = 0; j < k.lobes; ++j) _mm256_store_ps(wl[j], w[j]);
+        __m128 acc[8];
+        for (int l = 0; l < 8; ++l) acc[l] = _mm_setzero_ps();
+        LaneFoot lf;
         for (int j = 0; j < k.lobes; ++j) {
             const Texture& m = *k.spec[j];
-            if (j > 0 && !k.spec_same_size) fsp = foot_clamp(ua, ub, m.width, m.height, 3);
-            const float* mp = m.pixels.data();
-            sum.x = sum.x + w[j] * vmax(gather(mp, fsp, 0), zero);
-            sum.y = sum.y + w[j] * vmax(gather(mp, fsp, 1), zero);
-            sum.z = sum.z + w[j] * vmax(gather(mp, fsp, 2), zero);
+            if (j == 0 || !k.spec_same_size) spill(foot_clamp(ua, ub, m.width, m.height, 3), lf);
+            const float* mp = m.pixels.data();  // padded for 4-float loads
+            for (int l = 0; l < 8; ++l)
+                acc[l] = _mm_fmadd_ps(_mm_set1_ps(wl[j][l]), _mm_max_ps(blend4(mp, lf, l), _mm_setzero_ps()), acc[l]);
         }
+        V sc[4];
+        transpose4(acc, sc);
+        const Vec3 sum{sc[0], sc[1], sc[2]};
         const V m1 = one - clamp01(dot(wi, h)), m2 = m1 * m1;
         const V F = r0 + (one - r0) * m2 * m2 * m1;
         const V g = a / (a + bb - a * bb);
@@ -312,11 +473,12 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
             const V below = depth_below * splat(1.f / hf.depth), hmax = splat(hf.h_max);
             const V sharp = splat(meso.shadow_sharpness / r);
             V occlusion = zero;
+            const bool inside = march_inside(grid, px, py, stx, sty, n);
             for (int i = 1; any(active); ++i) {
                 px = px + stx, py = py + sty;
                 const V fi = splat(float(i)), f = fi * inv_n;
                 const V rest = vmax(one - f, zero);  // >= 0 also when a fused multiply-add leaves f above 1
-                const V surface = hmax - height_at(hf, px, py);
+                const V surface = hmax - (inside ? height_inside(grid, px, py) : height_at(grid, px, py));
                 occlusion = select(active, vmax(occlusion, (below * rest - surface) * rest), occlusion);
                 active = vandnot(vor(ge(occlusion * sharp, one), ge(fi, n)), active);
             }
@@ -324,12 +486,11 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
         }
     }
     c = {finite_or_zero(c.x * factor), finite_or_zero(c.y * factor), finite_or_zero(c.z * factor)};
-    float out[24];
     _mm256_storeu_ps(tmp, c.x);
     _mm256_storeu_ps(tmp + 8, c.y);
     _mm256_storeu_ps(tmp + 16, c.z);
-    for (int j = 0; j < count; ++j) out[3 * j] = tmp[j], out[3 * j + 1] = tmp[8 + j], out[3 * j + 2] = tmp[16 + j];
-    std::copy(out, out + 3 * count, rgb + 3 * i0);
+    float* dst = rgb + 3 * i0;
+    for (int j = 0; j < count; ++j) dst[3 * j] = tmp[j], dst[3 * j + 1] = tmp[8 + j], dst[3 * j + 2] = tmp[16 + j];
 }
 
 bool cpu_has_avx2() {
@@ -347,9 +508,10 @@ bool shade_points_vectorised(const ShadingMaterial& sm) {
     const auto& spec = sm.specular_tables();
     if (!sm.surface_has_weights() || spec.empty() || spec.size() > size_t(kMaxLobesPerPoint)) return false;
     if (sm.tilt() && !sm.tilt()->identity()) return false;
-    if (!fits_int32(sm.surface_texture()) || !fits_int32(sm.normal_texture())) return false;
+    if (!fits_int32(sm.surface_texture()) || !fits_int32(sm.normal_texture()) || !padded(sm.normal_texture()))
+        return false;
     for (const auto& t : spec)
-        if (!fits_int32(t->texture())) return false;
+        if (!fits_int32(t->texture()) || !padded(t->texture())) return false;
     return true;
 #else
     (void)sm;
@@ -363,7 +525,10 @@ void shade_points(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
                   const PreviewOptions& o, float* rgb) {
     const size_t n = std::min(count, b.size());
 #if MATGRAPH_HAVE_AVX2_KERNEL
-    if (shade_points_vectorised(sm) && double(hf.width) * hf.height < 2147483647.0) {
+    const bool marches = o.meso.mode == MesoMode::pom && hf.has_relief();
+    const bool height_ok = !marches || (double(hf.width + 1) * double(hf.height + 1) < 16777216.0 &&
+                                        hf.padded.size() >= size_t(hf.width + 1) * size_t(hf.height + 1) + 1);
+    if (height_ok && shade_points_vectorised(sm)) {
         Kernel k{&sm, &hf, &o, &sm.surface_texture(), &sm.normal_texture(), 0, {}, true};
         const auto& spec = sm.specular_tables();
         k.lobes = int(spec.size());

@@ -1,4 +1,5 @@
 // matgraph — render/preview/sheet.cpp: the specular design sheet and the shading every preview shares.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -226,6 +227,9 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
         for (int y = r.begin(); y < r.end(); ++y)
             for (int x = 0; x < size.x; ++x) put(px + y * stride + 3 * x, o.background);
     });
+    // The discs depend on the specular maps only, which a rebuild shares when they did not change.
+    std::vector<std::shared_ptr<const std::vector<float>>> discs;
+    for (const auto& t : tables) discs.push_back(t->disc_image(ds));
     tbb::parallel_for(tbb::blocked_range<int>(0, total_rows, 2), [&](const tbb::blocked_range<int>& r) {
         ShadeBatch batch;
         batch.resize(size_t(vs));
@@ -248,7 +252,7 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
                     const float rr = std::sqrt(glm::dot(st, st));
                     if (std::abs(rr - 1.f) < 1.5f / float(ds)) put(dst + 3 * i, rim);
                     else if (rr > 1.f) put(dst + 3 * i, outside);
-                    else put(dst + 3 * i, tables[k]->lookup(disc_to_direction(st)));
+                    else std::copy_n(&(*discs[size_t(k)])[(size_t(j) * size_t(ds) + size_t(i)) * 3], 3, dst + 3 * i);
                 }
             }
         }

@@ -84,7 +84,9 @@ TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
     auto sm = build(three_lobe_material());
     ASSERT_TRUE(sm);
 #if defined(__x86_64__)
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) EXPECT_TRUE(shade_points_vectorised(*sm));
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+        EXPECT_TRUE(shade_points_vectorised(*sm));
+    }
 #endif
     // What the kernel does not model falls back to the scalar path.
     Material tilted = three_lobe_material();
@@ -108,7 +110,9 @@ TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
             SCOPED_TRACE(std::string(meso_mode_name(mode)) + (shadow ? " + shadow" : ""));
             EXPECT_LT(a.rms, 2e-4);
             EXPECT_LT(a.fraction_over, 0.005);
-            if (mode != MesoMode::pom) EXPECT_LT(a.worst, 1e-3);  // no layer choices without parallax
+            if (mode != MesoMode::pom) {
+                EXPECT_LT(a.worst, 1e-3);  // no layer choices without parallax
+            }
         }
     }
 }
