@@ -7,8 +7,11 @@
 //  3. RMSE against time for BSDF sampling only, light sampling only, MIS, and MIS with adaptive sampling on a
 //     painted anisotropic material under a synthetic HDR environment;
 //  4. meso-geometry: normal mapping against true displacement (time and error).
-// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick]
+// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick] [--isolate]
+// --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
+// direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
 // Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -64,17 +67,26 @@ struct Matched {
     nlohmann::json blender;
 };
 
+// Which parts of the matched scene a render has (the isolating variants leave some out).
+struct Parts {
+    bool sphere_and_cloth = true;
+    bool light = true;
+    bool environment = true;
+};
+
 // The Cycles scene: floor, sphere and cloth patch, each its own OBJ, diffuse; a quad light; constant sky.
-Matched matched_scene(const fs::path& dir, int w, int h) {
+Matched matched_scene(const fs::path& dir, int w, int h, const Parts& parts = Parts()) {
     Matched m;
     Scene& s = m.scene;
     struct Item { const char* name; TriMesh mesh; glm::vec3 albedo; };
     TriMesh sphere = make_sphere(0.6f, 64, 32), cloth = make_cloth(1.6f, 48);
     transform_mesh(sphere, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -0.8f, 0.6f, 0.f, 1));
     transform_mesh(cloth, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.9f, 0.45f, 0.3f, 1));
-    std::vector<Item> items = {{"floor", make_plane(6.f, 1), glm::vec3(0.6f)},
-                               {"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)},
-                               {"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)}};
+    std::vector<Item> items = {{"floor", make_plane(6.f, 1), glm::vec3(0.6f)}};
+    if (parts.sphere_and_cloth) {
+        items.push_back({"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)});
+        items.push_back({"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)});
+    }
     m.blender["objects"] = nlohmann::json::array();
     for (auto& it : items) {
         std::string err;
@@ -88,26 +100,32 @@ Matched matched_scene(const fs::path& dir, int w, int h) {
     }
     const glm::vec3 corner(0.f, 3.f, -0.5f), e1(1, 0, 0), e2(0, 0, 1);
     const float radiance = 10.f;
-    s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
-    s.environment = Environment::constant(glm::vec3(0.3f));
+    if (parts.light) s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
+    if (parts.environment) s.environment = Environment::constant(glm::vec3(0.3f));
     s.camera.position = glm::vec3(0.f, 2.2f, 4.5f);
     s.camera.look_at = glm::vec3(0.f, 0.5f, 0.f);
     s.camera.fov_y_deg = 40.f;
     s.settings.width = w;
     s.settings.height = h;
     m.blender["camera"] = {{"position", {0.f, 2.2f, 4.5f}}, {"look_at", {0.f, 0.5f, 0.f}}, {"fov", 40.f}};
-    m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
-                          {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
-    m.blender["environment"] = {0.3f, 0.3f, 0.3f};
+    m.blender["light"] = nullptr;
+    m.blender["environment"] = nullptr;
+    if (parts.light)
+        m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
+                              {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
+    if (parts.environment) m.blender["environment"] = {0.3f, 0.3f, 0.3f};
     m.blender["width"] = w;
     m.blender["height"] = h;
     return m;
 }
 
+// Cycles counts bounces after the first hit (max_bounces 0 = direct light only); matgraph's max_depth counts
+// the surface vertices that sample lights (1 = direct light only). `depth` is matgraph's.
 bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, const std::string& tag,
-                std::vector<float>& img, double& seconds) {
+                std::vector<float>& img, double& seconds, int seed = 0) {
     params["spp"] = spp;
-    params["max_bounces"] = depth;
+    params["max_bounces"] = std::max(0, depth - 1);
+    params["seed"] = seed;
     params["threads"] = 2;
     params["output"] = fs::absolute(dir / ("trace_cycles_" + tag + ".exr")).string();
     params["timing"] = fs::absolute(dir / ("trace_cycles_" + tag + ".json")).string();
@@ -121,6 +139,55 @@ bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, 
     if (!t) return false;
     seconds = nlohmann::json::parse(t)["seconds"].get<double>();
     return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
+}
+
+// Irradiance at p (unit normal n) from a one-sided quad light of radiance L facing p, the whole quad above
+// p's horizon: Lambert's polygon formula, E = L/2 * sum over edges of angle(v_k, v_k+1) * n . unit(v_k x v_k+1).
+double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const glm::dvec3& corner, const glm::dvec3& e1,
+                       const glm::dvec3& e2, double L) {
+    const glm::dvec3 q[4] = {corner, corner + e1, corner + e1 + e2, corner + e2};
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+        const glm::dvec3 a = glm::normalize(q[k] - p), b = glm::normalize(q[(k + 1) % 4] - p);
+        const glm::dvec3 c = glm::cross(a, b);
+        const double lc = glm::length(c);
+        if (lc > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, c / lc);
+    }
+    return 0.5 * L * std::abs(sum);
+}
+
+// The closed-form image of the floor-only variants (no interreflection: one plane): albedo/pi * irradiance
+// from the quad and/or the constant sky on the floor, the sky where camera rays miss it; each pixel the mean
+// of 4x4 positions (the box filter).
+std::vector<float> floor_closed_form(const Scene& s, int W, int H, float albedo, float sky) {
+    std::vector<float> img(size_t(W) * H * 3, 0.f);
+    const Camera& c = s.camera;
+    const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
+                    up = glm::cross(right, fwd);
+    const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            double acc = 0;
+            for (int j = 0; j < 4; ++j)
+                for (int i = 0; i < 4; ++i) {
+                    const float sx = (2.f * (x + (i + 0.5f) / 4) / W - 1.f) * th * aspect;
+                    const float sy = (1.f - 2.f * (y + (j + 0.5f) / 4) / H) * th;
+                    const glm::vec3 d = glm::normalize(fwd + right * sx + up * sy);
+                    const float t = d.y < 0.f ? -c.position.y / d.y : -1.f;
+                    const glm::vec3 p = c.position + t * d;
+                    if (t <= 0.f || std::abs(p.x) > 3.f || std::abs(p.z) > 3.f) {
+                        acc += sky;
+                        continue;
+                    }
+                    double E = kPi * sky;
+                    for (const Light& l : s.lights)
+                        E += quad_irradiance(glm::dvec3(p), glm::dvec3(0, 1, 0), glm::dvec3(l.corner), glm::dvec3(l.edge1),
+                                             glm::dvec3(l.edge2), l.radiance.x);
+                    acc += albedo / kPi * E;
+                }
+            for (int k = 0; k < 3; ++k) img[(size_t(y) * W + x) * 3 + k] = float(acc / 16);
+        }
+    return img;
 }
 
 // A painted anisotropic material: an elongated, off-centre two-colour lobe with a radial rotation field
@@ -186,16 +253,61 @@ Environment synthetic_sky() {
 
 int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
-    bool cycles = true, quick = false;
+    bool cycles = true, quick = false, isolate = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-cycles") cycles = false;
         else if (a == "--quick") quick = true;
+        else if (a == "--isolate") isolate = true;
         else out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
+
+    // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
+    if (isolate) {
+        struct Variant { const char* name; Parts parts; int depth; };
+        const std::vector<Variant> variants = {
+            {"floor_sky_direct", {false, false, true}, 1},  {"floor_quad_direct", {false, true, false}, 1},
+            {"all_sky_direct", {true, false, true}, 1},     {"all_quad_direct", {true, true, false}, 1},
+            {"all_both_direct", {true, true, true}, 1},     {"all_sky_depth8", {true, false, true}, 8},
+            {"all_quad_depth8", {true, true, false}, 8},    {"all_both_depth8", {true, true, true}, 8}};
+        const int W = 160, H = 120, spp = quick ? 64 : 256;
+        std::ofstream csv(out_dir / "trace_isolate.csv");
+        csv << "variant,depth,spp,mean_matgraph,mean_cycles,matgraph_over_cycles,rel_rmse_between,mean_closed_form,"
+               "matgraph_over_closed_form,cycles_over_closed_form\n";
+        for (const Variant& v : variants) {
+            Matched m = matched_scene(out_dir, W, H, v.parts);
+            RenderOptions o = options_from_scene(m.scene);
+            o.threads = threads;
+            o.max_depth = v.depth;
+            o.rr_depth = 1000;
+            o.spp = spp;
+            o.seed = 3;
+            RenderResult r;
+            if (!trace::render(m.scene, o, r, err)) {
+                std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
+                return 1;
+            }
+            write_exr(r, out_dir / (std::string("trace_iso_") + v.name + "_matgraph.exr"), err);
+            std::vector<float> cy;
+            double cy_s = 0;
+            const bool have = cycles && run_cycles(m.blender, out_dir, spp, v.depth, std::string("iso_") + v.name, cy, cy_s, 3);
+            double cf = 0;
+            if (!v.parts.sphere_and_cloth)
+                cf = mean(floor_closed_form(m.scene, W, H, 0.6f, v.parts.environment ? 0.3f : 0.f));
+            const double mm = mean(r.beauty), mc = have ? mean(cy) : 0.0;
+            std::printf("isolate %-18s depth %d: matgraph %.5f  cycles %.5f  ratio %.4f  rel RMSE between %.4f", v.name,
+                        v.depth, mm, mc, have ? mm / mc : 0.0, have ? rel_rmse(r.beauty, cy) : 0.0);
+            if (cf > 0) std::printf("  closed form %.5f (matgraph %.4f, cycles %.4f)", cf, mm / cf, have ? mc / cf : 0.0);
+            std::printf("\n");
+            csv << v.name << "," << v.depth << "," << spp << "," << mm << "," << mc << "," << (have ? mm / mc : 0.0) << ","
+                << (have ? rel_rmse(r.beauty, cy) : 0.0) << "," << cf << "," << (cf > 0 ? mm / cf : 0.0) << ","
+                << (cf > 0 && have ? mc / cf : 0.0) << "\n";
+        }
+        return 0;
+    }
 
     // ---- 1 + 2: matched scene, matgraph vs Cycles; rays/s vs raw Embree --------------------------------
     {

@@ -59,32 +59,37 @@ cam.rotation_mode = "QUATERNION"
 cam.rotation_quaternion = (look - pos).to_track_quat("-Z", "Y")
 scene.camera = cam
 
-# Quad area light: corner + s*edge1 + t*edge2, emitting towards cross(edge1, edge2). Blender's area light
-# emits along its local -Z, with local X and Y along the rectangle's sides.
-q = params["light"]
-e1, e2 = to_blender(q["edge1"]), to_blender(q["edge2"])
-n = e1.cross(e2).normalized()
-light_data = bpy.data.lights.new("area", "AREA")
-light_data.shape = "RECTANGLE"
-light_data.size = e1.length
-light_data.size_y = e2.length
-area = e1.length * e2.length
-# A Lambertian emitter of radiance L and area A emits pi * L * A watts.
-light_data.energy = math.pi * q["radiance"] * area * params.get("light_power_scale", 1.0)
-light_data.color = (1.0, 1.0, 1.0)
-light = bpy.data.objects.new("area", light_data)
-light.location = to_blender(q["corner"]) + 0.5 * e1 + 0.5 * e2
-x, z = e1.normalized(), -n
-y = z.cross(x)
-light.rotation_mode = "QUATERNION"
-light.rotation_quaternion = Matrix((x, y, z)).transposed().to_quaternion()
-scene.collection.objects.link(light)
+# Quad area light (optional: "light": null leaves it out): corner + s*edge1 + t*edge2, emitting towards
+# cross(edge1, edge2). Blender's area light emits along its local -Z, with local X and Y along the sides.
+q = params.get("light")
+if q:
+    e1, e2 = to_blender(q["edge1"]), to_blender(q["edge2"])
+    n = e1.cross(e2).normalized()
+    light_data = bpy.data.lights.new("area", "AREA")
+    light_data.shape = "RECTANGLE"
+    light_data.size = e1.length
+    light_data.size_y = e2.length
+    area = e1.length * e2.length
+    # A Lambertian emitter of radiance L and area A emits pi * L * A watts, but Cycles (3.4) gives an area
+    # light of power P the radiance P / (4 A), not P / (pi A): measured by bench_trace --isolate, a floor
+    # under the quad rendered with energy = pi * L * A came out at pi/4 = 0.785 of the closed-form
+    # irradiance. So the energy that makes radiance L is 4 * L * A.
+    light_data.energy = 4.0 * q["radiance"] * area * params.get("light_power_scale", 1.0)
+    light_data.color = (1.0, 1.0, 1.0)
+    light = bpy.data.objects.new("area", light_data)
+    light.location = to_blender(q["corner"]) + 0.5 * e1 + 0.5 * e2
+    x, z = e1.normalized(), -n
+    y = z.cross(x)
+    light.rotation_mode = "QUATERNION"
+    light.rotation_quaternion = Matrix((x, y, z)).transposed().to_quaternion()
+    scene.collection.objects.link(light)
 
 # Constant environment.
 world = bpy.data.worlds.new("world")
 world.use_nodes = True
 bg = world.node_tree.nodes["Background"]
-bg.inputs["Color"].default_value = (*params["environment"], 1.0)
+env = params.get("environment") or [0.0, 0.0, 0.0]  # null = black world
+bg.inputs["Color"].default_value = (*env, 1.0)
 bg.inputs["Strength"].default_value = 1.0
 scene.world = world
 
