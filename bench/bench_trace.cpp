@@ -69,7 +69,7 @@ struct Matched {
 
 // Which parts of the matched scene a render has (the isolating variants leave some out).
 struct Parts {
-    bool sphere_and_cloth = true;
+    bool floor = true, sphere = true, cloth = true;
     bool light = true;
     bool environment = true;
 };
@@ -82,11 +82,10 @@ Matched matched_scene(const fs::path& dir, int w, int h, const Parts& parts = Pa
     TriMesh sphere = make_sphere(0.6f, 64, 32), cloth = make_cloth(1.6f, 48);
     transform_mesh(sphere, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -0.8f, 0.6f, 0.f, 1));
     transform_mesh(cloth, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.9f, 0.45f, 0.3f, 1));
-    std::vector<Item> items = {{"floor", make_plane(6.f, 1), glm::vec3(0.6f)}};
-    if (parts.sphere_and_cloth) {
-        items.push_back({"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)});
-        items.push_back({"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)});
-    }
+    std::vector<Item> items;
+    if (parts.floor) items.push_back({"floor", make_plane(6.f, 1), glm::vec3(0.6f)});
+    if (parts.sphere) items.push_back({"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)});
+    if (parts.cloth) items.push_back({"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)});
     m.blender["objects"] = nlohmann::json::array();
     for (auto& it : items) {
         std::string err;
@@ -141,14 +140,22 @@ bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, 
     return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
 }
 
-// Irradiance at p (unit normal n) from a one-sided quad light of radiance L facing p, the whole quad above
-// p's horizon: Lambert's polygon formula, E = L/2 * sum over edges of angle(v_k, v_k+1) * n . unit(v_k x v_k+1).
+// Irradiance at p (unit normal n) from a one-sided quad light of radiance L facing p: the quad clipped to p's
+// upper hemisphere, then Lambert's polygon formula, E = L/2 * |sum over edges of angle(v_k, v_k+1) *
+// n . unit(v_k x v_k+1)|.
 double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const glm::dvec3& corner, const glm::dvec3& e1,
                        const glm::dvec3& e2, double L) {
-    const glm::dvec3 q[4] = {corner, corner + e1, corner + e1 + e2, corner + e2};
+    const glm::dvec3 q[4] = {corner - p, corner + e1 - p, corner + e1 + e2 - p, corner + e2 - p};
+    std::vector<glm::dvec3> poly;
+    for (int k = 0; k < 4; ++k) {  // Sutherland-Hodgman against the plane n . x = 0
+        const glm::dvec3 &a = q[k], &b = q[(k + 1) % 4];
+        const double da = glm::dot(n, a), db = glm::dot(n, b);
+        if (da > 0) poly.push_back(a);
+        if ((da > 0) != (db > 0)) poly.push_back(a + (b - a) * (da / (da - db)));
+    }
     double sum = 0;
-    for (int k = 0; k < 4; ++k) {
-        const glm::dvec3 a = glm::normalize(q[k] - p), b = glm::normalize(q[(k + 1) % 4] - p);
+    for (size_t k = 0; k < poly.size(); ++k) {
+        const glm::dvec3 a = glm::normalize(poly[k]), b = glm::normalize(poly[(k + 1) % poly.size()]);
         const glm::dvec3 c = glm::cross(a, b);
         const double lc = glm::length(c);
         if (lc > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, c / lc);
@@ -156,36 +163,48 @@ double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const glm::dvec
     return 0.5 * L * std::abs(sum);
 }
 
-// The closed-form image of the floor-only variants (no interreflection: one plane): albedo/pi * irradiance
-// from the quad and/or the constant sky on the floor, the sky where camera rays miss it; each pixel the mean
-// of 4x4 positions (the box filter).
-std::vector<float> floor_closed_form(const Scene& s, int W, int H, float albedo, float sky) {
+// The closed-form image of a variant with the floor alone or the sphere alone (no interreflection, no
+// shadows): albedo/pi * irradiance from the quad and/or the constant sky, the sky where camera rays miss;
+// each pixel the mean of 4x4 positions (the box filter). The sphere is the exact one the mesh approximates.
+std::vector<float> closed_form(const Scene& s, int W, int H, bool floor, glm::vec3 albedo, float sky) {
     std::vector<float> img(size_t(W) * H * 3, 0.f);
     const Camera& c = s.camera;
     const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
                     up = glm::cross(right, fwd);
     const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
+    const glm::dvec3 centre(-0.8, 0.6, 0.0);
+    const double radius = 0.6;
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
-            double acc = 0;
+            glm::dvec3 acc(0.0);
             for (int j = 0; j < 4; ++j)
                 for (int i = 0; i < 4; ++i) {
                     const float sx = (2.f * (x + (i + 0.5f) / 4) / W - 1.f) * th * aspect;
                     const float sy = (1.f - 2.f * (y + (j + 0.5f) / 4) / H) * th;
-                    const glm::vec3 d = glm::normalize(fwd + right * sx + up * sy);
-                    const float t = d.y < 0.f ? -c.position.y / d.y : -1.f;
-                    const glm::vec3 p = c.position + t * d;
-                    if (t <= 0.f || std::abs(p.x) > 3.f || std::abs(p.z) > 3.f) {
-                        acc += sky;
+                    const glm::dvec3 d = glm::normalize(glm::dvec3(fwd + right * sx + up * sy)), o(c.position);
+                    double t = -1;
+                    glm::dvec3 n(0, 1, 0);
+                    if (floor) {
+                        t = d.y < 0 ? -o.y / d.y : -1;
+                        const glm::dvec3 p = o + t * d;
+                        if (std::abs(p.x) > 3 || std::abs(p.z) > 3) t = -1;
+                    } else {
+                        const glm::dvec3 oc = o - centre;
+                        const double b = glm::dot(oc, d), disc = b * b - (glm::dot(oc, oc) - radius * radius);
+                        if (disc >= 0) t = -b - std::sqrt(disc);
+                        if (t > 0) n = glm::normalize(o + t * d - centre);
+                    }
+                    if (t <= 0) {
+                        acc += glm::dvec3(sky);
                         continue;
                     }
+                    const glm::dvec3 p = o + t * d;
                     double E = kPi * sky;
                     for (const Light& l : s.lights)
-                        E += quad_irradiance(glm::dvec3(p), glm::dvec3(0, 1, 0), glm::dvec3(l.corner), glm::dvec3(l.edge1),
-                                             glm::dvec3(l.edge2), l.radiance.x);
-                    acc += albedo / kPi * E;
+                        E += quad_irradiance(p, n, glm::dvec3(l.corner), glm::dvec3(l.edge1), glm::dvec3(l.edge2), l.radiance.x);
+                    acc += glm::dvec3(albedo) / double(kPi) * E;
                 }
-            for (int k = 0; k < 3; ++k) img[(size_t(y) * W + x) * 3 + k] = float(acc / 16);
+            for (int k = 0; k < 3; ++k) img[(size_t(y) * W + x) * 3 + k] = float(acc[k] / 16);
         }
     return img;
 }
@@ -268,11 +287,18 @@ int main(int argc, char** argv) {
     // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
     if (isolate) {
         struct Variant { const char* name; Parts parts; int depth; };
+        // Parts: floor, sphere, cloth, quad light, sky.
         const std::vector<Variant> variants = {
-            {"floor_sky_direct", {false, false, true}, 1},  {"floor_quad_direct", {false, true, false}, 1},
-            {"all_sky_direct", {true, false, true}, 1},     {"all_quad_direct", {true, true, false}, 1},
-            {"all_both_direct", {true, true, true}, 1},     {"all_sky_depth8", {true, false, true}, 8},
-            {"all_quad_depth8", {true, true, false}, 8},    {"all_both_depth8", {true, true, true}, 8}};
+            {"floor_sky_direct", {true, false, false, false, true}, 1},
+            {"floor_quad_direct", {true, false, false, true, false}, 1},
+            {"sphere_sky_direct", {false, true, false, false, true}, 1},
+            {"sphere_quad_direct", {false, true, false, true, false}, 1},
+            {"all_sky_direct", {true, true, true, false, true}, 1},
+            {"all_quad_direct", {true, true, true, true, false}, 1},
+            {"all_both_direct", {true, true, true, true, true}, 1},
+            {"all_sky_depth8", {true, true, true, false, true}, 8},
+            {"all_quad_depth8", {true, true, true, true, false}, 8},
+            {"all_both_depth8", {true, true, true, true, true}, 8}};
         const int W = 160, H = 120, spp = quick ? 64 : 256;
         std::ofstream csv(out_dir / "trace_isolate.csv");
         csv << "variant,depth,spp,mean_matgraph,mean_cycles,matgraph_over_cycles,rel_rmse_between,mean_closed_form,"
@@ -295,8 +321,10 @@ int main(int argc, char** argv) {
             double cy_s = 0;
             const bool have = cycles && run_cycles(m.blender, out_dir, spp, v.depth, std::string("iso_") + v.name, cy, cy_s, 3);
             double cf = 0;
-            if (!v.parts.sphere_and_cloth)
-                cf = mean(floor_closed_form(m.scene, W, H, 0.6f, v.parts.environment ? 0.3f : 0.f));
+            if (!v.parts.cloth && v.parts.floor != v.parts.sphere)
+                cf = mean(closed_form(m.scene, W, H, v.parts.floor,
+                                      v.parts.floor ? glm::vec3(0.6f) : glm::vec3(0.8f, 0.3f, 0.2f),
+                                      v.parts.environment ? 0.3f : 0.f));
             const double mm = mean(r.beauty), mc = have ? mean(cy) : 0.0;
             std::printf("isolate %-18s depth %d: matgraph %.5f  cycles %.5f  ratio %.4f  rel RMSE between %.4f", v.name,
                         v.depth, mm, mc, have ? mm / mc : 0.0, have ? rel_rmse(r.beauty, cy) : 0.0);
@@ -347,8 +375,10 @@ int main(int argc, char** argv) {
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
         if (have_blender && run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, cy_1_s) &&
-            run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s) &&
-            run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s)) {
+            run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s, 1) &&
+            run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s, 99)) {
+            // Seeds as matgraph's: the reference must not share the run's samples (with one seed, a 1024-spp
+            // reference holds the 64-spp run's samples, which lowers the run's measured error).
             // Blender's render call includes scene sync and BVH build; the 1-spp run measures that overhead.
             const double cy_sampling = std::max(1e-6, cy_s - cy_1_s);
             const double cy_pps = double(W) * H * spp / cy_s, cy_pps_net = double(W) * H * (spp - 1) / cy_sampling;

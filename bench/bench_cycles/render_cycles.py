@@ -45,6 +45,12 @@ for i, item in enumerate(params["objects"]):
         obj.data.materials.append(mat)
         for poly in obj.data.polygons:
             poly.use_smooth = True
+        # Smooth shading from Blender's own vertex normals, not the OBJ's vn as custom split normals: with
+        # the imported custom normals (auto smooth on), Cycles 3.4 rendered the sphere under the quad light
+        # 10% darker than the closed form (bench_trace --isolate, sphere_quad_direct: 0.899), with its own
+        # smooth normals it matches (1.000), as does a Blender UV sphere primitive. On these meshes (sphere:
+        # vn = the exact normal, cloth: area-weighted) both normals agree to well under a degree.
+        obj.data.use_auto_smooth = bool(params.get("custom_normals", False))
 
 # Camera.
 cam_data = bpy.data.cameras.new("cam")
