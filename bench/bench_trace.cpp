@@ -7,7 +7,9 @@
 //  3. RMSE against time for BSDF sampling only, light sampling only, MIS, and MIS with adaptive sampling on a
 //     painted anisotropic material under a synthetic HDR environment;
 //  4. meso-geometry: normal mapping against true displacement (time and error).
-// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick] [--isolate]
+// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick] [--isolate] [--matched-only]
+// --matched-only stops after 1 + 2. --noise: the isolating variants at 64 spp by both, each error against a
+// 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
 // Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png.
@@ -272,12 +274,14 @@ Environment synthetic_sky() {
 
 int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
-    bool cycles = true, quick = false, isolate = false;
+    bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-cycles") cycles = false;
         else if (a == "--quick") quick = true;
         else if (a == "--isolate") isolate = true;
+        else if (a == "--matched-only") matched_only = true;
+        else if (a == "--noise") isolate = noise = true;
         else out_dir = a;
     }
     fs::create_directories(out_dir);
@@ -299,22 +303,40 @@ int main(int argc, char** argv) {
             {"all_sky_depth8", {true, true, true, false, true}, 8},
             {"all_quad_depth8", {true, true, true, true, false}, 8},
             {"all_both_depth8", {true, true, true, true, true}, 8}};
-        const int W = 160, H = 120, spp = quick ? 64 : 256;
-        std::ofstream csv(out_dir / "trace_isolate.csv");
-        csv << "variant,depth,spp,mean_matgraph,mean_cycles,matgraph_over_cycles,rel_rmse_between,mean_closed_form,"
-               "matgraph_over_closed_form,cycles_over_closed_form\n";
+        const int W = 160, H = 120, spp = noise ? 64 : quick ? 64 : 256;
+        std::ofstream csv(out_dir / (noise ? "trace_noise.csv" : "trace_isolate.csv"));
+        if (noise) csv << "variant,depth,spp,rel_rmse_matgraph,rel_rmse_cycles,seconds_matgraph,seconds_cycles\n";
+        if (!noise)
+            csv << "variant,depth,spp,mean_matgraph,mean_cycles,matgraph_over_cycles,rel_rmse_between,mean_closed_form,"
+                   "matgraph_over_closed_form,cycles_over_closed_form\n";
         for (const Variant& v : variants) {
+            if (noise && std::string(v.name).rfind("all_", 0) != 0) continue;
             Matched m = matched_scene(out_dir, W, H, v.parts);
             RenderOptions o = options_from_scene(m.scene);
             o.threads = threads;
             o.max_depth = v.depth;
             o.rr_depth = 1000;
             o.spp = spp;
-            o.seed = 3;
+            o.seed = noise ? 1 : 3;
             RenderResult r;
             if (!trace::render(m.scene, o, r, err)) {
                 std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
                 return 1;
+            }
+            if (noise) {
+                RenderOptions ro = o;
+                ro.spp = 1024;
+                ro.seed = 99;
+                RenderResult ref;
+                trace::render(m.scene, ro, ref, err);
+                std::vector<float> cy;
+                double cy_s = 0;
+                const bool have = cycles && run_cycles(m.blender, out_dir, spp, v.depth, std::string("noise_") + v.name, cy, cy_s, 1);
+                const double em = rel_rmse(r.beauty, ref.beauty), ec = have ? rel_rmse(cy, ref.beauty) : 0.0;
+                std::printf("noise %-18s depth %d %d spp: rel RMSE matgraph %.4f  cycles %.4f  (variance ratio %.2f)  %.3f s vs %.3f s\n",
+                            v.name, v.depth, spp, em, ec, ec > 0 ? em * em / (ec * ec) : 0.0, r.seconds, cy_s);
+                csv << v.name << "," << v.depth << "," << spp << "," << em << "," << ec << "," << r.seconds << "," << cy_s << "\n";
+                continue;
             }
             write_exr(r, out_dir / (std::string("trace_iso_") + v.name + "_matgraph.exr"), err);
             std::vector<float> cy;
@@ -366,19 +388,29 @@ int main(int argc, char** argv) {
                     run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
         std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,
                     mg_rays / embree);
-        std::ofstream csv(out_dir / "trace_cycles.csv");
-        csv << "renderer,width,height,spp,seconds,paths_per_s,rays_per_s,rel_rmse_vs_own_ref,mean\n";
-        csv << "matgraph," << W << "," << H << "," << spp << "," << run.seconds << "," << mg_pps << "," << mg_rays << ","
-            << mg_err << "," << mean(run.beauty) << "\n";
-        csv << "embree_raw,,,,," << "," << embree << ",,\n";
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
-        if (have_blender && run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, cy_1_s) &&
-            run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s, 1) &&
-            run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s, 99)) {
-            // Seeds as matgraph's: the reference must not share the run's samples (with one seed, a 1024-spp
-            // reference holds the 64-spp run's samples, which lowers the run's measured error).
+        // Seeds as matgraph's: a reference must not share the run's samples (with one seed, a 1024-spp
+        // reference holds the 64-spp run's samples, which lowers the run's measured error).
+        const bool have_cycles = have_blender && run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, cy_1_s) &&
+                                 run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s, 1) &&
+                                 run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s, 99);
+        // Errors: sqrt(mean squared error over pixels and channels) / mean of the reference, against each
+        // renderer's own reference and against both references averaged (2 x ref_spp, usable once they agree
+        // within noise); the plain RMSE too.
+        std::vector<float> both = ref.beauty;
+        if (have_cycles)
+            for (size_t i = 0; i < both.size(); ++i) both[i] = 0.5f * (ref.beauty[i] + cy_ref[i]);
+        auto rmse = [](const std::vector<float>& x, const std::vector<float>& y) { return rel_rmse(x, y) * mean(y); };
+        std::ofstream csv(out_dir / "trace_cycles.csv");
+        csv << "renderer,width,height,spp,seconds,paths_per_s,rays_per_s,rel_rmse_vs_own_ref,mean,rmse_vs_own_ref,"
+               "rel_rmse_vs_both_refs\n";
+        csv << "matgraph," << W << "," << H << "," << spp << "," << run.seconds << "," << mg_pps << "," << mg_rays << ","
+            << mg_err << "," << mean(run.beauty) << "," << rmse(run.beauty, ref.beauty) << ","
+            << (have_cycles ? rel_rmse(run.beauty, both) : 0.0) << "\n";
+        csv << "embree_raw,,,,,," << embree << ",,,,\n";
+        if (have_cycles) {
             // Blender's render call includes scene sync and BVH build; the 1-spp run measures that overhead.
             const double cy_sampling = std::max(1e-6, cy_s - cy_1_s);
             const double cy_pps = double(W) * H * spp / cy_s, cy_pps_net = double(W) * H * (spp - 1) / cy_sampling;
@@ -388,15 +420,22 @@ int main(int argc, char** argv) {
                         W, H, spp, cy_s, cy_1_s, cy_pps, cy_pps_net, cy_err);
             std::printf("matgraph/cycles paths per second: %.2f (%.2f against Cycles without sync/build)\n", mg_pps / cy_pps,
                         mg_pps / cy_pps_net);
+            std::printf("rel RMSE against both references averaged: matgraph %.4f, cycles %.4f; plain RMSE vs own ref: "
+                        "matgraph %.5f, cycles %.5f\n",
+                        rel_rmse(run.beauty, both), rel_rmse(cy, both), rmse(run.beauty, ref.beauty), rmse(cy, cy_ref));
             std::printf("references: mean matgraph %.4f, cycles %.4f (ratio %.4f), rel RMSE between them %.4f\n",
                         mean(ref.beauty), mean(cy_ref), mean(ref.beauty) / mean(cy_ref), agree);
-            csv << "cycles," << W << "," << H << "," << spp << "," << cy_s << "," << cy_pps << ",," << cy_err << "," << mean(cy) << "\n";
-            csv << "cycles_sampling_only," << W << "," << H << "," << spp - 1 << "," << cy_sampling << "," << cy_pps_net << ",,,\n";
-            csv << "references_agreement,,,,,,," << agree << "," << mean(ref.beauty) / mean(cy_ref) << "\n";
+            csv << "cycles," << W << "," << H << "," << spp << "," << cy_s << "," << cy_pps << ",," << cy_err << "," << mean(cy)
+                << "," << rmse(cy, cy_ref) << "," << rel_rmse(cy, both) << "\n";
+            csv << "cycles_sampling_only," << W << "," << H << "," << spp - 1 << "," << cy_sampling << "," << cy_pps_net
+                << ",,,,,\n";
+            csv << "references_agreement,,,,,,," << agree << "," << mean(ref.beauty) / mean(cy_ref) << ",,\n";
         } else {
             std::printf("cycles: skipped (%s)\n", have_blender ? "blender failed, see trace_cycles_*.log" : "no blender or --no-cycles");
         }
     }
+
+    if (matched_only) return 0;
 
     // ---- 3: strategies, RMSE against time --------------------------------------------------------------
     {

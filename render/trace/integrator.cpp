@@ -258,6 +258,7 @@ public:
         camera_ray(px, py, rng, o, d);
         glm::vec3 L(0.f), beta(1.f);
         float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
+        glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its shading normal
         const bool use_nee = opt_.strategy != Strategy::bsdf;
         const bool count_hits = opt_.strategy != Strategy::light;
         float tnear = 0.f;
@@ -277,19 +278,26 @@ public:
             if (light_hit >= 0) {
                 float pdf_l;
                 const glm::vec3 Le = scene_.lights[light_hit].emitted(o, d, t_light, pdf_l);
+                if (bounce > 0) pdf_l *= light_probability(prev_p, prev_n, light_hit);
                 L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
                 break;
             }
             if (!hit.found()) {
                 if (scene_.environment.active()) {
                     const glm::vec3 Le = scene_.environment.eval(d);
-                    L += beta * Le * emission_weight(bounce, prev_pdf, scene_.environment.pdf(d), count_hits, use_nee);
+                    const float pdf_e = bounce > 0 ? scene_.environment.pdf_at(prev_n, d) *
+                                                         light_probability(prev_p, prev_n, int(scene_.lights.size()))
+                                                   : 0.f;
+                    L += beta * Le * emission_weight(bounce, prev_pdf, pdf_e, count_hits, use_nee);
                 }
-                for (const Light& l : scene_.lights) {
+                for (size_t i = 0; i < scene_.lights.size(); ++i) {
+                    const Light& l = scene_.lights[i];
                     if (l.type != Light::Type::directional || l.is_delta()) continue;
                     float pdf_l;
                     const glm::vec3 Le = l.emitted(o, d, INFINITY, pdf_l);
-                    if (pdf_l > 0.f) L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
+                    if (bounce > 0) pdf_l *= light_probability(prev_p, prev_n, int(i));
+                    if (Le.x > 0.f || Le.y > 0.f || Le.z > 0.f)
+                        L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
                 }
                 break;
             }
@@ -304,24 +312,27 @@ public:
                 depth = hit.t;
             }
 
-            // Next-event estimation: one light, chosen uniformly.
-            // Each bounce draws four 2-D pairs: light position, BSDF direction, (light choice, lobe),
-            // (roulette, unused).
+            // Next-event estimation: one light, chosen in proportion to its estimated unoccluded
+            // contribution here (selection_weight), by the first number of the light pair, which is then
+            // rescaled to sample the chosen light: each light's samples stay a stratified set.
+            // Each bounce draws four 2-D pairs: (light choice + position, position), BSDF direction,
+            // (unused, lobe), (roulette, unused).
             const glm::vec2 u2(rng.next(), rng.next());
             const glm::vec2 ub(rng.next(), rng.next());
-            const float ul = rng.next();
+            rng.next();
             const float ulobe = rng.next();
             const float urr = rng.next();
             rng.next();
-            if (light_count_ > 0) {
-                const int li = std::min(int(ul * light_count_), light_count_ - 1);
-                const float sel = 1.f / float(light_count_);
+            float sel = 0.f, ux = 0.f;
+            const int li = light_count_ > 0 ? choose_light(sp.p, sp.bsdf.n, u2.x, sel, ux) : -1;
+            if (li >= 0) {
+                const glm::vec2 ul2(ux, u2.y);
                 LightSample ls;
                 bool ok = false;
                 if (li < int(scene_.lights.size())) {
-                    ok = scene_.lights[li].sample(sp.p, u2, ls);
+                    ok = scene_.lights[li].sample(sp.p, ul2, ls);
                 } else {
-                    ok = scene_.environment.sample(u2, ls.wi, ls.radiance, ls.pdf);
+                    ok = scene_.environment.sample_at(sp.bsdf.n, ul2, ls.wi, ls.radiance, ls.pdf);
                     ls.dist = INFINITY;
                     ls.delta = false;
                 }
@@ -356,6 +367,8 @@ public:
                 beta /= q;
             }
             prev_pdf = pdf;
+            prev_p = sp.p;
+            prev_n = sp.bsdf.n;
             o = sp.p + sp.ng * sp.offset;
             d = wi_world;
             tnear = 0.f;
@@ -366,11 +379,55 @@ public:
     const EmbreeScene& embree() const { return embree_; }
 
 private:
+    // `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have
+    // produced this direction, light choice included.
     float emission_weight(int bounce, float prev_pdf, float pdf_light, bool count_hits, bool use_nee) const {
         if (bounce == 0) return 1.f;  // seen by the camera
         if (!count_hits) return 0.f;
         if (!use_nee) return 1.f;
-        return power_heuristic(prev_pdf, pdf_light / float(std::max(light_count_, 1)));
+        return power_heuristic(prev_pdf, pdf_light);
+    }
+
+    // Selection weight of light i at (p, n); i == lights.size() is the environment.
+    float light_weight(const glm::vec3& p, const glm::vec3& n, int i) const {
+        if (i < int(scene_.lights.size())) return scene_.lights[i].selection_weight(p, n);
+        return scene_.environment.selection_weight();
+    }
+
+    // Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
+    // chosen light's interval. -1 when no light can reach p's upper hemisphere.
+    int choose_light(const glm::vec3& p, const glm::vec3& n, float u, float& prob, float& u_rest) const {
+        float total = 0.f;
+        for (int i = 0; i < light_count_; ++i) total += light_weight(p, n, i);
+        if (!(total > 0.f) || !std::isfinite(total)) return -1;
+        const float target = u * total;
+        float acc = 0.f;
+        int last = -1;
+        for (int i = 0; i < light_count_; ++i) {
+            const float w = light_weight(p, n, i);
+            if (w <= 0.f) continue;
+            last = i;
+            if (target < acc + w || i == light_count_ - 1) {
+                prob = w / total;
+                u_rest = std::clamp((target - acc) / w, 0.f, 0.99999994f);
+                return i;
+            }
+            acc += w;
+        }
+        // Rounding left the target past the last interval: the last light with a weight takes it.
+        if (last >= 0) {
+            const float w = light_weight(p, n, last);
+            prob = w / total;
+            u_rest = 0.99999994f;
+        }
+        return last;
+    }
+
+    // The probability choose_light() picks light i at (p, n).
+    float light_probability(const glm::vec3& p, const glm::vec3& n, int i) const {
+        float total = 0.f;
+        for (int k = 0; k < light_count_; ++k) total += light_weight(p, n, k);
+        return total > 0.f && std::isfinite(total) ? light_weight(p, n, i) / total : 0.f;
     }
 
     void setup_camera() {

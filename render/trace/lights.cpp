@@ -129,6 +129,51 @@ float Light::weight() const {
     return 0.f;
 }
 
+float Light::selection_weight(const glm::vec3& p, const glm::vec3& n) const {
+    switch (type) {
+    case Type::directional: {
+        // The cone's highest cosine over the normal: cos(max(0, angle to the axis - angular radius)).
+        const float c = std::clamp(glm::dot(direction, n), -1.f, 1.f);
+        const float r = cos_max < 1.f ? std::acos(std::clamp(cos_max, -1.f, 1.f)) : 0.f;
+        const float a = std::max(0.f, std::acos(c) - r);
+        const float cb = a >= 0.5f * kPi ? 0.f : std::cos(a);
+        return luminance(irradiance) * cb;
+    }
+    case Type::sphere: {
+        const glm::vec3 dc = center - p;
+        const float d2 = glm::dot(dc, dc);
+        if (d2 <= radius * radius) return luminance(radiance) * kPi;
+        const float d = std::sqrt(d2);
+        const float sin_m = std::min(1.f, radius / d), cos_m = std::sqrt(std::max(0.f, 1.f - sin_m * sin_m));
+        const float c = glm::dot(dc / d, n);
+        // cos(angle - angular radius) bounds the cosine over the disc the sphere covers.
+        const float s = std::sqrt(std::max(0.f, 1.f - c * c));
+        const float cb = std::clamp(c * cos_m + s * sin_m, 0.f, 1.f);
+        if (c < -sin_m) return 0.f;
+        return luminance(radiance) * 2.f * kPi * std::max(1e-6f, 1.f - cos_m) * std::max(cb, 1e-3f);
+    }
+    case Type::quad: {
+        const float side = glm::dot(p - corner, normal);
+        if (!two_sided && side <= 0.f) return 0.f;
+        const glm::vec3 q[4] = {corner, corner + edge1, corner + edge1 + edge2, corner + edge2};
+        float cb = 0.f;
+        for (const glm::vec3& c : q) {
+            const glm::vec3 v = c - p;
+            const float l = glm::length(v);
+            if (l > 0.f) cb = std::max(cb, glm::dot(v, n) / l);
+        }
+        if (cb <= 0.f) return 0.f;  // a convex quad with every corner below the horizon is below it
+        const glm::vec3 dc = corner + 0.5f * (edge1 + edge2) - p;
+        const float d2 = std::max(glm::dot(dc, dc), 1e-12f);
+        const float cl = std::abs(side) / std::sqrt(d2);  // cosine at the light, seen from its centre
+        // Solid angle from the centre (capped at a hemisphere), but never 0 while the quad is in front.
+        const float omega = std::min(2.f * kPi, area * std::max(cl, 1e-3f) / d2);
+        return luminance(radiance) * omega * std::min(1.f, cb);
+    }
+    }
+    return 0.f;
+}
+
 bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) const {
     switch (type) {
     case Type::directional:
@@ -337,6 +382,35 @@ float Environment::pdf(const glm::vec3& d) const {
     const float st = std::sin(uv.y * kPi);
     if (st <= 1e-6f) return 0.f;
     return dist_.pdf(uv) / (2.f * kPi * kPi * st);
+}
+
+bool Environment::sample_at(const glm::vec3& n, const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const {
+    if (!active_) return false;
+    if (!map_.empty()) return sample(u, wi, radiance, pdf);
+    // Cosine-weighted about n: uniform on the disc (sqrt radius), lifted to the hemisphere.
+    const float r = std::sqrt(u.x), phi = 2.f * kPi * u.y;
+    const float z = std::sqrt(std::max(0.f, 1.f - u.x));
+    if (z <= 0.f) return false;
+    glm::vec3 t, b;
+    make_frame(n, t, b);
+    wi = glm::normalize(t * (r * std::cos(phi)) + b * (r * std::sin(phi)) + n * z);
+    radiance = constant_;
+    pdf = z / kPi;
+    return true;
+}
+
+float Environment::pdf_at(const glm::vec3& n, const glm::vec3& d) const {
+    if (!active_) return 0.f;
+    if (!map_.empty()) return pdf(d);
+    return std::max(0.f, glm::dot(n, d)) / kPi;
+}
+
+float Environment::selection_weight() const {
+    if (!active_) return 0.f;
+    if (map_.empty()) return luminance(constant_) * kPi;
+    // integral = mean over [0,1]^2 of luminance * sin(theta); the integral over the sphere is 2 pi^2 times
+    // that, and an unoccluded surface under a uniform sky receives a quarter of it.
+    return 0.5f * kPi * kPi * dist_.integral();
 }
 
 float Environment::weight() const {

@@ -73,8 +73,13 @@ struct Light {
     /// hit the light at distance t (area lights) or escaped to infinity (directional lights).
     glm::vec3 emitted(const glm::vec3& p, const glm::vec3& d, float t, float& pdf) const;
     bool is_delta() const { return type == Type::directional && cos_max >= 1.f; }
-    /// Rough emitted power proxy used to choose lights (not physical units).
+    /// Rough emitted power proxy (not physical units).
     float weight() const;
+    /// How much this light may light a point p with shading normal n: the luminance of the irradiance it
+    /// would give without occlusion, estimated (solid angle from the centre, cosine bounded over the
+    /// corners). 0 only where the light cannot reach p's upper hemisphere at all (behind a one-sided quad,
+    /// every corner below the horizon), so choosing lights in proportion to it stays unbiased.
+    float selection_weight(const glm::vec3& p, const glm::vec3& n) const;
 };
 
 /// The environment at infinity: a constant radiance or a lat-long map, with importance sampling.
@@ -95,7 +100,14 @@ public:
     glm::vec3 eval(const glm::vec3& d) const;
     bool sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const;
     float pdf(const glm::vec3& d) const;
+    /// Sampling from a shading point with normal n: a constant environment is sampled cosine-weighted
+    /// around n (a uniform sphere would put half its samples below the surface), a map as sample().
+    bool sample_at(const glm::vec3& n, const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const;
+    /// The solid-angle pdf sample_at(n, ...) gives direction d.
+    float pdf_at(const glm::vec3& n, const glm::vec3& d) const;
     float weight() const;
+    /// The luminance of the irradiance it gives an unoccluded surface (for choosing among lights).
+    float selection_weight() const;
     bool is_constant() const { return map_.empty(); }
 
 private:
