@@ -12,6 +12,65 @@ namespace {
 constexpr float kPi = 3.14159265358979323846f;
 float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
 
+// The rectangle corner + [0,1] e1 + [0,1] e2 (e1 orthogonal to e2) as seen from o, for uniform sampling of
+// the solid angle it subtends (Urena, Fajardo, King 2013, "An Area-Preserving Parametrization for
+// Spherical Rectangles"): a local frame with the rectangle in the plane z = z0 < 0, and the spherical
+// rectangle's area S from its four internal angles.
+struct SphericalRect {
+    glm::vec3 o, x, y, z;
+    float x0, x1, y0, y1, z0;
+    float b0, b1, k, S;
+
+    bool setup(const glm::vec3& p, const glm::vec3& corner, const glm::vec3& e1, const glm::vec3& e2) {
+        o = p;
+        const float l1 = glm::length(e1), l2 = glm::length(e2);
+        if (!(l1 > 0.f) || !(l2 > 0.f)) return false;
+        x = e1 / l1;
+        y = e2 / l2;
+        z = glm::cross(x, y);
+        const glm::vec3 d = corner - p;
+        z0 = glm::dot(d, z);
+        if (z0 > 0.f) {
+            z = -z;
+            z0 = -z0;
+        }
+        if (!(z0 < 0.f)) return false;  // p in the rectangle's plane
+        x0 = glm::dot(d, x);
+        y0 = glm::dot(d, y);
+        x1 = x0 + l1;
+        y1 = y0 + l2;
+        const glm::vec3 v00(x0, y0, z0), v01(x0, y1, z0), v10(x1, y0, z0), v11(x1, y1, z0);
+        const glm::vec3 n0 = glm::normalize(glm::cross(v00, v10)), n1 = glm::normalize(glm::cross(v10, v11)),
+                        n2 = glm::normalize(glm::cross(v11, v01)), n3 = glm::normalize(glm::cross(v01, v00));
+        auto angle = [](const glm::vec3& a, const glm::vec3& b) { return std::acos(std::clamp(-glm::dot(a, b), -1.f, 1.f)); };
+        const float g0 = angle(n0, n1), g1 = angle(n1, n2), g2 = angle(n2, n3), g3 = angle(n3, n0);
+        b0 = n0.z;
+        b1 = n2.z;
+        k = 2.f * kPi - g2 - g3;
+        S = g0 + g1 - k;
+        return std::isfinite(S) && S > 1e-6f;
+    }
+
+    // The point for (u, v) in [0,1)^2; every point has the solid-angle pdf 1 / S.
+    glm::vec3 sample(const glm::vec2& u) const {
+        const float au = u.x * S + k;
+        const float sa = std::sin(au);
+        const float fu = std::abs(sa) > 1e-12f ? (std::cos(au) * b0 - b1) / sa : 1e12f;
+        float cu = std::copysign(1.f, fu) / std::sqrt(fu * fu + b0 * b0);
+        cu = std::clamp(cu, -1.f, 1.f);
+        const float xu = std::clamp(-(cu * z0) / std::max(1e-12f, std::sqrt(std::max(0.f, 1.f - cu * cu))), x0, x1);
+        const float dd = std::sqrt(xu * xu + z0 * z0);
+        const float h0 = y0 / std::sqrt(dd * dd + y0 * y0), h1 = y1 / std::sqrt(dd * dd + y1 * y1);
+        const float hv = h0 + u.y * (h1 - h0), hv2 = hv * hv;
+        const float yv = hv2 < 1.f - 1e-6f ? std::clamp(hv * dd / std::sqrt(1.f - hv2), y0, y1) : y1;
+        return o + xu * x + yv * y + z0 * z;
+    }
+};
+
+// Solid angles below this (a far or grazing quad) fall back to area sampling, where the spherical
+// rectangle's float arithmetic loses precision; sample() and emitted() apply the same rule.
+constexpr float kMinSolidAngle = 1e-3f;
+
 // Index i with cdf[i] <= x < cdf[i+1] (cdf ascending, cdf[0] = 0, cdf[n] = 1).
 int find_interval(const float* cdf, int n, float x) {
     const float* it = std::upper_bound(cdf, cdf + n + 1, x);
@@ -207,7 +266,11 @@ bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) con
         return true;
     }
     case Type::quad: {
-        const glm::vec3 q = corner + u.x * edge1 + u.y * edge2;
+        // Uniform in the solid angle the quad subtends (a parallelogram that is not a rectangle, or a tiny
+        // solid angle: uniform in area).
+        SphericalRect sr;
+        const bool by_angle = rectangular() && sr.setup(p, corner, edge1, edge2) && sr.S >= kMinSolidAngle;
+        const glm::vec3 q = by_angle ? sr.sample(u) : corner + u.x * edge1 + u.y * edge2;
         const glm::vec3 dq = q - p;
         const float d2 = glm::dot(dq, dq);
         if (d2 <= 0.f) return false;
@@ -217,7 +280,7 @@ bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) con
         if (cl <= 1e-7f && !(two_sided && cl < -1e-7f)) return false;
         out.dist = d;
         out.radiance = radiance;
-        out.pdf = d2 / (area * std::abs(cl));
+        out.pdf = by_angle ? 1.f / sr.S : d2 / (area * std::abs(cl));
         out.delta = false;
         return true;
     }
@@ -272,7 +335,9 @@ glm::vec3 Light::emitted(const glm::vec3& p, const glm::vec3& d, float t, float&
     case Type::quad: {
         const float cl = -glm::dot(d, normal);
         if (cl <= 0.f && !two_sided) return glm::vec3(0.f);
-        pdf = t * t / (area * std::max(1e-7f, std::abs(cl)));
+        SphericalRect sr;
+        if (rectangular() && sr.setup(p, corner, edge1, edge2) && sr.S >= kMinSolidAngle) pdf = 1.f / sr.S;
+        else pdf = t * t / (area * std::max(1e-7f, std::abs(cl)));
         return radiance;
     }
     }

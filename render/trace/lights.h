@@ -3,6 +3,7 @@
 // and constant or lat-long HDR environments with importance sampling.
 #pragma once
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -65,7 +66,7 @@ struct Light {
     static Light make_quad(glm::vec3 corner, glm::vec3 edge1, glm::vec3 edge2, glm::vec3 radiance, bool two_sided);
 
     /// Samples a direction from point p. False when the light cannot reach p (p inside the sphere, behind
-    /// the quad).
+    /// the quad). Rectangular quads are sampled uniformly in the solid angle they subtend.
     bool sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) const;
     /// Ray (o, d) against the light's surface (sphere, quad); distance in `t`. Directional lights: false.
     bool intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const;
@@ -73,6 +74,10 @@ struct Light {
     /// hit the light at distance t (area lights) or escaped to infinity (directional lights).
     glm::vec3 emitted(const glm::vec3& p, const glm::vec3& d, float t, float& pdf) const;
     bool is_delta() const { return type == Type::directional && cos_max >= 1.f; }
+    /// A quad whose edges are orthogonal: sampled uniformly in solid angle (else uniformly in area).
+    bool rectangular() const {
+        return std::abs(glm::dot(edge1, edge2)) <= 1e-4f * glm::length(edge1) * glm::length(edge2);
+    }
     /// Rough emitted power proxy (not physical units).
     float weight() const;
     /// How much this light may light a point p with shading normal n: the luminance of the irradiance it
