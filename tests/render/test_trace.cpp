@@ -2,8 +2,10 @@
 // integrator. Renders are tiny (<= 48x48, low spp) so the file runs in seconds, also under ASan.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <vector>
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -74,6 +76,27 @@ glm::vec3 pixel_ray(const Camera& c, int w, int h, float px, float py) {
     const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f);
     const float x = (2.f * px / w - 1.f) * th * float(w) / h, y = (1.f - 2.f * py / h) * th;
     return glm::normalize(fwd + right * x + up * y);
+}
+
+// Irradiance at p (unit normal n) from a one-sided quad of radiance L facing p, clipped to p's upper
+// hemisphere: Lambert's polygon formula E = L/2 |sum_k angle(v_k, v_k+1) n . unit(v_k x v_k+1)|.
+double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const Light& l) {
+    const glm::dvec3 c(l.corner), e1(l.edge1), e2(l.edge2);
+    const glm::dvec3 q[4] = {c - p, c + e1 - p, c + e1 + e2 - p, c + e2 - p};
+    std::vector<glm::dvec3> poly;
+    for (int k = 0; k < 4; ++k) {
+        const glm::dvec3 &a = q[k], &b = q[(k + 1) % 4];
+        const double da = glm::dot(n, a), db = glm::dot(n, b);
+        if (da > 0) poly.push_back(a);
+        if ((da > 0) != (db > 0)) poly.push_back(a + (b - a) * (da / (da - db)));
+    }
+    double sum = 0;
+    for (size_t k = 0; k < poly.size(); ++k) {
+        const glm::dvec3 a = glm::normalize(poly[k]), b = glm::normalize(poly[(k + 1) % poly.size()]);
+        const glm::dvec3 x = glm::cross(a, b);
+        if (glm::length(x) > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, glm::normalize(x));
+    }
+    return 0.5 * double(l.radiance.x) * std::abs(sum);
 }
 
 }  // namespace
@@ -226,6 +249,66 @@ TEST(TraceIntegrator, DirectionalLightOnLambertianPlaneIsExact) {
             ASSERT_NEAR(r.beauty[3 * k + c], glm::vec3(0.6f, 0.4f, 0.2f)[c] / kPi * l.y * 2.f, 1e-4f) << k;
     }
     EXPECT_GT(n, 150);
+}
+
+// A Lambertian floor under quad lights (and a constant sky), direct light only: each 4x4-pixel block's mean
+// matches the closed form albedo/pi * (polygon irradiance of the quad + pi * sky - the sky the quad hides)
+// within 4 standard errors.
+// Cases: a large quad close overhead (solid-angle sampling matters), the same with a sky (light choice
+// between the quad and the sky, cosine-weighted sky, MIS with the choice probability), and a vertical quad
+// that the floor's horizon cuts in two.
+TEST(TraceIntegrator, QuadLightOnLambertianFloorMatchesClosedForm) {
+    struct Case { const char* name; Light light; float sky; };
+    const std::vector<Case> cases = {
+        {"overhead", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(2.f), false), 0.f},
+        {"overhead+sky", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(2.f), false), 0.25f},
+        {"cut by the horizon", Light::make_quad(glm::vec3(-0.5f, -0.3f, -0.4f), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0), glm::vec3(3.f), false), 0.f},
+    };
+    const int W = 32, B = 4;
+    const float albedo = 0.5f;
+    for (const Case& c : cases) {
+        Scene s;
+        s.materials.push_back(MaterialSlot{"grey", glm::vec3(albedo), nullptr, {}});
+        s.objects.push_back(SceneObject{"floor", std::make_shared<const TriMesh>(make_plane(4.f, 1)), 0});
+        s.lights.push_back(c.light);
+        if (c.sky > 0.f) s.environment = Environment::constant(glm::vec3(c.sky));
+        // Straight down from high above onto z in [-0.2, 1.2]: the quads themselves stay out of view.
+        s.camera.position = glm::vec3(0.f, 4.f, 0.5f);
+        s.camera.look_at = glm::vec3(0.f, 0.f, 0.5f);
+        s.camera.up = glm::vec3(0, 0, -1);
+        s.camera.fov_y_deg = 2.f * std::atan(0.7f / 4.f) * 180.f / kPi;
+        RenderOptions o = opts(W, 256);
+        o.max_depth = 1;
+        o.seed = 11;
+        RenderResult r;
+        std::string err;
+        ASSERT_TRUE(trace::render(s, o, r, err)) << err;
+        ASSERT_EQ(r.rejected, 0u);
+        double worst = 0;
+        for (int by = 0; by < W; by += B)
+            for (int bx = 0; bx < W; bx += B) {
+                double sum = 0, var = 0, cf = 0;
+                for (int y = by; y < by + B; ++y)
+                    for (int x = bx; x < bx + B; ++x) {
+                        const int k = y * W + x;
+                        ASSERT_GT(r.depth[k], 0.f);
+                        sum += r.beauty[3 * k + 1];
+                        var += r.variance[k];
+                        for (int j = 0; j < 4; ++j)
+                            for (int i = 0; i < 4; ++i) {
+                                const glm::vec3 d = pixel_ray(s.camera, W, W, x + (i + 0.5f) / 4, y + (j + 0.5f) / 4);
+                                const glm::vec3 p = s.camera.position + d * (-s.camera.position.y / d.y);
+                                // The quad hides the sky behind it: E = E_quad (1 - sky / L) + pi sky.
+                                const double eq = quad_irradiance(glm::dvec3(p), glm::dvec3(0, 1, 0), c.light);
+                                cf += albedo / kPi * (eq * (1.0 - c.sky / c.light.radiance.x) + kPi * c.sky) / 16;
+                            }
+                    }
+                const double n = B * B, mean = sum / n, expect = cf / n, se = std::sqrt(var) / n;
+                EXPECT_NEAR(mean, expect, 4 * se + 1e-4 * expect) << c.name << ", block " << bx << "," << by;
+                worst = std::max(worst, std::abs(mean - expect) / expect);
+            }
+        EXPECT_LT(worst, 0.02) << c.name;
+    }
 }
 
 // Eq. 3 under a directional light: the render of a flat patch equals a direct evaluation of
