@@ -12,7 +12,8 @@
 // 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
-// Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png.
+// Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png. Timings of the matched
+// scene are the best of 3 runs (the machine may be shared).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -378,12 +379,20 @@ int main(int argc, char** argv) {
         write_exr(ref, out_dir / "trace_matgraph_ref.exr", err);
         o.spp = spp;
         o.seed = 1;
-        trace::render(m.scene, o, run, err);
+        // The machine is shared: each timing is the best of `repeats` runs (the images are identical).
+        const int repeats = 3;
+        for (int k = 0; k < repeats; ++k) {
+            RenderResult again;
+            trace::render(m.scene, o, again, err);
+            if (k == 0 || again.seconds < run.seconds) run = std::move(again);
+        }
         write_exr(run, out_dir / "trace_matgraph.exr", err);
         const double mg_pps = run.samples / run.seconds;
         const double mg_rays = run.rays / run.seconds;
         const double mg_err = rel_rmse(run.beauty, ref.beauty);
-        const double embree = measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads);
+        double embree = 0;
+        for (int k = 0; k < repeats; ++k)
+            embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
         std::printf("matgraph: %dx%d %d spp  %.3f s  %.3g paths/s  %.3g rays/s  rel RMSE %.4f (ref %d spp)\n", W, H, spp,
                     run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
         std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,
@@ -393,9 +402,15 @@ int main(int argc, char** argv) {
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
         // Seeds as matgraph's: a reference must not share the run's samples (with one seed, a 1024-spp
         // reference holds the 64-spp run's samples, which lowers the run's measured error).
-        const bool have_cycles = have_blender && run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, cy_1_s) &&
-                                 run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s, 1) &&
-                                 run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s, 99);
+        bool have_cycles = have_blender;
+        for (int k = 0; k < repeats && have_cycles; ++k) {
+            double s1 = 0, sr = 0;
+            have_cycles = run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, s1) &&
+                          run_cycles(m.blender, out_dir, spp, depth, "run", cy, sr, 1);
+            cy_1_s = k == 0 ? s1 : std::min(cy_1_s, s1);
+            cy_s = k == 0 ? sr : std::min(cy_s, sr);
+        }
+        have_cycles = have_cycles && run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s, 99);
         // Errors: sqrt(mean squared error over pixels and channels) / mean of the reference, against each
         // renderer's own reference and against both references averaged (2 x ref_spp, usable once they agree
         // within noise); the plain RMSE too.

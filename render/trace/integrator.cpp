@@ -20,6 +20,7 @@ namespace {
 
 constexpr float kPi = 3.14159265358979323846f;
 constexpr float kInvPi = 1.0f / kPi;
+constexpr int kCachedLights = 16;  // up to this many lights (environment included) keep their weights per vertex
 
 float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
 bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
@@ -259,6 +260,15 @@ public:
         glm::vec3 L(0.f), beta(1.f);
         float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
         glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its shading normal
+        // The light-choice weights next-event estimation computed at that vertex (when few enough lights),
+        // for the MIS weights of what its BSDF ray hits.
+        float wcache[kCachedLights];
+        float wtotal = 0.f;
+        const bool cache = light_count_ <= kCachedLights;
+        auto hit_probability = [&](int i) {
+            if (!cache) return light_probability(prev_p, prev_n, i);
+            return wtotal > 0.f ? wcache[i] / wtotal : 0.f;
+        };
         const bool use_nee = opt_.strategy != Strategy::bsdf;
         const bool count_hits = opt_.strategy != Strategy::light;
         float tnear = 0.f;
@@ -278,7 +288,7 @@ public:
             if (light_hit >= 0) {
                 float pdf_l;
                 const glm::vec3 Le = scene_.lights[light_hit].emitted(o, d, t_light, pdf_l);
-                if (bounce > 0) pdf_l *= light_probability(prev_p, prev_n, light_hit);
+                if (bounce > 0) pdf_l *= hit_probability(light_hit);
                 L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
                 break;
             }
@@ -286,7 +296,7 @@ public:
                 if (scene_.environment.active()) {
                     const glm::vec3 Le = scene_.environment.eval(d);
                     const float pdf_e = bounce > 0 ? scene_.environment.pdf_at(prev_n, d) *
-                                                         light_probability(prev_p, prev_n, int(scene_.lights.size()))
+                                                         hit_probability(int(scene_.lights.size()))
                                                    : 0.f;
                     L += beta * Le * emission_weight(bounce, prev_pdf, pdf_e, count_hits, use_nee);
                 }
@@ -295,7 +305,7 @@ public:
                     if (l.type != Light::Type::directional || l.is_delta()) continue;
                     float pdf_l;
                     const glm::vec3 Le = l.emitted(o, d, INFINITY, pdf_l);
-                    if (bounce > 0) pdf_l *= light_probability(prev_p, prev_n, int(i));
+                    if (bounce > 0) pdf_l *= hit_probability(int(i));
                     if (Le.x > 0.f || Le.y > 0.f || Le.z > 0.f)
                         L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
                 }
@@ -317,14 +327,17 @@ public:
             // rescaled to sample the chosen light: each light's samples stay a stratified set.
             // Each bounce draws four 2-D pairs: (light choice + position, position), BSDF direction,
             // (unused, lobe), (roulette, unused).
-            const glm::vec2 u2(rng.next(), rng.next());
-            const glm::vec2 ub(rng.next(), rng.next());
-            rng.next();
-            const float ulobe = rng.next();
-            const float urr = rng.next();
-            rng.next();
+            // The last two pairs are computed only where they are used (lobe: Eq. 3; roulette: from rr_depth).
+            const uint32_t first = rng.dimension() >> 1;
+            glm::vec2 u2, ub;
+            rng.pair(first, u2.x, u2.y);
+            rng.pair(first + 1, ub.x, ub.y);
+            float unused, ulobe = 0.f, urr = 0.f;
+            if (sp.bsdf.eq3) rng.pair(first + 2, unused, ulobe);
+            if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
+            rng.skip_pairs(4);
             float sel = 0.f, ux = 0.f;
-            const int li = light_count_ > 0 ? choose_light(sp.p, sp.bsdf.n, u2.x, sel, ux) : -1;
+            const int li = light_count_ > 0 ? choose_light(sp.p, sp.bsdf.n, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
             if (li >= 0) {
                 const glm::vec2 ul2(ux, u2.y);
                 LightSample ls;
@@ -343,7 +356,7 @@ public:
                         const glm::vec3 orig = sp.p + sp.ng * sp.offset;
                         const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
                         ++rays;
-                        if (tfar > 0.f && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
+                        if (tfar > 0.f && !lights_block(orig, ls.wi, tfar) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
                             const float pl = ls.pdf * sel;
                             float w = 1.f;
                             if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, wi));
@@ -388,6 +401,18 @@ private:
         return power_heuristic(prev_pdf, pdf_light);
     }
 
+    // Area lights are surfaces: a shadow ray through one (from its emitting side, as camera and BSDF rays
+    // see it) is blocked, as a BSDF ray there stops on the light. Without this, the sky behind a quad
+    // leaked through it into next-event estimation.
+    bool lights_block(const glm::vec3& o, const glm::vec3& d, float tfar) const {
+        for (const Light& l : scene_.lights) {
+            if (l.type == Light::Type::directional) continue;
+            float t;
+            if (l.intersect(o, d, tfar, t)) return true;
+        }
+        return false;
+    }
+
     // Selection weight of light i at (p, n); i == lights.size() is the environment.
     float light_weight(const glm::vec3& p, const glm::vec3& n, int i) const {
         if (i < int(scene_.lights.size())) return scene_.lights[i].selection_weight(p, n);
@@ -396,15 +421,24 @@ private:
 
     // Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
     // chosen light's interval. -1 when no light can reach p's upper hemisphere.
-    int choose_light(const glm::vec3& p, const glm::vec3& n, float u, float& prob, float& u_rest) const {
-        float total = 0.f;
-        for (int i = 0; i < light_count_; ++i) total += light_weight(p, n, i);
-        if (!(total > 0.f) || !std::isfinite(total)) return -1;
+    // With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
+    int choose_light(const glm::vec3& p, const glm::vec3& n, float u, float& prob, float& u_rest, float* w_out,
+                     float& total) const {
+        total = 0.f;
+        for (int i = 0; i < light_count_; ++i) {
+            const float w = light_weight(p, n, i);
+            if (w_out) w_out[i] = w;
+            total += w;
+        }
+        if (!(total > 0.f) || !std::isfinite(total)) {
+            total = 0.f;
+            return -1;
+        }
         const float target = u * total;
         float acc = 0.f;
         int last = -1;
         for (int i = 0; i < light_count_; ++i) {
-            const float w = light_weight(p, n, i);
+            const float w = w_out ? w_out[i] : light_weight(p, n, i);
             if (w <= 0.f) continue;
             last = i;
             if (target < acc + w || i == light_count_ - 1) {
@@ -416,7 +450,7 @@ private:
         }
         // Rounding left the target past the last interval: the last light with a weight takes it.
         if (last >= 0) {
-            const float w = light_weight(p, n, last);
+            const float w = w_out ? w_out[last] : light_weight(p, n, last);
             prob = w / total;
             u_rest = 0.99999994f;
         }
@@ -441,8 +475,10 @@ private:
     }
 
     void camera_ray(int px, int py, PixelSampler& rng, glm::vec3& o, glm::vec3& d) const {
-        const float jx = rng.next(), jy = rng.next();
-        const float lx = rng.next(), ly = rng.next();
+        float jx, jy, lx = 0.f, ly = 0.f;
+        rng.pair(0, jx, jy);
+        if (scene_.camera.aperture_radius > 0.f) rng.pair(1, lx, ly);
+        rng.skip_pairs(2);
         const float x = (2.f * (px + jx) / opt_.width - 1.f) * tan_half_ * aspect_;
         const float y = (1.f - 2.f * (py + jy) / opt_.height) * tan_half_;
         d = glm::normalize(fwd_ + right_ * x + up_ * y);
@@ -722,17 +758,27 @@ double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int th
     if (!ok) return 0.0;
     const EmbreeScene& es = tracer.embree();
     const glm::vec3 lo = es.lower(), hi = es.upper();
+    // The rays are made before the clock starts (a pool reused in turn), so only Embree is timed.
+    const size_t pool = size_t(std::min<uint64_t>(count, uint64_t(1) << 20));
+    std::vector<glm::vec3> org(pool), dir(pool);
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, pool, 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i < r.end(); ++i) {
+                PixelSampler rng(uint32_t(i), 0u, 12345u);
+                org[i] = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
+                const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * rng.next();
+                dir[i] = glm::vec3(rr * std::cos(phi), z, rr * std::sin(phi));
+            }
+        });
+    });
     std::atomic<uint64_t> hits{0};
     const auto t0 = std::chrono::steady_clock::now();
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096), [&](const tbb::blocked_range<uint64_t>& r) {
             uint64_t h = 0;
             for (uint64_t i = r.begin(); i < r.end(); ++i) {
-                PixelSampler rng(uint32_t(i), uint32_t(i >> 32), 12345u);
-                const glm::vec3 o = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
-                const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * rng.next();
-                const glm::vec3 d(rr * std::cos(phi), z, rr * std::sin(phi));
-                if (es.intersect(o, d, 0.f).found()) ++h;
+                const size_t k = size_t(i % pool);
+                if (es.intersect(org[k], dir[k], 0.f).found()) ++h;
             }
             hits += h;
         });

@@ -67,7 +67,8 @@ struct RenderResult {
 bool render(const Scene& scene, const RenderOptions& options, RenderResult& out, std::string& error);
 
 /// Raw Embree speed in the scene's geometry: `count` incoherent rays (random origins inside the scene's
-/// bounds, random directions) through rtcIntersect1 on `threads` threads. Returns rays per second.
+/// bounds, random directions, made before the clock starts) through rtcIntersect1 on `threads` threads.
+/// Returns rays per second.
 double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads);
 
 }  // namespace matgraph::render::trace

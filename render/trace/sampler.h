@@ -36,12 +36,36 @@ inline uint32_t owen_scramble(uint32_t x, uint32_t seed) {
     return reverse_bits(x);
 }
 
-/// Second dimension of the Sobol sequence (the first is reverse_bits(i)).
-inline uint32_t sobol_dim1(uint32_t i) {
+/// Second dimension of the Sobol sequence (the first is reverse_bits(i)), bit by bit.
+inline uint32_t sobol_dim1_reference(uint32_t i) {
     uint32_t r = 0;
     for (uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
         if (i & 1u) r ^= v;
     return r;
+}
+
+/// The same map by bytes: it is linear over GF(2), so it is the XOR of four 256-entry tables, one per byte
+/// of the index (the shuffled indices have all 32 bits in use, so the bit loop ran 32 times).
+struct SobolDim1Tables {
+    uint32_t t[4][256];
+    constexpr SobolDim1Tables() : t() {
+        for (int b = 0; b < 4; ++b)
+            for (uint32_t x = 0; x < 256; ++x) {
+                // The direction numbers of bits 8b .. 8b+7.
+                uint32_t v = 1u << 31;
+                for (int k = 0; k < 8 * b; ++k) v ^= v >> 1;
+                uint32_t r = 0;
+                for (int k = 0; k < 8; ++k, v ^= v >> 1)
+                    if ((x >> k) & 1u) r ^= v;
+                t[b][x] = r;
+            }
+    }
+};
+inline constexpr SobolDim1Tables kSobolDim1{};
+
+inline uint32_t sobol_dim1(uint32_t i) {
+    return kSobolDim1.t[0][i & 255u] ^ kSobolDim1.t[1][(i >> 8) & 255u] ^ kSobolDim1.t[2][(i >> 16) & 255u] ^
+           kSobolDim1.t[3][i >> 24];
 }
 
 /// The stream of uniform numbers of one (pixel, sample) pair. Each call to next() moves to the next
@@ -54,20 +78,30 @@ public:
     /// A uniform number in [0, 1) (24 bits, never 1).
     float next() {
         if ((dim_ & 1u) == 0) {
-            const uint32_t pair = dim_ >> 1;
-            const uint32_t s = pcg_hash(key_ ^ pcg_hash(pair * 0x9E3779B9u + 1u));
-            const uint32_t i = owen_scramble(sample_, s);
-            pending_ = owen_scramble(sobol_dim1(i), pcg_hash(s ^ 0x2545F491u));
+            float a;
+            pair(dim_ >> 1, a, pending_);
             ++dim_;
-            return to_float(owen_scramble(reverse_bits(i), pcg_hash(s ^ 0x7F4A7C15u)));
+            return a;
         }
         ++dim_;
-        return to_float(pending_);
+        return pending_;
+    }
+    /// The values of dimensions 2k and 2k+1, whatever the current dimension (next() gives the same).
+    void pair(uint32_t k, float& a, float& b) const {
+        const uint32_t s = pcg_hash(key_ ^ pcg_hash(k * 0x9E3779B9u + 1u));
+        const uint32_t i = owen_scramble(sample_, s);
+        a = to_float(owen_scramble(reverse_bits(i), pcg_hash(s ^ 0x7F4A7C15u)));
+        b = to_float(owen_scramble(sobol_dim1(i), pcg_hash(s ^ 0x2545F491u)));
     }
     uint32_t dimension() const { return dim_; }
     /// Moves to the start of the next 2-D pair (so pairs stay aligned with their use).
     void align_pair() {
         if (dim_ & 1u) ++dim_;
+    }
+    /// Skips n whole pairs without computing them (from a pair boundary).
+    void skip_pairs(uint32_t n) {
+        align_pair();
+        dim_ += 2u * n;
     }
 
 private:
@@ -75,7 +109,7 @@ private:
     uint32_t key_;
     uint32_t sample_;
     uint32_t dim_ = 0;
-    uint32_t pending_ = 0;
+    float pending_ = 0.f;
 };
 
 }  // namespace matgraph::render::trace

@@ -262,6 +262,8 @@ TEST(TraceIntegrator, QuadLightOnLambertianFloorMatchesClosedForm) {
     const std::vector<Case> cases = {
         {"overhead", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(2.f), false), 0.f},
         {"overhead+sky", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(2.f), false), 0.25f},
+        // A dim quad in front of a bright sky: the quad must hide the sky from shadow rays too.
+        {"dim quad, bright sky", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(0.2f), false), 1.f},
         {"cut by the horizon", Light::make_quad(glm::vec3(-0.5f, -0.3f, -0.4f), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0), glm::vec3(3.f), false), 0.f},
     };
     const int W = 32, B = 4;
