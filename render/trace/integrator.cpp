@@ -260,13 +260,14 @@ public:
         glm::vec3 L(0.f), beta(1.f);
         float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
         glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its shading normal
+        bool prev_lambert = false;                       // and whether its BSDF was Lambert
         // The light-choice weights next-event estimation computed at that vertex (when few enough lights),
         // for the MIS weights of what its BSDF ray hits.
         float wcache[kCachedLights];
         float wtotal = 0.f;
         const bool cache = light_count_ <= kCachedLights;
         auto hit_probability = [&](int i) {
-            if (!cache) return light_probability(prev_p, prev_n, i);
+            if (!cache) return light_probability(prev_p, prev_n, prev_lambert, i);
             return wtotal > 0.f ? wcache[i] / wtotal : 0.f;
         };
         const bool use_nee = opt_.strategy != Strategy::bsdf;
@@ -337,7 +338,7 @@ public:
             if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
             rng.skip_pairs(4);
             float sel = 0.f, ux = 0.f;
-            const int li = light_count_ > 0 ? choose_light(sp.p, sp.bsdf.n, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
+            const int li = light_count_ > 0 ? choose_light(sp.p, sp.bsdf.n, !sp.bsdf.eq3, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
             if (li >= 0) {
                 const glm::vec2 ul2(ux, u2.y);
                 LightSample ls;
@@ -382,6 +383,7 @@ public:
             prev_pdf = pdf;
             prev_p = sp.p;
             prev_n = sp.bsdf.n;
+            prev_lambert = !sp.bsdf.eq3;
             o = sp.p + sp.ng * sp.offset;
             d = wi_world;
             tnear = 0.f;
@@ -414,19 +416,24 @@ private:
     }
 
     // Selection weight of light i at (p, n); i == lights.size() is the environment.
-    float light_weight(const glm::vec3& p, const glm::vec3& n, int i) const {
+    // A constant environment over a Lambertian surface is not sampled as a light under MIS: cosine-weighted
+    // BSDF sampling is exactly its ideal strategy, and a second identical strategy only split the sky
+    // between them, the light-choice part carrying the choice's variance. Its weight is 0 there, so the
+    // BSDF rays that escape take MIS weight 1.
+    float light_weight(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const {
         if (i < int(scene_.lights.size())) return scene_.lights[i].selection_weight(p, n);
+        if (lambert && scene_.environment.is_constant() && opt_.strategy == Strategy::mis) return 0.f;
         return scene_.environment.selection_weight();
     }
 
     // Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
     // chosen light's interval. -1 when no light can reach p's upper hemisphere.
     // With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
-    int choose_light(const glm::vec3& p, const glm::vec3& n, float u, float& prob, float& u_rest, float* w_out,
-                     float& total) const {
+    int choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
+                     float* w_out, float& total) const {
         total = 0.f;
         for (int i = 0; i < light_count_; ++i) {
-            const float w = light_weight(p, n, i);
+            const float w = light_weight(p, n, lambert, i);
             if (w_out) w_out[i] = w;
             total += w;
         }
@@ -438,7 +445,7 @@ private:
         float acc = 0.f;
         int last = -1;
         for (int i = 0; i < light_count_; ++i) {
-            const float w = w_out ? w_out[i] : light_weight(p, n, i);
+            const float w = w_out ? w_out[i] : light_weight(p, n, lambert, i);
             if (w <= 0.f) continue;
             last = i;
             if (target < acc + w || i == light_count_ - 1) {
@@ -450,7 +457,7 @@ private:
         }
         // Rounding left the target past the last interval: the last light with a weight takes it.
         if (last >= 0) {
-            const float w = w_out ? w_out[last] : light_weight(p, n, last);
+            const float w = w_out ? w_out[last] : light_weight(p, n, lambert, last);
             prob = w / total;
             u_rest = 0.99999994f;
         }
@@ -458,10 +465,10 @@ private:
     }
 
     // The probability choose_light() picks light i at (p, n).
-    float light_probability(const glm::vec3& p, const glm::vec3& n, int i) const {
+    float light_probability(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const {
         float total = 0.f;
-        for (int k = 0; k < light_count_; ++k) total += light_weight(p, n, k);
-        return total > 0.f && std::isfinite(total) ? light_weight(p, n, i) / total : 0.f;
+        for (int k = 0; k < light_count_; ++k) total += light_weight(p, n, lambert, k);
+        return total > 0.f && std::isfinite(total) ? light_weight(p, n, lambert, i) / total : 0.f;
     }
 
     void setup_camera() {
