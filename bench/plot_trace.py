@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Charts for bench_trace: RMSE against time per sampling strategy, and the meso-geometry modes.
+"""Charts for bench_trace: RMSE against time per sampling strategy, the meso-geometry modes, matgraph against
+Cycles on the matched scene, and the isolating variants (bench_trace --isolate) when their CSV is there.
 
 usage: /usr/bin/python3 bench/plot_trace.py [RESULTS_DIR=bench/results] [CHART_DIR=docs/charts]
 """
@@ -50,4 +51,32 @@ ax.set_title("Meso-geometry: normal mapping against true displacement")
 ax.grid(True, alpha=0.3)
 fig.tight_layout()
 fig.savefig(os.path.join(charts, "trace_meso.png"), dpi=120)
-print("wrote", os.path.join(charts, "trace_strategies.png"), "and", os.path.join(charts, "trace_meso.png"))
+wrote = [os.path.join(charts, "trace_strategies.png"), os.path.join(charts, "trace_meso.png")]
+
+cyc = {r["renderer"]: r for r in rows("trace_cycles.csv")}
+if "cycles" in cyc:
+    fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.6))
+    names = ["matgraph", "cycles"]
+    pps = [float(cyc[n]["paths_per_s"]) / 1e6 for n in names]
+    err = [float(cyc[n].get("rel_rmse_vs_both_refs") or cyc[n]["rel_rmse_vs_own_ref"]) for n in names]
+    axes[0].bar(names, pps, color=["tab:blue", "tab:orange"])
+    axes[0].set_ylabel("million paths per second (2 threads)")
+    axes[1].bar(names, err, color=["tab:blue", "tab:orange"])
+    axes[1].set_ylabel("relative RMSE at %s spp" % cyc["matgraph"]["spp"])
+    fig.suptitle("Matched scene: matgraph against Cycles (Blender 3.4)")
+    fig.tight_layout()
+    fig.savefig(os.path.join(charts, "trace_cycles.png"), dpi=120)
+    wrote.append(os.path.join(charts, "trace_cycles.png"))
+
+if os.path.exists(os.path.join(results, "trace_isolate.csv")):
+    iso = rows("trace_isolate.csv")
+    fig, ax = plt.subplots(figsize=(7.2, 3.8))
+    ax.barh([r["variant"] for r in iso], [float(r["matgraph_over_cycles"]) - 1.0 for r in iso], color="tab:blue")
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("mean matgraph / mean Cycles - 1")
+    ax.set_title("Isolating variants, %s spp each" % iso[0]["spp"])
+    ax.grid(True, axis="x", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(os.path.join(charts, "trace_isolate.png"), dpi=120)
+    wrote.append(os.path.join(charts, "trace_isolate.png"))
+print("wrote", ", ".join(wrote))

@@ -13,6 +13,7 @@
 #include "render/shading.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
+#include "render/trace/sampler.h"
 #include "render/trace/scene.h"
 #include "support/test_support.h"
 #include "test_brdf_util.h"
@@ -226,6 +227,44 @@ TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
     // The quad emits downwards only; from above it is dark and cannot be sampled.
     LightSample ls;
     EXPECT_FALSE(q.sample(glm::vec3(0, 3, 0), glm::vec2(0.5f), ls));
+}
+
+// The byte-table Sobol dimension equals the bit loop; pair() and skip_pairs() give what next() gives; and
+// every 2-D pair of a pixel's first 64 samples is a (0,6,2)-net: one point in each of the 64 elementary
+// intervals of every shape (64x1, 32x2, ..., 1x64).
+TEST(TraceSampler, TablesPairsAndStratification) {
+    for (uint32_t k = 0; k < 4096; ++k) {
+        const uint32_t i = k < 1024 ? k : pcg_hash(k);
+        ASSERT_EQ(sobol_dim1(i), sobol_dim1_reference(i)) << i;
+    }
+    ASSERT_EQ(sobol_dim1(0xffffffffu), sobol_dim1_reference(0xffffffffu));
+    PixelSampler a(1234, 7, 9);
+    const PixelSampler b(1234, 7, 9);
+    for (uint32_t k = 0; k < 6; ++k) {
+        float x, y;
+        b.pair(k, x, y);
+        EXPECT_EQ(a.next(), x);
+        EXPECT_EQ(a.next(), y);
+    }
+    PixelSampler c(1234, 7, 9);
+    c.next();
+    c.skip_pairs(2);  // from dimension 1: to the start of pair 3
+    float x3, y3;
+    b.pair(3, x3, y3);
+    EXPECT_EQ(c.next(), x3);
+    EXPECT_EQ(c.next(), y3);
+    for (uint32_t pixel : {0u, 77u, 40000u})
+        for (uint32_t k = 0; k < 8; ++k) {
+            std::vector<float> xs(64), ys(64);
+            for (uint32_t s = 0; s < 64; ++s) PixelSampler(pixel, s, 5).pair(k, xs[s], ys[s]);
+            for (int bx = 0; bx <= 6; ++bx) {
+                const int nx = 1 << bx, ny = 64 / nx;
+                std::vector<int> count(64, 0);
+                for (int s = 0; s < 64; ++s) ++count[int(xs[s] * nx) * ny + int(ys[s] * ny)];
+                for (int cell = 0; cell < 64; ++cell)
+                    ASSERT_EQ(count[cell], 1) << "pixel " << pixel << " pair " << k << " intervals " << nx << "x" << ny;
+            }
+        }
 }
 
 // ---------------------------------------------------------------------------------------------------------
