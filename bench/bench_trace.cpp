@@ -380,19 +380,20 @@ int main(int argc, char** argv) {
         o.spp = spp;
         o.seed = 1;
         // The machine is shared: each timing is the best of `repeats` runs (the images are identical).
+        // The raw Embree loop runs between the repeats, so that both see about the same load.
         const int repeats = 3;
+        double embree = 0;
         for (int k = 0; k < repeats; ++k) {
             RenderResult again;
             trace::render(m.scene, o, again, err);
             if (k == 0 || again.seconds < run.seconds) run = std::move(again);
+            embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
         }
         write_exr(run, out_dir / "trace_matgraph.exr", err);
         const double mg_pps = run.samples / run.seconds;
         const double mg_rays = run.rays / run.seconds;
         const double mg_err = rel_rmse(run.beauty, ref.beauty);
-        double embree = 0;
-        for (int k = 0; k < repeats; ++k)
-            embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
+
         std::printf("matgraph: %dx%d %d spp  %.3f s  %.3g paths/s  %.3g rays/s  rel RMSE %.4f (ref %d spp)\n", W, H, spp,
                     run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
         std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,

@@ -17,7 +17,7 @@ inline uint32_t pcg_hash(uint32_t v) {
     return (word >> 22u) ^ word;
 }
 
-inline uint32_t reverse_bits(uint32_t x) {
+constexpr uint32_t reverse_bits(uint32_t x) {
     x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
     x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
     x = ((x >> 4) & 0x0F0F0F0Fu) | ((x & 0x0F0F0F0Fu) << 4);
@@ -25,16 +25,18 @@ inline uint32_t reverse_bits(uint32_t x) {
     return (x >> 16) | (x << 16);
 }
 
-/// Nested uniform (Owen) scramble of the bits of x, approximated by the Laine-Karras permutation.
-inline uint32_t owen_scramble(uint32_t x, uint32_t seed) {
-    x = reverse_bits(x);
+/// The Laine-Karras permutation on bit-reversed values (each bit depends only on the bits below it).
+inline uint32_t laine_karras(uint32_t x, uint32_t seed) {
     x += seed;
     x ^= x * 0x6c50b47cu;
     x ^= x * 0xb82f1e52u;
     x ^= x * 0xc7afe638u;
     x ^= x * 0x8d22f6e6u;
-    return reverse_bits(x);
+    return x;
 }
+
+/// Nested uniform (Owen) scramble of the bits of x, approximated by the Laine-Karras permutation.
+inline uint32_t owen_scramble(uint32_t x, uint32_t seed) { return reverse_bits(laine_karras(reverse_bits(x), seed)); }
 
 /// Second dimension of the Sobol sequence (the first is reverse_bits(i)), bit by bit.
 inline uint32_t sobol_dim1_reference(uint32_t i) {
@@ -48,7 +50,8 @@ inline uint32_t sobol_dim1_reference(uint32_t i) {
 /// of the index (the shuffled indices have all 32 bits in use, so the bit loop ran 32 times).
 struct SobolDim1Tables {
     uint32_t t[4][256];
-    constexpr SobolDim1Tables() : t() {
+    uint32_t rev[4][256];  // the same, bit-reversed (reversal is linear too)
+    constexpr SobolDim1Tables() : t(), rev() {
         for (int b = 0; b < 4; ++b)
             for (uint32_t x = 0; x < 256; ++x) {
                 // The direction numbers of bits 8b .. 8b+7.
@@ -58,6 +61,7 @@ struct SobolDim1Tables {
                 for (int k = 0; k < 8; ++k, v ^= v >> 1)
                     if ((x >> k) & 1u) r ^= v;
                 t[b][x] = r;
+                rev[b][x] = reverse_bits(r);
             }
     }
 };
@@ -66,6 +70,11 @@ inline constexpr SobolDim1Tables kSobolDim1{};
 inline uint32_t sobol_dim1(uint32_t i) {
     return kSobolDim1.t[0][i & 255u] ^ kSobolDim1.t[1][(i >> 8) & 255u] ^ kSobolDim1.t[2][(i >> 16) & 255u] ^
            kSobolDim1.t[3][i >> 24];
+}
+/// reverse_bits(sobol_dim1(i)).
+inline uint32_t sobol_dim1_reversed(uint32_t i) {
+    return kSobolDim1.rev[0][i & 255u] ^ kSobolDim1.rev[1][(i >> 8) & 255u] ^ kSobolDim1.rev[2][(i >> 16) & 255u] ^
+           kSobolDim1.rev[3][i >> 24];
 }
 
 /// The stream of uniform numbers of one (pixel, sample) pair. Each call to next() moves to the next
@@ -90,8 +99,10 @@ public:
     void pair(uint32_t k, float& a, float& b) const {
         const uint32_t s = pcg_hash(key_ ^ pcg_hash(k * 0x9E3779B9u + 1u));
         const uint32_t i = owen_scramble(sample_, s);
-        a = to_float(owen_scramble(reverse_bits(i), pcg_hash(s ^ 0x7F4A7C15u)));
-        b = to_float(owen_scramble(sobol_dim1(i), pcg_hash(s ^ 0x2545F491u)));
+        // owen_scramble(reverse_bits(i)) and owen_scramble(sobol_dim1(i)) with the reversals that cancel
+        // left out.
+        a = to_float(reverse_bits(laine_karras(i, pcg_hash(s ^ 0x7F4A7C15u))));
+        b = to_float(reverse_bits(laine_karras(sobol_dim1_reversed(i), pcg_hash(s ^ 0x2545F491u))));
     }
     uint32_t dimension() const { return dim_; }
     /// Moves to the start of the next 2-D pair (so pairs stay aligned with their use).

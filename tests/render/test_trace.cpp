@@ -236,6 +236,7 @@ TEST(TraceSampler, TablesPairsAndStratification) {
     for (uint32_t k = 0; k < 4096; ++k) {
         const uint32_t i = k < 1024 ? k : pcg_hash(k);
         ASSERT_EQ(sobol_dim1(i), sobol_dim1_reference(i)) << i;
+        ASSERT_EQ(sobol_dim1_reversed(i), reverse_bits(sobol_dim1_reference(i))) << i;
     }
     ASSERT_EQ(sobol_dim1(0xffffffffu), sobol_dim1_reference(0xffffffffu));
     PixelSampler a(1234, 7, 9);
