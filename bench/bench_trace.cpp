@@ -7,8 +7,14 @@
 //  3. RMSE against time for BSDF sampling only, light sampling only, MIS, and MIS with adaptive sampling on a
 //     painted anisotropic material under a synthetic HDR environment;
 //  4. meso-geometry: normal mapping against true displacement (time and error).
-// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick]
-// Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png.
+// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick] [--isolate] [--matched-only]
+// --matched-only stops after 1 + 2. --noise: the isolating variants at 64 spp by both, each error against a
+// 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
+// --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
+// direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
+// Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png. Timings of the matched
+// scene are the best of 3 runs (the machine may be shared).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -64,17 +70,25 @@ struct Matched {
     nlohmann::json blender;
 };
 
+// Which parts of the matched scene a render has (the isolating variants leave some out).
+struct Parts {
+    bool floor = true, sphere = true, cloth = true;
+    bool light = true;
+    bool environment = true;
+};
+
 // The Cycles scene: floor, sphere and cloth patch, each its own OBJ, diffuse; a quad light; constant sky.
-Matched matched_scene(const fs::path& dir, int w, int h) {
+Matched matched_scene(const fs::path& dir, int w, int h, const Parts& parts = Parts()) {
     Matched m;
     Scene& s = m.scene;
     struct Item { const char* name; TriMesh mesh; glm::vec3 albedo; };
     TriMesh sphere = make_sphere(0.6f, 64, 32), cloth = make_cloth(1.6f, 48);
     transform_mesh(sphere, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -0.8f, 0.6f, 0.f, 1));
     transform_mesh(cloth, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.9f, 0.45f, 0.3f, 1));
-    std::vector<Item> items = {{"floor", make_plane(6.f, 1), glm::vec3(0.6f)},
-                               {"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)},
-                               {"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)}};
+    std::vector<Item> items;
+    if (parts.floor) items.push_back({"floor", make_plane(6.f, 1), glm::vec3(0.6f)});
+    if (parts.sphere) items.push_back({"sphere", sphere, glm::vec3(0.8f, 0.3f, 0.2f)});
+    if (parts.cloth) items.push_back({"cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f)});
     m.blender["objects"] = nlohmann::json::array();
     for (auto& it : items) {
         std::string err;
@@ -88,26 +102,32 @@ Matched matched_scene(const fs::path& dir, int w, int h) {
     }
     const glm::vec3 corner(0.f, 3.f, -0.5f), e1(1, 0, 0), e2(0, 0, 1);
     const float radiance = 10.f;
-    s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
-    s.environment = Environment::constant(glm::vec3(0.3f));
+    if (parts.light) s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
+    if (parts.environment) s.environment = Environment::constant(glm::vec3(0.3f));
     s.camera.position = glm::vec3(0.f, 2.2f, 4.5f);
     s.camera.look_at = glm::vec3(0.f, 0.5f, 0.f);
     s.camera.fov_y_deg = 40.f;
     s.settings.width = w;
     s.settings.height = h;
     m.blender["camera"] = {{"position", {0.f, 2.2f, 4.5f}}, {"look_at", {0.f, 0.5f, 0.f}}, {"fov", 40.f}};
-    m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
-                          {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
-    m.blender["environment"] = {0.3f, 0.3f, 0.3f};
+    m.blender["light"] = nullptr;
+    m.blender["environment"] = nullptr;
+    if (parts.light)
+        m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
+                              {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
+    if (parts.environment) m.blender["environment"] = {0.3f, 0.3f, 0.3f};
     m.blender["width"] = w;
     m.blender["height"] = h;
     return m;
 }
 
+// Cycles counts bounces after the first hit (max_bounces 0 = direct light only); matgraph's max_depth counts
+// the surface vertices that sample lights (1 = direct light only). `depth` is matgraph's.
 bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, const std::string& tag,
-                std::vector<float>& img, double& seconds) {
+                std::vector<float>& img, double& seconds, int seed = 0) {
     params["spp"] = spp;
-    params["max_bounces"] = depth;
+    params["max_bounces"] = std::max(0, depth - 1);
+    params["seed"] = seed;
     params["threads"] = 2;
     params["output"] = fs::absolute(dir / ("trace_cycles_" + tag + ".exr")).string();
     params["timing"] = fs::absolute(dir / ("trace_cycles_" + tag + ".json")).string();
@@ -121,6 +141,75 @@ bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, 
     if (!t) return false;
     seconds = nlohmann::json::parse(t)["seconds"].get<double>();
     return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
+}
+
+// Irradiance at p (unit normal n) from a one-sided quad light of radiance L facing p: the quad clipped to p's
+// upper hemisphere, then Lambert's polygon formula, E = L/2 * |sum over edges of angle(v_k, v_k+1) *
+// n . unit(v_k x v_k+1)|.
+double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const glm::dvec3& corner, const glm::dvec3& e1,
+                       const glm::dvec3& e2, double L) {
+    const glm::dvec3 q[4] = {corner - p, corner + e1 - p, corner + e1 + e2 - p, corner + e2 - p};
+    std::vector<glm::dvec3> poly;
+    for (int k = 0; k < 4; ++k) {  // Sutherland-Hodgman against the plane n . x = 0
+        const glm::dvec3 &a = q[k], &b = q[(k + 1) % 4];
+        const double da = glm::dot(n, a), db = glm::dot(n, b);
+        if (da > 0) poly.push_back(a);
+        if ((da > 0) != (db > 0)) poly.push_back(a + (b - a) * (da / (da - db)));
+    }
+    double sum = 0;
+    for (size_t k = 0; k < poly.size(); ++k) {
+        const glm::dvec3 a = glm::normalize(poly[k]), b = glm::normalize(poly[(k + 1) % poly.size()]);
+        const glm::dvec3 c = glm::cross(a, b);
+        const double lc = glm::length(c);
+        if (lc > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, c / lc);
+    }
+    return 0.5 * L * std::abs(sum);
+}
+
+// The closed-form image of a variant with the floor alone or the sphere alone (no interreflection, no
+// shadows): albedo/pi * irradiance from the quad and/or the constant sky, the sky where camera rays miss;
+// each pixel the mean of 4x4 positions (the box filter). The sphere is the exact one the mesh approximates.
+std::vector<float> closed_form(const Scene& s, int W, int H, bool floor, glm::vec3 albedo, float sky) {
+    std::vector<float> img(size_t(W) * H * 3, 0.f);
+    const Camera& c = s.camera;
+    const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
+                    up = glm::cross(right, fwd);
+    const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
+    const glm::dvec3 centre(-0.8, 0.6, 0.0);
+    const double radius = 0.6;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            glm::dvec3 acc(0.0);
+            for (int j = 0; j < 4; ++j)
+                for (int i = 0; i < 4; ++i) {
+                    const float sx = (2.f * (x + (i + 0.5f) / 4) / W - 1.f) * th * aspect;
+                    const float sy = (1.f - 2.f * (y + (j + 0.5f) / 4) / H) * th;
+                    const glm::dvec3 d = glm::normalize(glm::dvec3(fwd + right * sx + up * sy)), o(c.position);
+                    double t = -1;
+                    glm::dvec3 n(0, 1, 0);
+                    if (floor) {
+                        t = d.y < 0 ? -o.y / d.y : -1;
+                        const glm::dvec3 p = o + t * d;
+                        if (std::abs(p.x) > 3 || std::abs(p.z) > 3) t = -1;
+                    } else {
+                        const glm::dvec3 oc = o - centre;
+                        const double b = glm::dot(oc, d), disc = b * b - (glm::dot(oc, oc) - radius * radius);
+                        if (disc >= 0) t = -b - std::sqrt(disc);
+                        if (t > 0) n = glm::normalize(o + t * d - centre);
+                    }
+                    if (t <= 0) {
+                        acc += glm::dvec3(sky);
+                        continue;
+                    }
+                    const glm::dvec3 p = o + t * d;
+                    double E = kPi * sky;
+                    for (const Light& l : s.lights)
+                        E += quad_irradiance(p, n, glm::dvec3(l.corner), glm::dvec3(l.edge1), glm::dvec3(l.edge2), l.radiance.x);
+                    acc += glm::dvec3(albedo) / double(kPi) * E;
+                }
+            for (int k = 0; k < 3; ++k) img[(size_t(y) * W + x) * 3 + k] = float(acc[k] / 16);
+        }
+    return img;
 }
 
 // A painted anisotropic material: an elongated, off-centre two-colour lobe with a radial rotation field
@@ -186,16 +275,90 @@ Environment synthetic_sky() {
 
 int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
-    bool cycles = true, quick = false;
+    bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-cycles") cycles = false;
         else if (a == "--quick") quick = true;
+        else if (a == "--isolate") isolate = true;
+        else if (a == "--matched-only") matched_only = true;
+        else if (a == "--noise") isolate = noise = true;
         else out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
+
+    // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
+    if (isolate) {
+        struct Variant { const char* name; Parts parts; int depth; };
+        // Parts: floor, sphere, cloth, quad light, sky.
+        const std::vector<Variant> variants = {
+            {"floor_sky_direct", {true, false, false, false, true}, 1},
+            {"floor_quad_direct", {true, false, false, true, false}, 1},
+            {"sphere_sky_direct", {false, true, false, false, true}, 1},
+            {"sphere_quad_direct", {false, true, false, true, false}, 1},
+            {"all_sky_direct", {true, true, true, false, true}, 1},
+            {"all_quad_direct", {true, true, true, true, false}, 1},
+            {"all_both_direct", {true, true, true, true, true}, 1},
+            {"all_sky_depth8", {true, true, true, false, true}, 8},
+            {"all_quad_depth8", {true, true, true, true, false}, 8},
+            {"all_both_depth8", {true, true, true, true, true}, 8}};
+        const int W = 160, H = 120, spp = noise ? 64 : quick ? 64 : 256;
+        std::ofstream csv(out_dir / (noise ? "trace_noise.csv" : "trace_isolate.csv"));
+        if (noise) csv << "variant,depth,spp,rel_rmse_matgraph,rel_rmse_cycles,seconds_matgraph,seconds_cycles\n";
+        if (!noise)
+            csv << "variant,depth,spp,mean_matgraph,mean_cycles,matgraph_over_cycles,rel_rmse_between,mean_closed_form,"
+                   "matgraph_over_closed_form,cycles_over_closed_form\n";
+        for (const Variant& v : variants) {
+            if (noise && std::string(v.name).rfind("all_", 0) != 0) continue;
+            Matched m = matched_scene(out_dir, W, H, v.parts);
+            RenderOptions o = options_from_scene(m.scene);
+            o.threads = threads;
+            o.max_depth = v.depth;
+            o.rr_depth = 1000;
+            o.spp = spp;
+            o.seed = noise ? 1 : 3;
+            RenderResult r;
+            if (!trace::render(m.scene, o, r, err)) {
+                std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
+                return 1;
+            }
+            if (noise) {
+                RenderOptions ro = o;
+                ro.spp = 1024;
+                ro.seed = 99;
+                RenderResult ref;
+                trace::render(m.scene, ro, ref, err);
+                std::vector<float> cy;
+                double cy_s = 0;
+                const bool have = cycles && run_cycles(m.blender, out_dir, spp, v.depth, std::string("noise_") + v.name, cy, cy_s, 1);
+                const double em = rel_rmse(r.beauty, ref.beauty), ec = have ? rel_rmse(cy, ref.beauty) : 0.0;
+                std::printf("noise %-18s depth %d %d spp: rel RMSE matgraph %.4f  cycles %.4f  (variance ratio %.2f)  %.3f s vs %.3f s\n",
+                            v.name, v.depth, spp, em, ec, ec > 0 ? em * em / (ec * ec) : 0.0, r.seconds, cy_s);
+                csv << v.name << "," << v.depth << "," << spp << "," << em << "," << ec << "," << r.seconds << "," << cy_s << "\n";
+                continue;
+            }
+            write_exr(r, out_dir / (std::string("trace_iso_") + v.name + "_matgraph.exr"), err);
+            std::vector<float> cy;
+            double cy_s = 0;
+            const bool have = cycles && run_cycles(m.blender, out_dir, spp, v.depth, std::string("iso_") + v.name, cy, cy_s, 3);
+            double cf = 0;
+            if (!v.parts.cloth && v.parts.floor != v.parts.sphere)
+                cf = mean(closed_form(m.scene, W, H, v.parts.floor,
+                                      v.parts.floor ? glm::vec3(0.6f) : glm::vec3(0.8f, 0.3f, 0.2f),
+                                      v.parts.environment ? 0.3f : 0.f));
+            const double mm = mean(r.beauty), mc = have ? mean(cy) : 0.0;
+            std::printf("isolate %-18s depth %d: matgraph %.5f  cycles %.5f  ratio %.4f  rel RMSE between %.4f", v.name,
+                        v.depth, mm, mc, have ? mm / mc : 0.0, have ? rel_rmse(r.beauty, cy) : 0.0);
+            if (cf > 0) std::printf("  closed form %.5f (matgraph %.4f, cycles %.4f)", cf, mm / cf, have ? mc / cf : 0.0);
+            std::printf("\n");
+            csv << v.name << "," << v.depth << "," << spp << "," << mm << "," << mc << "," << (have ? mm / mc : 0.0) << ","
+                << (have ? rel_rmse(r.beauty, cy) : 0.0) << "," << cf << "," << (cf > 0 ? mm / cf : 0.0) << ","
+                << (cf > 0 && have ? mc / cf : 0.0) << "\n";
+        }
+        return 0;
+    }
 
     // ---- 1 + 2: matched scene, matgraph vs Cycles; rays/s vs raw Embree --------------------------------
     {
@@ -216,27 +379,54 @@ int main(int argc, char** argv) {
         write_exr(ref, out_dir / "trace_matgraph_ref.exr", err);
         o.spp = spp;
         o.seed = 1;
-        trace::render(m.scene, o, run, err);
+        // The machine is shared: each timing is the best of `repeats` runs (the images are identical).
+        // The raw Embree loop runs between the repeats, so that both see about the same load.
+        const int repeats = 3;
+        double embree = 0;
+        for (int k = 0; k < repeats; ++k) {
+            RenderResult again;
+            trace::render(m.scene, o, again, err);
+            if (k == 0 || again.seconds < run.seconds) run = std::move(again);
+            embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
+        }
         write_exr(run, out_dir / "trace_matgraph.exr", err);
         const double mg_pps = run.samples / run.seconds;
         const double mg_rays = run.rays / run.seconds;
         const double mg_err = rel_rmse(run.beauty, ref.beauty);
-        const double embree = measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads);
+
         std::printf("matgraph: %dx%d %d spp  %.3f s  %.3g paths/s  %.3g rays/s  rel RMSE %.4f (ref %d spp)\n", W, H, spp,
                     run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
         std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,
                     mg_rays / embree);
-        std::ofstream csv(out_dir / "trace_cycles.csv");
-        csv << "renderer,width,height,spp,seconds,paths_per_s,rays_per_s,rel_rmse_vs_own_ref,mean\n";
-        csv << "matgraph," << W << "," << H << "," << spp << "," << run.seconds << "," << mg_pps << "," << mg_rays << ","
-            << mg_err << "," << mean(run.beauty) << "\n";
-        csv << "embree_raw,,,,," << "," << embree << ",,\n";
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
-        if (have_blender && run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, cy_1_s) &&
-            run_cycles(m.blender, out_dir, spp, depth, "run", cy, cy_s) &&
-            run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s)) {
+        // Seeds as matgraph's: a reference must not share the run's samples (with one seed, a 1024-spp
+        // reference holds the 64-spp run's samples, which lowers the run's measured error).
+        bool have_cycles = have_blender;
+        for (int k = 0; k < repeats && have_cycles; ++k) {
+            double s1 = 0, sr = 0;
+            have_cycles = run_cycles(m.blender, out_dir, 1, depth, "1spp", cy_1, s1) &&
+                          run_cycles(m.blender, out_dir, spp, depth, "run", cy, sr, 1);
+            cy_1_s = k == 0 ? s1 : std::min(cy_1_s, s1);
+            cy_s = k == 0 ? sr : std::min(cy_s, sr);
+        }
+        have_cycles = have_cycles && run_cycles(m.blender, out_dir, ref_spp, depth, "ref", cy_ref, cy_ref_s, 99);
+        // Errors: sqrt(mean squared error over pixels and channels) / mean of the reference, against each
+        // renderer's own reference and against both references averaged (2 x ref_spp, usable once they agree
+        // within noise); the plain RMSE too.
+        std::vector<float> both = ref.beauty;
+        if (have_cycles)
+            for (size_t i = 0; i < both.size(); ++i) both[i] = 0.5f * (ref.beauty[i] + cy_ref[i]);
+        auto rmse = [](const std::vector<float>& x, const std::vector<float>& y) { return rel_rmse(x, y) * mean(y); };
+        std::ofstream csv(out_dir / "trace_cycles.csv");
+        csv << "renderer,width,height,spp,seconds,paths_per_s,rays_per_s,rel_rmse_vs_own_ref,mean,rmse_vs_own_ref,"
+               "rel_rmse_vs_both_refs\n";
+        csv << "matgraph," << W << "," << H << "," << spp << "," << run.seconds << "," << mg_pps << "," << mg_rays << ","
+            << mg_err << "," << mean(run.beauty) << "," << rmse(run.beauty, ref.beauty) << ","
+            << (have_cycles ? rel_rmse(run.beauty, both) : 0.0) << "\n";
+        csv << "embree_raw,,,,,," << embree << ",,,,\n";
+        if (have_cycles) {
             // Blender's render call includes scene sync and BVH build; the 1-spp run measures that overhead.
             const double cy_sampling = std::max(1e-6, cy_s - cy_1_s);
             const double cy_pps = double(W) * H * spp / cy_s, cy_pps_net = double(W) * H * (spp - 1) / cy_sampling;
@@ -246,15 +436,22 @@ int main(int argc, char** argv) {
                         W, H, spp, cy_s, cy_1_s, cy_pps, cy_pps_net, cy_err);
             std::printf("matgraph/cycles paths per second: %.2f (%.2f against Cycles without sync/build)\n", mg_pps / cy_pps,
                         mg_pps / cy_pps_net);
+            std::printf("rel RMSE against both references averaged: matgraph %.4f, cycles %.4f; plain RMSE vs own ref: "
+                        "matgraph %.5f, cycles %.5f\n",
+                        rel_rmse(run.beauty, both), rel_rmse(cy, both), rmse(run.beauty, ref.beauty), rmse(cy, cy_ref));
             std::printf("references: mean matgraph %.4f, cycles %.4f (ratio %.4f), rel RMSE between them %.4f\n",
                         mean(ref.beauty), mean(cy_ref), mean(ref.beauty) / mean(cy_ref), agree);
-            csv << "cycles," << W << "," << H << "," << spp << "," << cy_s << "," << cy_pps << ",," << cy_err << "," << mean(cy) << "\n";
-            csv << "cycles_sampling_only," << W << "," << H << "," << spp - 1 << "," << cy_sampling << "," << cy_pps_net << ",,,\n";
-            csv << "references_agreement,,,,,,," << agree << "," << mean(ref.beauty) / mean(cy_ref) << "\n";
+            csv << "cycles," << W << "," << H << "," << spp << "," << cy_s << "," << cy_pps << ",," << cy_err << "," << mean(cy)
+                << "," << rmse(cy, cy_ref) << "," << rel_rmse(cy, both) << "\n";
+            csv << "cycles_sampling_only," << W << "," << H << "," << spp - 1 << "," << cy_sampling << "," << cy_pps_net
+                << ",,,,,\n";
+            csv << "references_agreement,,,,,,," << agree << "," << mean(ref.beauty) / mean(cy_ref) << ",,\n";
         } else {
             std::printf("cycles: skipped (%s)\n", have_blender ? "blender failed, see trace_cycles_*.log" : "no blender or --no-cycles");
         }
     }
+
+    if (matched_only) return 0;
 
     // ---- 3: strategies, RMSE against time --------------------------------------------------------------
     {

@@ -3,6 +3,7 @@
 // and constant or lat-long HDR environments with importance sampling.
 #pragma once
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -65,7 +66,7 @@ struct Light {
     static Light make_quad(glm::vec3 corner, glm::vec3 edge1, glm::vec3 edge2, glm::vec3 radiance, bool two_sided);
 
     /// Samples a direction from point p. False when the light cannot reach p (p inside the sphere, behind
-    /// the quad).
+    /// the quad). Rectangular quads are sampled uniformly in the solid angle they subtend.
     bool sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) const;
     /// Ray (o, d) against the light's surface (sphere, quad); distance in `t`. Directional lights: false.
     bool intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const;
@@ -73,8 +74,17 @@ struct Light {
     /// hit the light at distance t (area lights) or escaped to infinity (directional lights).
     glm::vec3 emitted(const glm::vec3& p, const glm::vec3& d, float t, float& pdf) const;
     bool is_delta() const { return type == Type::directional && cos_max >= 1.f; }
-    /// Rough emitted power proxy used to choose lights (not physical units).
+    /// A quad whose edges are orthogonal: sampled uniformly in solid angle (else uniformly in area).
+    bool rectangular() const {
+        return std::abs(glm::dot(edge1, edge2)) <= 1e-4f * glm::length(edge1) * glm::length(edge2);
+    }
+    /// Rough emitted power proxy (not physical units).
     float weight() const;
+    /// How much this light may light a point p with shading normal n: the luminance of the irradiance it
+    /// would give without occlusion, estimated (solid angle from the centre, cosine bounded over the
+    /// corners). 0 only where the light cannot reach p's upper hemisphere at all (behind a one-sided quad,
+    /// every corner below the horizon), so choosing lights in proportion to it stays unbiased.
+    float selection_weight(const glm::vec3& p, const glm::vec3& n) const;
 };
 
 /// The environment at infinity: a constant radiance or a lat-long map, with importance sampling.
@@ -95,7 +105,14 @@ public:
     glm::vec3 eval(const glm::vec3& d) const;
     bool sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const;
     float pdf(const glm::vec3& d) const;
+    /// Sampling from a shading point with normal n: a constant environment is sampled cosine-weighted
+    /// around n (a uniform sphere would put half its samples below the surface), a map as sample().
+    bool sample_at(const glm::vec3& n, const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const;
+    /// The solid-angle pdf sample_at(n, ...) gives direction d.
+    float pdf_at(const glm::vec3& n, const glm::vec3& d) const;
     float weight() const;
+    /// The luminance of the irradiance it gives an unoccluded surface (for choosing among lights).
+    float selection_weight() const;
     bool is_constant() const { return map_.empty(); }
 
 private:
