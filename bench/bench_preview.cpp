@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <string>
 #include <thread>
 #include <time.h>
@@ -165,23 +166,33 @@ int main(int argc, char** argv) {
         const char* name;
         MesoMode mode;
         bool shadow;
+        bool scalar;  // shade_points forced onto the scalar path: the vectorised kernel's speed-up, same run
     };
-    const Mode modes[] = {{"pom+shadow", MesoMode::pom, true}, {"pom", MesoMode::pom, false},
-                          {"normal", MesoMode::normal, false}, {"flat", MesoMode::flat, false}};
-    std::printf("%-11s %7s %8s %9s %9s %10s %9s %8s %8s %9s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
+    const Mode modes[] = {{"pom+shadow", MesoMode::pom, true, false}, {"pom", MesoMode::pom, false, false},
+                          {"normal", MesoMode::normal, false, false}, {"flat", MesoMode::flat, false, false},
+                          {"pom+shadow/scalar", MesoMode::pom, true, true}, {"flat/scalar", MesoMode::flat, false, true}};
+    std::printf("%-17s %7s %8s %9s %9s %10s %9s %8s %8s %9s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
                 "object ms", "frame ms", "cpu ms", "best ms", "best fps", "vs 1450 fps");
+    std::map<std::string, double> fps_of;
+    std::string err0;
     for (const Mode& md : modes) {
         PreviewOptions o;
         o.meso.mode = md.mode;
         o.meso.self_shadow = md.shadow;
+        set_shade_points_scalar(md.scalar);
         const FrameTimes t = run_mode(m, heights, o, seconds);
+        set_shade_points_scalar(false);
         const double f = t.frames, frame_ms = (t.build + t.sheet + t.object) / f, fps = 1000.0 / frame_ms;
-        std::printf("%-11s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %8.2f %8.2f %9.1f %11.4fx\n", md.name, t.frames, fps,
+        std::printf("%-17s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %8.2f %8.2f %9.1f %11.4fx\n", md.name, t.frames, fps,
                     t.build / f, t.sheet / f, t.object / f, frame_ms, t.cpu / f, t.best, 1000.0 / t.best, fps / 1450.0);
         fps_csv << md.name << "," << t.frames << "," << fps << "," << t.build / f << "," << t.sheet / f << ","
                 << t.object / f << "," << frame_ms << "," << t.cpu / f << "," << t.best << "," << 1000.0 / t.best << ","
                 << fps / 1450.0 << "\n";
+        fps_of[md.name] = fps;
     }
+    std::printf("vectorised / scalar shade_points, same run: %.2fx (pom+shadow), %.2fx (flat); kernel %s\n",
+                fps_of["pom+shadow"] / fps_of["pom+shadow/scalar"], fps_of["flat"] / fps_of["flat/scalar"],
+                shade_points_vectorised(*ShadingMaterial::build(m, err0)) ? "AVX2" : "unavailable (scalar both)");
 
     // POM layer count against error (vs a 256-layer reference) and render time (no rebuild), object+sheet.
     std::string err;

@@ -1,6 +1,7 @@
 // matgraph — render/material.cpp: Map helpers and Material::validate. Folder I/O is in material_io.cpp.
 #include "render/material.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <tbb/blocked_range.h>
@@ -47,6 +48,13 @@ namespace {
 std::string size_text(const OIIO::ImageSpec& s) { return std::to_string(s.width) + "x" + std::to_string(s.height); }
 
 // Shape and finiteness of one map; `required` channels (0 = any but at least one).
+// Images a previously validated material holds: immutable (shared_ptr<const>), so already known finite.
+thread_local const std::vector<const OIIO::ImageBuf*>* t_known_finite = nullptr;
+
+bool known_finite(const OIIO::ImageBuf* img) {
+    return t_known_finite && std::find(t_known_finite->begin(), t_known_finite->end(), img) != t_known_finite->end();
+}
+
 void check_map(const Map& m, const std::string& name, int required, std::vector<std::string>& out) {
     if (m.image) {
         const auto& spec = m.image->spec();
@@ -57,7 +65,7 @@ void check_map(const Map& m, const std::string& name, int required, std::vector<
         if (required > 0 && spec.nchannels != required)
             out.push_back("map '" + name + "': expected " + std::to_string(required) + " channel(s), got " +
                           std::to_string(spec.nchannels));
-        const size_t bad = count_non_finite(*m.image);
+        const size_t bad = known_finite(m.image.get()) ? 0 : count_non_finite(*m.image);
         if (bad) out.push_back("map '" + name + "': " + std::to_string(bad) + " NaN/Inf value(s)");
     } else {
         if (m.constant.empty()) {
@@ -77,7 +85,22 @@ void check_map(const Map& m, const std::string& name, int required, std::vector<
 
 }  // namespace
 
-std::vector<std::string> Material::validate() const {
+std::vector<std::string> Material::validate(const Material* validated) const {
+    if (!validated) return validate_all();
+    // Skip the NaN scan of images shared with a material that passed validation (a one-map edit rescans one).
+    std::vector<const OIIO::ImageBuf*> known;
+    for (const Map* m : {&validated->height, &validated->diffuse, &validated->specular_mask, &validated->fresnel,
+                         &validated->index, &validated->rotation})
+        if (m->image) known.push_back(m->image.get());
+    for (const Map& m : validated->specular_maps)
+        if (m.image) known.push_back(m.image.get());
+    t_known_finite = &known;
+    std::vector<std::string> out = validate_all();
+    t_known_finite = nullptr;
+    return out;
+}
+
+std::vector<std::string> Material::validate_all() const {
     std::vector<std::string> out;
     const int K = int(specular_maps.size());
     if (K == 0) out.push_back("no specular colour map (at least one is required)");

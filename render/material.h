@@ -62,7 +62,12 @@ struct Material {
 
     /// Every problem that makes the material unusable (mismatched sizes, wrong channel counts, NaN/Inf,
     /// index channel count != number of specular maps, no specular map). Empty = valid.
-    std::vector<std::string> validate() const;
+    /// `validated`: a material that passed validation; images it shares with this one (same pointer: images
+    /// are immutable) are not scanned for NaN/Inf again.
+    std::vector<std::string> validate(const Material* validated = nullptr) const;
+
+private:
+    std::vector<std::string> validate_all() const;
 };
 
 /// Options for writing a material folder.

@@ -348,7 +348,7 @@ std::shared_ptr<const ShadingMaterial> ShadingMaterial::build(const Material& m,
 
 std::shared_ptr<const ShadingMaterial> ShadingMaterial::rebuild(const ShadingMaterial* prev, const Material& m,
                                                                 std::string& error) {
-    const auto problems = m.validate();
+    const auto problems = m.validate(prev ? &prev->material_ : nullptr);
     if (!problems.empty()) {
         error = "invalid material: ";
         for (size_t i = 0; i < problems.size(); ++i) error += (i ? "; " : "") + problems[i];

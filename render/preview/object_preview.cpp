@@ -182,7 +182,8 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
         have.format != OIIO::TypeDesc::FLOAT || !out.localpixels())
         out.reset(OIIO::ImageSpec(n, n, 3, OIIO::TypeDesc::FLOAT));
     float* px = static_cast<float*>(out.localpixels());
-    const HeightField hf = make_height_field(sm);
+    const auto hf_shared = shared_height_field(sm);
+    const HeightField& hf = *hf_shared;
     const glm::vec3 light = preview_light_direction(o.light_azimuth_deg, o.light_elevation_deg);
     const glm::vec2 scale = oo.uv_scale * hf.tiling;
 

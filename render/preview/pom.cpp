@@ -1,6 +1,8 @@
 // matgraph — render/preview/pom.cpp: parallax occlusion mapping and its soft self-shadow (Tatarchuk 2006).
 #include "render/preview/pom.h"
 
+#include <mutex>
+
 #include "render/shading.h"
 
 namespace matgraph::render {
@@ -54,6 +56,37 @@ HeightField make_height_field(const ShadingMaterial& sm) {
         hf.h_max = std::max(hf.h_max, v);
     }
     return hf;
+}
+
+std::shared_ptr<const HeightField> shared_height_field(const ShadingMaterial& sm) {
+    struct Entry {
+        bool used = false;
+        std::weak_ptr<const OIIO::ImageBuf> image;  // expired once the image is gone: never a false match
+        std::vector<float> constant;
+        float depth = 0.f;
+        glm::vec2 tiling{1.f};
+        std::shared_ptr<const HeightField> field;
+    };
+    static std::mutex mutex;
+    static Entry entries[2];
+    static int next = 0;
+    const Material& m = sm.material();
+    const glm::vec2 tiling(m.tiling_u, m.tiling_v);
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const Entry& e : entries) {
+        if (!e.used || e.depth != m.depth || e.tiling != tiling) continue;
+        if (m.height.image ? e.image.lock() == m.height.image : (e.image.expired() && e.constant == m.height.constant))
+            return e.field;
+    }
+    Entry& e = entries[next];
+    next = 1 - next;
+    e.used = true;
+    e.image = m.height.image;
+    e.constant = m.height.constant;
+    e.depth = m.depth;
+    e.tiling = tiling;
+    e.field = std::make_shared<const HeightField>(make_height_field(sm));
+    return e.field;
 }
 
 int adaptive_layers(const MesoOptions& o, float cos_view) {

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -87,6 +88,11 @@ private:
 
 /// Copies the material's height map (constant or image) into a HeightField. Cheap (one pass over the map).
 HeightField make_height_field(const ShadingMaterial& sm);
+
+/// make_height_field, remembered for the last two height maps (by image identity, depth and tiling): the
+/// design sheet and the object preview of one frame share it, and frames that did not change the height
+/// reuse it. Thread-safe.
+std::shared_ptr<const HeightField> shared_height_field(const ShadingMaterial& sm);
 
 /// Result of marching one view ray.
 struct ParallaxHit {

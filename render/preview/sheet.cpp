@@ -191,7 +191,7 @@ bool render_patch(const ShadingMaterial& sm, const SheetViewport& vp, int n, con
                   OIIO::ImageBuf& out, std::string& error) {
     if (n < 1 || n > 16384) return (error = "render_patch: size must be in [1, 16384]"), false;
     out.reset(OIIO::ImageSpec(n, n, 3, OIIO::TypeDesc::FLOAT));
-    render_patch(sm, vp, n, o, make_height_field(sm), static_cast<float*>(out.localpixels()), size_t(n) * 3);
+    render_patch(sm, vp, n, o, *shared_height_field(sm), static_cast<float*>(out.localpixels()), size_t(n) * 3);
     return true;
 }
 
@@ -218,7 +218,8 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
     float* px = static_cast<float*>(out.localpixels());
     const size_t stride = size_t(size.x) * 3;
 
-    const HeightField hf = make_height_field(sm);
+    const auto hf_shared = shared_height_field(sm);
+    const HeightField& hf = *hf_shared;
     const int nvp = int(layout.viewports.size()), vs = layout.viewport_size, ds = layout.disc_size;
     // One flat list of rows over every block keeps both cores busy until the end of the frame.
     const int vp_rows = nvp * vs, total_rows = vp_rows + nspec * ds;
