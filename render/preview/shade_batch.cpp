@@ -257,10 +257,20 @@ MG_AVX2 inline V height_inside(const HeightGrid& g, V x, V y) {
     return height_pairs(g, x0, y0, x - x0, y - y0);
 }
 
-// True when a march from (x, y) over n steps of (sx, sy) keeps every lane inside [0, W) x [0, H), so
-// height_inside may replace height_at for the whole march. The path is a segment: its ends bound it.
+// The largest lane, in every lane.
+MG_AVX2 inline V lane_max(V v) {
+    v = vmax(v, _mm256_permute2f128_ps(v, v, 0x01));
+    v = vmax(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(1, 0, 3, 2)));
+    return vmax(v, _mm256_shuffle_ps(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
+}
+
+// True when a march from (x, y) in steps of (sx, sy) keeps every lane inside [0, W) x [0, H) for as long as
+// the loop runs, so height_inside may replace height_at for the whole march. Every lane keeps stepping until
+// the last one is done, so the bound is the largest layer count `n` over the lanes (ASan found a lane with
+// fewer layers walking off the grid). The path is a segment: its ends bound it.
 MG_AVX2 inline bool march_inside(const HeightGrid& g, V x, V y, V sx, V sy, V n) {
-    const V ex = x + sx * n, ey = y + sy * n, zero = _mm256_setzero_ps();
+    const V steps = lane_max(n);
+    const V ex = x + sx * steps, ey = y + sy * steps, zero = _mm256_setzero_ps();
     const V lo = vmin(vmin(x, ex), vmin(y, ey));
     const V ok = vand(_mm256_cmp_ps(vmax(x, ex), g.w, _CMP_LT_OQ), _mm256_cmp_ps(vmax(y, ey), g.hgt, _CMP_LT_OQ));
     return _mm256_movemask_ps(vand(ok, _mm256_cmp_ps(lo, zero, _CMP_GE_OQ))) == 0xff;
@@ -270,7 +280,9 @@ MG_AVX2 inline bool march_inside(const HeightGrid& g, V x, V y, V sx, V sy, V n)
 MG_AVX2 inline V height_at(const HeightGrid& g, V x, V y) {
     x = x - g.w * _mm256_floor_ps(x * g.inv_w);
     y = y - g.hgt * _mm256_floor_ps(y * g.inv_h);
-    const V x0 = vmin(_mm256_floor_ps(x), g.w_last), y0 = vmin(_mm256_floor_ps(y), g.h_last);
+    // Rounding can leave x at -0 or W: clamp the texel, the fraction then stays within [0, 1].
+    const V zero = _mm256_setzero_ps();
+    const V x0 = vmin(vmax(_mm256_floor_ps(x), zero), g.w_last), y0 = vmin(vmax(_mm256_floor_ps(y), zero), g.h_last);
     return height_pairs(g, x0, y0, x - x0, y - y0);
 }
 
