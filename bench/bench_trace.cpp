@@ -143,29 +143,6 @@ bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, 
     return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
 }
 
-// Irradiance at p (unit normal n) from a one-sided quad light of radiance L facing p: the quad clipped to p's
-// upper hemisphere, then Lambert's polygon formula, E = L/2 * |sum over edges of angle(v_k, v_k+1) *
-// n . unit(v_k x v_k+1)|.
-double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const glm::dvec3& corner, const glm::dvec3& e1,
-                       const glm::dvec3& e2, double L) {
-    const glm::dvec3 q[4] = {corner - p, corner + e1 - p, corner + e1 + e2 - p, corner + e2 - p};
-    std::vector<glm::dvec3> poly;
-    for (int k = 0; k < 4; ++k) {  // Sutherland-Hodgman against the plane n . x = 0
-        const glm::dvec3 &a = q[k], &b = q[(k + 1) % 4];
-        const double da = glm::dot(n, a), db = glm::dot(n, b);
-        if (da > 0) poly.push_back(a);
-        if ((da > 0) != (db > 0)) poly.push_back(a + (b - a) * (da / (da - db)));
-    }
-    double sum = 0;
-    for (size_t k = 0; k < poly.size(); ++k) {
-        const glm::dvec3 a = glm::normalize(poly[k]), b = glm::normalize(poly[(k + 1) % poly.size()]);
-        const glm::dvec3 c = glm::cross(a, b);
-        const double lc = glm::length(c);
-        if (lc > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, c / lc);
-    }
-    return 0.5 * L * std::abs(sum);
-}
-
 // The closed-form image of a variant with the floor alone or the sphere alone (no interreflection, no
 // shadows): albedo/pi * irradiance from the quad and/or the constant sky, the sky where camera rays miss;
 // each pixel the mean of 4x4 positions (the box filter). The sphere is the exact one the mesh approximates.
@@ -204,7 +181,7 @@ std::vector<float> closed_form(const Scene& s, int W, int H, bool floor, glm::ve
                     const glm::dvec3 p = o + t * d;
                     double E = kPi * sky;
                     for (const Light& l : s.lights)
-                        E += quad_irradiance(p, n, glm::dvec3(l.corner), glm::dvec3(l.edge1), glm::dvec3(l.edge2), l.radiance.x);
+                        E += double(l.radiance.x) * quad_irradiance_per_radiance(p, n, l);
                     acc += glm::dvec3(albedo) / double(kPi) * E;
                 }
             for (int k = 0; k < 3; ++k) img[(size_t(y) * W + x) * 3 + k] = float(acc[k] / 16);

@@ -49,6 +49,12 @@ inline float fract(float x) {
     return floor_split(x).frac;
 }
 
+/// i mod n in [0, n) for any int i (n > 0): the wrap of tiling textures.
+inline int wrap_index(int i, int n) {
+    const int r = i % n;
+    return r < 0 ? r + n : r;
+}
+
 /// The four texels (as texel indices y * W + x, not multiplied by the channel count) and weights of one
 /// bilinear lookup.
 struct Footprint {

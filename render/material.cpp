@@ -48,14 +48,11 @@ namespace {
 std::string size_text(const OIIO::ImageSpec& s) { return std::to_string(s.width) + "x" + std::to_string(s.height); }
 
 // Shape and finiteness of one map; `required` channels (0 = any but at least one).
-// Images a previously validated material holds: immutable (shared_ptr<const>), so already known finite.
-thread_local const std::vector<const OIIO::ImageBuf*>* t_known_finite = nullptr;
+// Images known finite: those a previously validated material holds (immutable, shared_ptr<const>).
+using KnownFinite = std::vector<const OIIO::ImageBuf*>;
 
-bool known_finite(const OIIO::ImageBuf* img) {
-    return t_known_finite && std::find(t_known_finite->begin(), t_known_finite->end(), img) != t_known_finite->end();
-}
-
-void check_map(const Map& m, const std::string& name, int required, std::vector<std::string>& out) {
+void check_map(const Map& m, const std::string& name, int required, const KnownFinite& known,
+               std::vector<std::string>& out) {
     if (m.image) {
         const auto& spec = m.image->spec();
         if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
@@ -65,7 +62,8 @@ void check_map(const Map& m, const std::string& name, int required, std::vector<
         if (required > 0 && spec.nchannels != required)
             out.push_back("map '" + name + "': expected " + std::to_string(required) + " channel(s), got " +
                           std::to_string(spec.nchannels));
-        const size_t bad = known_finite(m.image.get()) ? 0 : count_non_finite(*m.image);
+        const bool skip = std::find(known.begin(), known.end(), m.image.get()) != known.end();
+        const size_t bad = skip ? 0 : count_non_finite(*m.image);
         if (bad) out.push_back("map '" + name + "': " + std::to_string(bad) + " NaN/Inf value(s)");
     } else {
         if (m.constant.empty()) {
@@ -86,42 +84,36 @@ void check_map(const Map& m, const std::string& name, int required, std::vector<
 }  // namespace
 
 std::vector<std::string> Material::validate(const Material* validated) const {
-    if (!validated) return validate_all();
     // Skip the NaN scan of images shared with a material that passed validation (a one-map edit rescans one).
-    std::vector<const OIIO::ImageBuf*> known;
-    for (const Map* m : {&validated->height, &validated->diffuse, &validated->specular_mask, &validated->fresnel,
-                         &validated->index, &validated->rotation})
-        if (m->image) known.push_back(m->image.get());
-    for (const Map& m : validated->specular_maps)
-        if (m.image) known.push_back(m.image.get());
-    t_known_finite = &known;
-    std::vector<std::string> out = validate_all();
-    t_known_finite = nullptr;
-    return out;
-}
-
-std::vector<std::string> Material::validate_all() const {
+    KnownFinite known;
+    if (validated) {
+        for (const Map* m : {&validated->height, &validated->diffuse, &validated->specular_mask, &validated->fresnel,
+                             &validated->index, &validated->rotation})
+            if (m->image) known.push_back(m->image.get());
+        for (const Map& m : validated->specular_maps)
+            if (m.image) known.push_back(m.image.get());
+    }
     std::vector<std::string> out;
     const int K = int(specular_maps.size());
     if (K == 0) out.push_back("no specular colour map (at least one is required)");
     if (K > kMaxSpecularMaps)
         out.push_back(std::to_string(K) + " specular colour maps (at most " + std::to_string(kMaxSpecularMaps) + ")");
 
-    check_map(height, "height", 1, out);
-    check_map(diffuse, "diffuse", 3, out);
-    check_map(specular_mask, "specular_mask", 1, out);
-    check_map(fresnel, "fresnel", 1, out);
-    check_map(rotation, "rotation", 1, out);
+    check_map(height, "height", 1, known, out);
+    check_map(diffuse, "diffuse", 3, known, out);
+    check_map(specular_mask, "specular_mask", 1, known, out);
+    check_map(fresnel, "fresnel", 1, known, out);
+    check_map(rotation, "rotation", 1, known, out);
     const bool has_index = index.image || !index.constant.empty();
     if (has_index) {
-        check_map(index, "index", 0, out);
+        check_map(index, "index", 0, known, out);
         if (index.channels() != K)
             out.push_back("map 'index': " + std::to_string(index.channels()) + " channel(s) but " +
                           std::to_string(K) + " specular colour map(s)");
     } else if (K > 1) {
         out.push_back("map 'index': missing, but there are " + std::to_string(K) + " specular colour maps");
     }
-    for (int k = 0; k < K; ++k) check_map(specular_maps[size_t(k)], "specular_" + std::to_string(k), 3, out);
+    for (int k = 0; k < K; ++k) check_map(specular_maps[size_t(k)], "specular_" + std::to_string(k), 3, known, out);
 
     // The spatial maps are sampled with the same texel grid; constants fit any size.
     const std::pair<const Map*, const char*> spatial[] = {{&height, "height"},          {&diffuse, "diffuse"},

@@ -65,9 +65,6 @@ struct Material {
     /// `validated`: a material that passed validation; images it shares with this one (same pointer: images
     /// are immutable) are not scanned for NaN/Inf again.
     std::vector<std::string> validate(const Material* validated = nullptr) const;
-
-private:
-    std::vector<std::string> validate_all() const;
 };
 
 /// Options for writing a material folder.

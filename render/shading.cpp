@@ -18,11 +18,6 @@ namespace {
 
 inline float finite_or_zero(float x) { return std::isfinite(x) ? x : 0.0f; }
 
-inline int wrap_index(int i, int n) {
-    const int r = i % n;
-    return r < 0 ? r + n : r;
-}
-
 inline float luminance(float r, float g, float b) {
     return 0.2126f * std::max(r, 0.0f) + 0.7152f * std::max(g, 0.0f) + 0.0722f * std::max(b, 0.0f);
 }

@@ -16,6 +16,7 @@ namespace matgraph::render {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
+constexpr float kFill = 0.95f;  // the object spans this fraction of the frame (sphere radius, mesh extent)
 
 inline void put(float* p, const glm::vec3& c) {
     p[0] = c.x;
@@ -33,9 +34,9 @@ std::shared_ptr<const std::vector<glm::vec2>> sphere_uvs(int n) {
     if (cached && cached_size == n) return cached;
     auto uvs = std::make_shared<std::vector<glm::vec2>>(size_t(n) * size_t(n), glm::vec2(0.f));
     tbb::parallel_for(0, n, [&](int j) {
-        const float sy = (1.f - 2.f * (float(j) + 0.5f) / float(n)) / 0.95f;
+        const float sy = (1.f - 2.f * (float(j) + 0.5f) / float(n)) / kFill;
         for (int i = 0; i < n; ++i) {
-            const float sx = (2.f * (float(i) + 0.5f) / float(n) - 1.f) / 0.95f, r2 = sx * sx + sy * sy;
+            const float sx = (2.f * (float(i) + 0.5f) / float(n) - 1.f) / kFill, r2 = sx * sx + sy * sy;
             if (r2 >= 1.f) continue;
             const float phi = std::atan2(sx, std::sqrt(1.f - r2));
             (*uvs)[size_t(j) * size_t(n) + size_t(i)] =
@@ -72,7 +73,7 @@ bool render_mesh(const ShadingMaterial& sm, const HeightField& hf, const ObjectP
     }
     const int n = o.size;
     const glm::vec3 centre = (lo + hi) * 0.5f;
-    const float extent = std::max({hi.x - lo.x, hi.y - lo.y, 1e-12f}) * 0.5f / 0.95f;
+    const float extent = std::max({hi.x - lo.x, hi.y - lo.y, 1e-12f}) * 0.5f / kFill;
     auto project = [&](const glm::vec3& p) {
         const glm::vec3 q = (p - centre) / extent;  // [-1,1] in x and y
         return glm::vec3((q.x + 1.f) * 0.5f * float(n), (1.f - q.y) * 0.5f * float(n), q.z);
@@ -202,14 +203,14 @@ bool render_object_preview(const ShadingMaterial& sm, const ObjectPreviewOptions
             float* row = px + size_t(j) * n * 3;
             const float y = 1.f - 2.f * (float(j) + 0.5f) / float(n);
             // On the sphere's row, |(p.x, p.z)| = sqrt(1 - p.y^2) is the same for every pixel.
-            const float ring = std::sqrt(std::max(0.f, 1.f - (y / 0.95f) * (y / 0.95f)));
+            const float ring = std::sqrt(std::max(0.f, 1.f - (y / kFill) * (y / kFill)));
             const float inv_ring = ring > 1e-7f ? 1.f / ring : 0.f;
             size_t count = 0;
             for (int i = 0; i < n; ++i) {
                 const float x = 2.f * (float(i) + 0.5f) / float(n) - 1.f;
                 if (o.shape == PreviewShape::sphere) {
-                    // Unit sphere filling 95% of the frame, camera on +z, y up.
-                    const float sx = x / 0.95f, sy = y / 0.95f, r2 = sx * sx + sy * sy;
+                    // Unit sphere filling kFill of the frame, camera on +z, y up.
+                    const float sx = x / kFill, sy = y / kFill, r2 = sx * sx + sy * sy;
                     if (r2 >= 1.f) {
                         put(row + 3 * i, o.shading.background);
                         continue;

@@ -114,12 +114,11 @@ ParallaxHit parallax_march(const HeightField& hf, glm::vec2 t, const glm::vec3& 
     // Work in height units (texture-width units / depth): surface below the polygon = h_max - h(p), ray
     // below the polygon = r * i / n. The ray is below the surface once the second exceeds the first.
     const float r = hf.h_max - hf.h_min;
-    const TexelRay ray = texel_ray(hf, t, glm::vec2(0.f));
-    float e_prev = hf.h_max - hf.sample_texel(ray.start.x, ray.start.y);
-    if (e_prev <= 0.f) return hit;  // entered on the highest point: no parallax
     const float vz = std::max(v_ts.z, o.min_cos);
     const glm::vec2 shift = -glm::vec2(v_ts.x, v_ts.y) / vz * (hf.depth * r);  // texture-space move over the range
     const TexelRay tr = texel_ray(hf, t, shift);
+    float e_prev = hf.h_max - hf.sample_texel(tr.start.x, tr.start.y);
+    if (e_prev <= 0.f) return hit;  // entered on the highest point: no parallax
     const int n = layers > 0 ? layers : adaptive_layers(o, v_ts.z);
     const float inv_n = 1.0f / float(n);
     const glm::vec2 step = tr.delta * inv_n;

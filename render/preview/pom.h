@@ -69,20 +69,14 @@ struct HeightField {
     float sample_texel(float x, float y) const {
         const FloorSplit sx = floor_split(x), sy = floor_split(y);
         int x0 = sx.index, y0 = sy.index;
-        if (unsigned(x0) >= unsigned(width)) x0 = wrap(x0, width);
-        if (unsigned(y0) >= unsigned(height)) y0 = wrap(y0, height);
+        if (unsigned(x0) >= unsigned(width)) x0 = wrap_index(x0, width);
+        if (unsigned(y0) >= unsigned(height)) y0 = wrap_index(y0, height);
         const int x1 = x0 + 1 == width ? 0 : x0 + 1, y1 = y0 + 1 == height ? 0 : y0 + 1;
         const float* r0 = &h[size_t(y0) * size_t(width)];
         const float* r1 = &h[size_t(y1) * size_t(width)];
         const float top = r0[x0] + (r0[x1] - r0[x0]) * sx.frac;
         const float bot = r1[x0] + (r1[x1] - r1[x0]) * sx.frac;
         return top + (bot - top) * sy.frac;
-    }
-
-private:
-    static int wrap(int i, int n) {
-        const int r = i % n;
-        return r < 0 ? r + n : r;
     }
 };
 

@@ -92,6 +92,16 @@ MG_AVX2 inline VI wrap_once(VI i, VI n) {
     return _mm256_sub_epi32(i, _mm256_andnot_si256(_mm256_cmpgt_epi32(n, i), n));
 }
 
+// Element offsets of the four texels (x0|x1, y0|y1) on a grid of row length w, `channels` floats per texel.
+MG_AVX2 inline void set_offsets(Foot& f, VI x0, VI x1, VI y0, VI y1, VI w, int channels) {
+    const VI c = _mm256_set1_epi32(channels);
+    const VI r0 = _mm256_mullo_epi32(y0, w), r1 = _mm256_mullo_epi32(y1, w);
+    f.i00 = _mm256_mullo_epi32(_mm256_add_epi32(r0, x0), c);
+    f.i10 = _mm256_mullo_epi32(_mm256_add_epi32(r0, x1), c);
+    f.i01 = _mm256_mullo_epi32(_mm256_add_epi32(r1, x0), c);
+    f.i11 = _mm256_mullo_epi32(_mm256_add_epi32(r1, x1), c);
+}
+
 // Wrapped footprint at texel coordinates x = u * W - 0.5, y = (1 - v) * H - 0.5, any (finite) range.
 MG_AVX2 inline Foot foot_wrap(V x, V y, int W, int H, int channels) {
     const V fw = splat(float(W)), fh = splat(float(H));
@@ -106,12 +116,7 @@ MG_AVX2 inline Foot foot_wrap(V x, V y, int W, int H, int channels) {
     VI x1 = _mm256_add_epi32(x0, one), y1 = _mm256_add_epi32(y0, one);
     x1 = _mm256_andnot_si256(_mm256_cmpeq_epi32(x1, w), x1);  // x0 + 1 == W wraps to 0
     y1 = _mm256_andnot_si256(_mm256_cmpeq_epi32(y1, h), y1);
-    const VI c = _mm256_set1_epi32(channels);
-    const VI r0 = _mm256_mullo_epi32(y0, w), r1 = _mm256_mullo_epi32(y1, w);
-    f.i00 = _mm256_mullo_epi32(_mm256_add_epi32(r0, x0), c);
-    f.i10 = _mm256_mullo_epi32(_mm256_add_epi32(r0, x1), c);
-    f.i01 = _mm256_mullo_epi32(_mm256_add_epi32(r1, x0), c);
-    f.i11 = _mm256_mullo_epi32(_mm256_add_epi32(r1, x1), c);
+    set_offsets(f, x0, x1, y0, y1, w, channels);
     return f;
 }
 
@@ -126,12 +131,7 @@ MG_AVX2 inline Foot foot_clamp(V a, V b, int W, int H, int channels) {
     const VI xa = _mm256_cvttps_epi32(x0f), ya = _mm256_cvttps_epi32(y0f), one = _mm256_set1_epi32(1);
     const VI x0 = _mm256_min_epi32(_mm256_max_epi32(xa, zero), wm), x1 = _mm256_min_epi32(_mm256_max_epi32(_mm256_add_epi32(xa, one), zero), wm);
     const VI y0 = _mm256_min_epi32(_mm256_max_epi32(ya, zero), hm), y1 = _mm256_min_epi32(_mm256_max_epi32(_mm256_add_epi32(ya, one), zero), hm);
-    const VI w = _mm256_set1_epi32(W), c = _mm256_set1_epi32(channels);
-    const VI r0 = _mm256_mullo_epi32(y0, w), r1 = _mm256_mullo_epi32(y1, w);
-    f.i00 = _mm256_mullo_epi32(_mm256_add_epi32(r0, x0), c);
-    f.i10 = _mm256_mullo_epi32(_mm256_add_epi32(r0, x1), c);
-    f.i01 = _mm256_mullo_epi32(_mm256_add_epi32(r1, x0), c);
-    f.i11 = _mm256_mullo_epi32(_mm256_add_epi32(r1, x1), c);
+    set_offsets(f, x0, x1, y0, y1, _mm256_set1_epi32(W), channels);
     return f;
 }
 
@@ -347,7 +347,7 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
         const V n = layers_for(meso, v.z, o.forced_layers), inv_n = one / n;
         const V stx = sx * splat(W) * inv_n, sty = -sy * splat(H) * inv_n;
         // Each lane keeps the two layers around its crossing; the secant is solved once after the loop.
-        V f_prev = zero, e_at = zero, e_before = one, f_at = zero;
+        V e_at = zero, e_before = one, f_at = zero;
         const V started = active;
         const bool inside = march_inside(grid, px, py, stx, sty, n);
         for (int i = 1; any(active); ++i) {
@@ -360,7 +360,7 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
             active = vandnot(hit, active);
             e_prev = e;
         }
-        f_prev = f_at - inv_n;  // the layer before the crossing
+        const V f_prev = f_at - inv_n;  // the layer before the crossing
         const V denom = e_before - e_at;
         const V a = select(gt(denom, splat(1e-12f)), clamp01(e_before / denom), one);
         const V fh = vand(started, f_prev + (f_at - f_prev) * a);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <OpenImageIO/imagebuf.h>
 
@@ -482,6 +483,26 @@ float Environment::weight() const {
     if (!active_) return 0.f;
     if (map_.empty()) return luminance(constant_) * kPi;
     return dist_.integral() * kPi;  // not physical units, comparable to the other lights' weights
+}
+
+double quad_irradiance_per_radiance(const glm::dvec3& p, const glm::dvec3& n, const Light& quad) {
+    const glm::dvec3 c(quad.corner), e1(quad.edge1), e2(quad.edge2);
+    const glm::dvec3 q[4] = {c - p, c + e1 - p, c + e1 + e2 - p, c + e2 - p};
+    std::vector<glm::dvec3> poly;
+    for (int k = 0; k < 4; ++k) {  // Sutherland-Hodgman against the plane n . x = 0
+        const glm::dvec3 &a = q[k], &b = q[(k + 1) % 4];
+        const double da = glm::dot(n, a), db = glm::dot(n, b);
+        if (da > 0) poly.push_back(a);
+        if ((da > 0) != (db > 0)) poly.push_back(a + (b - a) * (da / (da - db)));
+    }
+    double sum = 0;
+    for (size_t k = 0; k < poly.size(); ++k) {
+        const glm::dvec3 a = glm::normalize(poly[k]), b = glm::normalize(poly[(k + 1) % poly.size()]);
+        const glm::dvec3 x = glm::cross(a, b);
+        const double lx = glm::length(x);
+        if (lx > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, x / lx);
+    }
+    return 0.5 * std::abs(sum);
 }
 
 }  // namespace matgraph::render::trace

@@ -87,6 +87,11 @@ struct Light {
     float selection_weight(const glm::vec3& p, const glm::vec3& n) const;
 };
 
+/// Closed form for checks: the irradiance at p (unit normal n) from a quad light facing p, per unit of its
+/// radiance. The quad is clipped to p's upper hemisphere, then Lambert's polygon formula
+/// E / L = 1/2 |sum over edges of angle(v_k, v_k+1) n . unit(v_k x v_k+1)|. Occlusion is not considered.
+double quad_irradiance_per_radiance(const glm::dvec3& p, const glm::dvec3& n, const Light& quad);
+
 /// The environment at infinity: a constant radiance or a lat-long map, with importance sampling.
 /// Lat-long convention: +y is up; u = 0.5 + atan2(d.x, -d.z) / (2 pi) (so -z is the image centre),
 /// v = acos(d.y) / pi with image row 0 at the zenith.

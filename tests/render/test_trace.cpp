@@ -79,25 +79,9 @@ glm::vec3 pixel_ray(const Camera& c, int w, int h, float px, float py) {
     return glm::normalize(fwd + right * x + up * y);
 }
 
-// Irradiance at p (unit normal n) from a one-sided quad of radiance L facing p, clipped to p's upper
-// hemisphere: Lambert's polygon formula E = L/2 |sum_k angle(v_k, v_k+1) n . unit(v_k x v_k+1)|.
+// Irradiance at p (unit normal n) from a quad light, clipped to p's upper hemisphere (closed form).
 double quad_irradiance(const glm::dvec3& p, const glm::dvec3& n, const Light& l) {
-    const glm::dvec3 c(l.corner), e1(l.edge1), e2(l.edge2);
-    const glm::dvec3 q[4] = {c - p, c + e1 - p, c + e1 + e2 - p, c + e2 - p};
-    std::vector<glm::dvec3> poly;
-    for (int k = 0; k < 4; ++k) {
-        const glm::dvec3 &a = q[k], &b = q[(k + 1) % 4];
-        const double da = glm::dot(n, a), db = glm::dot(n, b);
-        if (da > 0) poly.push_back(a);
-        if ((da > 0) != (db > 0)) poly.push_back(a + (b - a) * (da / (da - db)));
-    }
-    double sum = 0;
-    for (size_t k = 0; k < poly.size(); ++k) {
-        const glm::dvec3 a = glm::normalize(poly[k]), b = glm::normalize(poly[(k + 1) % poly.size()]);
-        const glm::dvec3 x = glm::cross(a, b);
-        if (glm::length(x) > 0) sum += std::acos(std::clamp(glm::dot(a, b), -1.0, 1.0)) * glm::dot(n, glm::normalize(x));
-    }
-    return 0.5 * double(l.radiance.x) * std::abs(sum);
+    return double(l.radiance.x) * trace::quad_irradiance_per_radiance(p, n, l);
 }
 
 }  // namespace
