@@ -1,5 +1,7 @@
 // bench_preview: the paper's preview workload (SPEC section 8) and the POM layer count trade-off.
-//   bench_preview [OUT_DIR=bench/results] [SECONDS_PER_MODE=3]
+//   bench_preview [OUT_DIR=bench/results] [SECONDS_PER_MODE=3] [ONLY_MODE]
+// ONLY_MODE (e.g. pom+shadow) runs that mode alone and skips the layer sweep: for profiling one mode.
+// MATGRAPH_BENCH_MAP_SIZE=N (environment) uses N x N maps instead of 256 x 256: how the frame scales with caches.
 // Workload per frame: one map changed (the height: the normal is recomputed), the ShadingMaterial rebuilt
 // incrementally (ShadingMaterial::rebuild),
 // one 512x512 object viewport and nine 170x170 design viewports rendered; 256x256 maps, three specular maps.
@@ -7,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -150,12 +153,13 @@ double rms_diff(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, double& max_er
 int main(int argc, char** argv) {
     const std::filesystem::path out_dir = argc > 1 ? argv[1] : "bench/results";
     const double seconds = argc > 2 ? std::atof(argv[2]) : 3.0;
+    const std::string only_mode = argc > 3 ? argv[3] : "";
     std::filesystem::create_directories(out_dir);
     const int threads = int(tbb::info::default_concurrency());
     std::cout << "bench_preview: " << threads << " threads, " << std::thread::hardware_concurrency()
               << " hardware threads\n";
 
-    const int n = 256;
+    const int n = std::getenv("MATGRAPH_BENCH_MAP_SIZE") ? std::max(8, std::atoi(std::getenv("MATGRAPH_BENCH_MAP_SIZE"))) : 256;
     Material m = workload_material(n);
     std::vector<ImagePtr> heights;
     for (int i = 0; i < 8; ++i) heights.push_back(height_map(n, 0.35f * i));
@@ -176,6 +180,7 @@ int main(int argc, char** argv) {
     std::map<std::string, double> fps_of;
     std::string err0;
     for (const Mode& md : modes) {
+        if (!only_mode.empty() && only_mode != md.name) continue;
         PreviewOptions o;
         o.meso.mode = md.mode;
         o.meso.self_shadow = md.shadow;
@@ -190,6 +195,7 @@ int main(int argc, char** argv) {
                 << fps / 1450.0 << "\n";
         fps_of[md.name] = fps;
     }
+    if (!only_mode.empty()) return fps_of.empty() ? (std::cerr << "no mode named " << only_mode << "\n", 2) : 0;
     std::printf("vectorised / scalar shade_points, same run: %.2fx (pom+shadow), %.2fx (flat); kernel %s\n",
                 fps_of["pom+shadow"] / fps_of["pom+shadow/scalar"], fps_of["flat"] / fps_of["flat/scalar"],
                 shade_points_vectorised(*ShadingMaterial::build(m, err0)) ? "AVX2" : "unavailable (scalar both)");

@@ -4,6 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <mutex>
+#include <new>
 
 #include "render/bilinear.h"
 #include "render/parabolic.h"
@@ -266,6 +269,70 @@ float SpecularMapTable::pdf_half(const glm::vec3& h) const {
 }
 
 // ---------------------------------------------------------------------------------------------------------
+// AlignedTexture
+
+namespace {
+
+// Storage of destroyed AlignedTextures, kept for the next one of the same size. An interactive session
+// rebuilds the same derived textures every frame, and a fresh page costs a fault on first touch: measured,
+// allocating and touching a new 4 MiB texture cost more than packing it.
+class StoragePool {
+public:
+    float* take(size_t bytes) {
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            for (size_t i = 0; i < free_.size(); ++i)
+                if (free_[i].first == bytes) {
+                    float* p = free_[i].second;
+                    held_ -= bytes;
+                    free_.erase(free_.begin() + std::ptrdiff_t(i));
+                    return p;
+                }
+        }
+        return static_cast<float*>(std::aligned_alloc(64, bytes));
+    }
+    void give(float* p, size_t bytes) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (held_ + bytes > kMaxHeldBytes || free_.size() >= kMaxHeld) {
+            std::free(p);
+            return;
+        }
+        free_.emplace_back(bytes, p);
+        held_ += bytes;
+    }
+
+private:
+    static constexpr size_t kMaxHeldBytes = size_t(256) << 20, kMaxHeld = 8;
+    std::mutex mutex_;
+    std::vector<std::pair<size_t, float*>> free_;
+    size_t held_ = 0;
+};
+
+StoragePool& storage_pool() {
+    static StoragePool* pool = new StoragePool();  // never destroyed: textures may outlive static destruction
+    return *pool;
+}
+
+}  // namespace
+
+namespace {
+size_t aligned_bytes(int width, int height, int channels) {
+    const size_t floats = size_t(std::max(width, 1)) * size_t(std::max(height, 1)) * size_t(std::max(channels, 1));
+    return ((floats + 16) * sizeof(float) + 63) / 64 * 64;  // aligned_alloc: a multiple of the alignment
+}
+}  // namespace
+
+AlignedTexture::AlignedTexture(int width, int height, int channels)
+    : width_(std::max(width, 1)), height_(std::max(height, 1)), channels_(std::max(channels, 1)),
+      data_(storage_pool().take(aligned_bytes(width, height, channels)), Free{aligned_bytes(width, height, channels)}) {
+    if (!data_) throw std::bad_alloc();
+    const size_t texel_floats = size_t(width_) * size_t(height_) * size_t(channels_);
+    std::fill(data_.get() + texel_floats, data_.get() + data_.get_deleter().bytes / sizeof(float), 0.0f);
+}
+
+void AlignedTexture::Free::operator()(float* p) const { storage_pool().give(p, bytes); }
+
+// ---------------------------------------------------------------------------------------------------------
 // ShadingMaterial
 
 namespace {
@@ -335,6 +402,43 @@ std::shared_ptr<const Texture> pack_surface(const Material& m, bool pack_weights
     return t;
 }
 
+// surface (kSurfaceChannels) and normal (3) texel by texel; null when their sizes differ.
+std::shared_ptr<const AlignedTexture> pack_surface_normal(const Texture& surface, const Texture& normal) {
+    if (surface.width != normal.width || surface.height != normal.height || surface.channels != kSurfaceChannels ||
+        normal.channels != 3)
+        return nullptr;
+    auto t = std::make_shared<AlignedTexture>(surface.width, surface.height, kSurfaceNormalChannels);
+    const size_t texels = size_t(surface.width) * size_t(surface.height);
+    float* out = t->data();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, texels, 4096), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+            float* o = out + i * kSurfaceNormalChannels;
+            std::copy_n(&surface.pixels[i * kSurfaceChannels], kSurfaceChannels, o);
+            std::copy_n(&normal.pixels[i * 3], 3, o + kSurfaceChannels);
+            o[kSurfaceNormalChannels - 1] = 0.0f;
+        }
+    });
+    return t;
+}
+
+// Every specular table's RGB texel by texel; null when there are none, too many, or their sizes differ.
+std::shared_ptr<const AlignedTexture> pack_specular(const std::vector<std::shared_ptr<const SpecularMapTable>>& spec) {
+    if (spec.empty() || spec.size() > size_t(kMaxLobesPerPoint)) return nullptr;
+    const Texture& first = spec[0]->texture();
+    for (const auto& t : spec)
+        if (t->texture().width != first.width || t->texture().height != first.height || t->texture().channels != 3)
+            return nullptr;
+    auto t = std::make_shared<AlignedTexture>(first.width, first.height, kSpecularPackChannels);
+    const size_t texels = size_t(first.width) * size_t(first.height);
+    float* out = t->data();
+    std::fill(out, out + texels * kSpecularPackChannels, 0.0f);  // the maps beyond K
+    for (size_t k = 0; k < spec.size(); ++k) {
+        const float* src = spec[k]->texture().pixels.data();
+        for (size_t i = 0; i < texels; ++i) std::copy_n(src + i * 3, 3, out + i * kSpecularPackChannels + 3 * k);
+    }
+    return t;
+}
+
 }  // namespace
 
 std::shared_ptr<const ShadingMaterial> ShadingMaterial::build(const Material& m, std::string& error) {
@@ -378,6 +482,11 @@ std::shared_ptr<const ShadingMaterial> ShadingMaterial::rebuild(const ShadingMat
         s->tilt_ = prev->tilt_;  // immutable: shared
     else
         s->tilt_ = std::make_shared<const TiltLut>(m.tilt);
+    if (pack_weights) {
+        const bool same = prev && prev->surface_ == s->surface_ && prev->normal_ == s->normal_;
+        s->surface_normal_ = same ? prev->surface_normal_ : pack_surface_normal(*s->surface_, *s->normal_);
+    }
+    s->spec_pack_ = (prev && prev->spec_ == s->spec_) ? prev->spec_pack_ : pack_specular(s->spec_);
     return s;
 }
 

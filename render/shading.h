@@ -98,6 +98,38 @@ Texture texture_from_map(const Map& map);
 /// that many specular maps; 0 beyond K), one unused.
 inline constexpr int kSurfaceChannels = 12;
 
+/// Channels of ShadingMaterial::surface_normal_texture(): the kSurfaceChannels of surface_texture(), then the
+/// runtime normal's x, y, z, then one unused. 64 bytes: one cache line per texel.
+inline constexpr int kSurfaceNormalChannels = 16;
+/// Channels of ShadingMaterial::specular_pack_texture(): R, G, B of specular map k at 3k, zeros beyond K.
+inline constexpr int kSpecularPackChannels = 3 * kMaxLobesPerPoint;
+
+/// A float texture whose storage starts on a 64-byte boundary and ends with at least 16 floats of zero
+/// padding, so that batched kernels may read whole vectors at any texel. Built once, never copied.
+class AlignedTexture {
+public:
+    /// The texels' values are unspecified until written (storage is recycled: see the constructor's
+    /// definition); the builder writes every channel of every texel.
+    AlignedTexture(int width, int height, int channels);
+    AlignedTexture(const AlignedTexture&) = delete;
+    AlignedTexture& operator=(const AlignedTexture&) = delete;
+    int width() const { return width_; }
+    int height() const { return height_; }
+    int channels() const { return channels_; }
+    const float* data() const { return data_.get(); }
+    float* data() { return data_.get(); }
+    /// The channels of texel (x, y).
+    const float* texel(int x, int y) const { return data() + (size_t(y) * size_t(width_) + size_t(x)) * size_t(channels_); }
+
+private:
+    struct Free {
+        size_t bytes = 0;
+        void operator()(float* p) const;
+    };
+    int width_, height_, channels_;
+    std::unique_ptr<float[], Free> data_;
+};
+
 /// Everything shading needs from a Material.
 class ShadingMaterial {
 public:
@@ -128,6 +160,13 @@ public:
     bool surface_has_weights() const { return index_ == nullptr; }
     const TiltLut* tilt() const { return tilt_.get(); }
     const std::vector<std::shared_ptr<const SpecularMapTable>>& specular_tables() const { return spec_; }
+    /// surface_texture() and normal_texture() interleaved (kSurfaceNormalChannels), for batched kernels that read
+    /// both at one footprint. Null when the two differ in size (a height map of another size than the other
+    /// maps, or constant where they are not) or when the surface carries no index weights.
+    const AlignedTexture* surface_normal_texture() const { return surface_normal_.get(); }
+    /// The specular tables' textures interleaved (kSpecularPackChannels), for batched kernels that look up
+    /// every map at one footprint. Null when K is 0 or above kMaxLobesPerPoint, or the maps differ in size.
+    const AlignedTexture* specular_pack_texture() const { return spec_pack_.get(); }
 
 private:
     ShadingMaterial() = default;
@@ -141,6 +180,8 @@ private:
     std::shared_ptr<const Texture> index_;  // only when K > kMaxLobesPerPoint (weights do not fit the surface)
     std::vector<std::shared_ptr<const SpecularMapTable>> spec_;
     std::shared_ptr<const TiltLut> tilt_;
+    // Derived from the above for batched kernels; rebuilt only when what they interleave changes.
+    std::shared_ptr<const AlignedTexture> surface_normal_, spec_pack_;
 };
 
 }  // namespace matgraph::render

@@ -43,6 +43,9 @@ void shade_scalar(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
 bool fits_int32(const Texture& t) {
     return double(t.width) * double(t.height) * double(t.channels) < 2147483647.0;
 }
+bool fits_int32(const AlignedTexture& t) {
+    return double(t.width()) * double(t.height()) * double(t.channels()) < 2147483647.0;
+}
 
 // The kernel reads whole 4-float vectors at a texel of a 3-channel texture.
 bool padded(const Texture& t) {
@@ -307,9 +310,11 @@ struct Kernel {
     const PreviewOptions* o;
     const Texture* surface;
     const Texture* normal;
+    const AlignedTexture* surface_normal;  // surface + normal interleaved, or null: read the two apart
     int lobes;
     const Texture* spec[kMaxLobesPerPoint];
     bool spec_same_size;
+    const AlignedTexture* spec_pack;  // every specular map interleaved, or null: read them one by one
 };
 
 // Eight consecutive values of `src` from i0 (a short tail repeats its last point).
@@ -368,14 +373,25 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
         depth_below = splat(hf.depth * r) * fh;
     }
 
-    // ---- surface_at(hit) : footprint shared by the surface and (same size) the normal
-    const Texture& st = *k.surface;
-    const Foot fs = foot_wrap(fract(tx) * splat(float(st.width)) - splat(0.5f),
-                              (one - fract(ty)) * splat(float(st.height)) - splat(0.5f), st.width, st.height,
-                              kSurfaceChannels);
-    const float* sp = st.pixels.data();
-    V ch[12];
-    {
+    // ---- surface_at(hit): one footprint for the surface and, when interleaved with it, the normal
+    V ch[kSurfaceNormalChannels];
+    if (const AlignedTexture* sn = k.surface_normal) {
+        const Foot fs = foot_wrap(fract(tx) * splat(float(sn->width())) - splat(0.5f),
+                                  (one - fract(ty)) * splat(float(sn->height())) - splat(0.5f), sn->width(),
+                                  sn->height(), kSurfaceNormalChannels);
+        const float* sp = sn->data();
+        LaneFoot lf;
+        spill(fs, lf);
+        V lo[8], hi[8];
+        for (int j = 0; j < 8; ++j) lo[j] = blend8(sp, lf, j), hi[j] = blend8(sp + 8, lf, j);
+        transpose8(lo, ch);
+        transpose8(hi, ch + 8);
+    } else {
+        const Texture& st = *k.surface;
+        const Foot fs = foot_wrap(fract(tx) * splat(float(st.width)) - splat(0.5f),
+                                  (one - fract(ty)) * splat(float(st.height)) - splat(0.5f), st.width, st.height,
+                                  kSurfaceChannels);
+        const float* sp = st.pixels.data();
         LaneFoot lf;
         spill(fs, lf);
         V rows[8];
@@ -398,20 +414,21 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
 
     Vec3 wo = v, wi = l;
     if (meso.mode != MesoMode::flat) {
-        const Texture& nt = *k.normal;
-        // Element offsets differ by channel count, so the normal gets its own footprint (same fractions).
-        const Foot fnn = foot_wrap(fract(tx) * splat(float(nt.width)) - splat(0.5f),
-                                   (one - fract(ty)) * splat(float(nt.height)) - splat(0.5f), nt.width, nt.height, 3);
-        const float* np = nt.pixels.data();
-        V nc[4];
-        {
+        Vec3 n{ch[kSurfaceChannels], ch[kSurfaceChannels + 1], ch[kSurfaceChannels + 2]};
+        if (!k.surface_normal) {
+            const Texture& nt = *k.normal;
+            const Foot fnn = foot_wrap(fract(tx) * splat(float(nt.width)) - splat(0.5f),
+                                       (one - fract(ty)) * splat(float(nt.height)) - splat(0.5f), nt.width,
+                                       nt.height, 3);
+            const float* np = nt.pixels.data();
+            V nc[4];
             LaneFoot lf;
             spill(fnn, lf);
             __m128 rows[8];
             for (int j = 0; j < 8; ++j) rows[j] = blend4(np, lf, j);  // the texture is padded for this
             transpose4(rows, nc);
+            n = {nc[0], nc[1], nc[2]};
         }
-        Vec3 n{nc[0], nc[1], nc[2]};
         const V l2 = dot(n, n), ok = vand(gt(l2, splat(1e-12f)), gt(n.z, zero));
         const V inv = one / _mm256_sqrt_ps(select(ok, l2, one));
         n = {select(ok, n.x * inv, zero), select(ok, n.y * inv, zero), select(ok, n.z * inv, one)};
@@ -446,22 +463,43 @@ MG_AVX2 void shade8(const Kernel& k, const ShadeBatch& b, size_t i0, float* rgb,
         const V rinv = one / _mm256_sqrt_ps(select(out, r2, one));
         s = select(out, s * rinv, s), t = select(out, t * rinv, t);
         const V ua = (s + one) * splat(0.5f), ub = (t + one) * splat(0.5f);
-        // sum_k w_k max(S_k, 0), accumulated per lane on whole texels, then transposed.
-        alignas(32) float wl[kMaxLobesPerPoint][8];
-        for (int j = 0; j < k.lobes; ++j) _mm256_store_ps(wl[j], w[j]);
-        __m128 acc[8];
-        for (int l = 0; l < 8; ++l) acc[l] = _mm_setzero_ps();
-        LaneFoot lf;
-        for (int j = 0; j < k.lobes; ++j) {
-            const Texture& m = *k.spec[j];
-            if (j == 0 || !k.spec_same_size) spill(foot_clamp(ua, ub, m.width, m.height, 3), lf);
-            const float* mp = m.pixels.data();  // padded for 4-float loads
-            for (int l = 0; l < 8; ++l)
-                acc[l] = _mm_fmadd_ps(_mm_set1_ps(wl[j][l]), _mm_max_ps(blend4(mp, lf, l), _mm_setzero_ps()), acc[l]);
+        // sum_k w_k max(S_k, 0)
+        Vec3 sum;
+        if (const AlignedTexture* pk = k.spec_pack) {
+            // Every map at one footprint: whole packed texels per lane, transposed, then weighted as lanes.
+            LaneFoot lf;
+            spill(foot_clamp(ua, ub, pk->width(), pk->height(), kSpecularPackChannels), lf);
+            const float* pp = pk->data();
+            V rows[8];
+            __m128 tail[8];
+            for (int l = 0; l < 8; ++l) rows[l] = blend8(pp, lf, l), tail[l] = blend4(pp + 8, lf, l);
+            V sc[kSpecularPackChannels];
+            transpose8(rows, sc);
+            transpose4(tail, sc + 8);
+            sum = {w[0] * vmax(sc[0], zero), w[0] * vmax(sc[1], zero), w[0] * vmax(sc[2], zero)};
+            for (int j = 1; j < k.lobes; ++j) {
+                sum.x = _mm256_fmadd_ps(w[j], vmax(sc[3 * j], zero), sum.x);
+                sum.y = _mm256_fmadd_ps(w[j], vmax(sc[3 * j + 1], zero), sum.y);
+                sum.z = _mm256_fmadd_ps(w[j], vmax(sc[3 * j + 2], zero), sum.z);
+            }
+        } else {
+            // Map by map, accumulated per lane on whole texels, then transposed.
+            alignas(32) float wl[kMaxLobesPerPoint][8];
+            for (int j = 0; j < k.lobes; ++j) _mm256_store_ps(wl[j], w[j]);
+            __m128 acc[8];
+            for (int l = 0; l < 8; ++l) acc[l] = _mm_setzero_ps();
+            LaneFoot lf;
+            for (int j = 0; j < k.lobes; ++j) {
+                const Texture& m = *k.spec[j];
+                if (j == 0 || !k.spec_same_size) spill(foot_clamp(ua, ub, m.width, m.height, 3), lf);
+                const float* mp = m.pixels.data();  // padded for 4-float loads
+                for (int l = 0; l < 8; ++l)
+                    acc[l] = _mm_fmadd_ps(_mm_set1_ps(wl[j][l]), _mm_max_ps(blend4(mp, lf, l), _mm_setzero_ps()), acc[l]);
+            }
+            V sc[4];
+            transpose4(acc, sc);
+            sum = {sc[0], sc[1], sc[2]};
         }
-        V sc[4];
-        transpose4(acc, sc);
-        const Vec3 sum{sc[0], sc[1], sc[2]};
         const V m1 = one - clamp01(dot(wi, h)), m2 = m1 * m1;
         const V F = r0 + (one - r0) * m2 * m2 * m1;
         const V g = a / (a + bb - a * bb);
@@ -541,7 +579,10 @@ void shade_points(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
     const bool height_ok = !marches || (double(hf.width + 1) * double(hf.height + 1) < 16777216.0 &&
                                         hf.padded.size() >= size_t(hf.width + 1) * size_t(hf.height + 1) + 1);
     if (height_ok && shade_points_vectorised(sm)) {
-        Kernel k{&sm, &hf, &o, &sm.surface_texture(), &sm.normal_texture(), 0, {}, true};
+        Kernel k{&sm, &hf, &o, &sm.surface_texture(), &sm.normal_texture(), sm.surface_normal_texture(), 0, {}, true,
+                 sm.specular_pack_texture()};
+        if (k.surface_normal && !fits_int32(*k.surface_normal)) k.surface_normal = nullptr;
+        if (k.spec_pack && !fits_int32(*k.spec_pack)) k.spec_pack = nullptr;
         const auto& spec = sm.specular_tables();
         k.lobes = int(spec.size());
         for (int j = 0; j < k.lobes; ++j) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <random>
 
 #include "preview_test_util.h"
@@ -36,6 +37,24 @@ Material three_lobe_material(int n = 64) {
     m.rotation = Map(test::share(test::make_image(n, n, 1, [=](int x, int y, int) {
         return std::fmod(std::atan2(y - n / 2.f, x - n / 2.f) + kTwoPi, kTwoPi);  // jumps 2*pi -> 0
     })));
+    m.tiling_u = 2.f;
+    return m;
+}
+
+// Three lobes of one size (the kernel reads them interleaved), every other map constant but the height (so
+// the surface is 1x1 and the normal 48x48: the kernel reads the two apart).
+Material packed_lobes_material() {
+    Material m;
+    m.diffuse = Map(std::vector<float>{0.3f, 0.5f, 0.2f});
+    m.specular_mask = Map(std::vector<float>{0.8f});
+    m.fresnel = Map(std::vector<float>{0.1f});
+    m.rotation = Map(std::vector<float>{0.7f});
+    m.index = Map(std::vector<float>{0.5f, 0.3f, 0.2f});
+    for (int k = 0; k < 3; ++k) m.specular_maps.push_back(test::glossy_lobe(40, 0.15f + 0.1f * k, 1.f - 0.3f * k));
+    m.height = Map(test::share(test::make_image(48, 48, 1, [](int x, int y, int) {
+        return 0.5f + 0.3f * std::sin(kTwoPi * 3.f * x / 48) * std::sin(kTwoPi * 2.f * y / 48);
+    })));
+    m.depth = 0.06f;
     m.tiling_u = 2.f;
     return m;
 }
@@ -99,8 +118,13 @@ TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
 }
 
 TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
-    auto sm = build(three_lobe_material());
+  for (bool packed_lobes : {false, true}) {
+    SCOPED_TRACE(packed_lobes ? "lobes interleaved, surface and normal apart" : "lobes apart, surface and normal interleaved");
+    auto sm = build(packed_lobes ? packed_lobes_material() : three_lobe_material());
     ASSERT_TRUE(sm);
+    // Both ways of reading the textures are exercised.
+    EXPECT_EQ(sm->specular_pack_texture() != nullptr, packed_lobes);
+    EXPECT_EQ(sm->surface_normal_texture() != nullptr, !packed_lobes);
     for (MesoMode mode : {MesoMode::flat, MesoMode::normal, MesoMode::pom}) {
         for (bool shadow : {false, true}) {
             PreviewOptions o;
@@ -115,6 +139,46 @@ TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
             }
         }
     }
+  }
+}
+
+TEST(ShadeBatch, KernelTexturesInterleaveTheirSourcesAndFollowRebuilds) {
+    Material m = three_lobe_material();
+    for (int k = 0; k < 3; ++k) m.specular_maps[size_t(k)] = test::glossy_lobe(40, 0.15f + 0.1f * k, 1.f - 0.3f * k);
+    auto sm = build(m);
+    ASSERT_TRUE(sm);
+    const AlignedTexture* sn = sm->surface_normal_texture();
+    const AlignedTexture* sp = sm->specular_pack_texture();
+    ASSERT_TRUE(sn && sp);
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(sn->data()) % 64, 0u);  // one cache line per texel
+    ASSERT_EQ(sn->channels(), kSurfaceNormalChannels);
+    const Texture& st = sm->surface_texture();
+    const Texture& nt = sm->normal_texture();
+    for (int y : {0, 17, 63})
+        for (int x : {0, 31, 63}) {
+            for (int c = 0; c < kSurfaceChannels; ++c) EXPECT_EQ(sn->texel(x, y)[c], st.texel(x, y)[c]);
+            for (int c = 0; c < 3; ++c) EXPECT_EQ(sn->texel(x, y)[kSurfaceChannels + c], nt.texel(x, y)[c]);
+            EXPECT_EQ(sn->texel(x, y)[kSurfaceNormalChannels - 1], 0.f);
+        }
+    const auto& tables = sm->specular_tables();
+    for (int y : {0, 20, 39})
+        for (int x : {0, 13, 39})
+            for (int c = 0; c < kSpecularPackChannels; ++c) {
+                const size_t k = size_t(c / 3);
+                EXPECT_EQ(sp->texel(x, y)[c], k < tables.size() ? tables[k]->texture().texel(x, y)[c % 3] : 0.f);
+            }
+    // A new height: a new surface + normal texture (the normal changed), the same specular pack.
+    Material edited = m;
+    edited.height = Map(test::share(test::make_image(64, 64, 1, [](int x, int, int) { return 0.2f + 0.01f * float(x); })));
+    std::string err;
+    auto next = ShadingMaterial::rebuild(sm.get(), edited, err);
+    ASSERT_TRUE(next) << err;
+    EXPECT_EQ(next->specular_pack_texture(), sp);
+    ASSERT_TRUE(next->surface_normal_texture());
+    EXPECT_NE(next->surface_normal_texture()->texel(5, 5)[kSurfaceChannels], sn->texel(5, 5)[kSurfaceChannels]);
+    // Lobes of different sizes, or a height of another size, are read apart.
+    EXPECT_FALSE(build(three_lobe_material())->specular_pack_texture());
+    EXPECT_FALSE(build(packed_lobes_material())->surface_normal_texture());
 }
 
 TEST(ShadeBatch, AgreesOnConstantMapsAndOneLobeWithoutIndex) {
