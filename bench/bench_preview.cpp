@@ -170,23 +170,33 @@ int main(int argc, char** argv) {
         const char* name;
         MesoMode mode;
         bool shadow;
-        bool scalar;  // shade_points forced onto the scalar path: the vectorised kernel's speed-up, same run
+        ShadeKernel kernel;  // cap on shade_points: each kernel's speed-up, same run
     };
-    const Mode modes[] = {{"pom+shadow", MesoMode::pom, true, false}, {"pom", MesoMode::pom, false, false},
-                          {"normal", MesoMode::normal, false, false}, {"flat", MesoMode::flat, false, false},
-                          {"pom+shadow/scalar", MesoMode::pom, true, true}, {"flat/scalar", MesoMode::flat, false, true}};
+    const Mode modes[] = {{"pom+shadow", MesoMode::pom, true, ShadeKernel::automatic},
+                          {"pom", MesoMode::pom, false, ShadeKernel::automatic},
+                          {"normal", MesoMode::normal, false, ShadeKernel::automatic},
+                          {"flat", MesoMode::flat, false, ShadeKernel::automatic},
+                          {"pom+shadow/avx2", MesoMode::pom, true, ShadeKernel::avx2},
+                          {"flat/avx2", MesoMode::flat, false, ShadeKernel::avx2},
+                          {"pom+shadow/scalar", MesoMode::pom, true, ShadeKernel::scalar},
+                          {"flat/scalar", MesoMode::flat, false, ShadeKernel::scalar}};
+    std::string err0;
+    const auto probe = ShadingMaterial::build(m, err0);
+    std::printf("kernel: %s (avx2 %s, avx512 %s on this CPU)\n", shade_kernel_name(shade_points_kernel(*probe)),
+                shade_kernel_available(ShadeKernel::avx2) ? "yes" : "no",
+                shade_kernel_available(ShadeKernel::avx512) ? "yes" : "no");
     std::printf("%-17s %7s %8s %9s %9s %10s %9s %8s %8s %9s %12s\n", "mode", "frames", "fps", "build ms", "sheet ms",
                 "object ms", "frame ms", "cpu ms", "best ms", "best fps", "vs 1450 fps");
     std::map<std::string, double> fps_of;
-    std::string err0;
     for (const Mode& md : modes) {
         if (!only_mode.empty() && only_mode != md.name) continue;
+        if (!shade_kernel_available(md.kernel)) continue;
         PreviewOptions o;
         o.meso.mode = md.mode;
         o.meso.self_shadow = md.shadow;
-        set_shade_points_scalar(md.scalar);
+        set_shade_points_kernel(md.kernel);
         const FrameTimes t = run_mode(m, heights, o, seconds);
-        set_shade_points_scalar(false);
+        set_shade_points_kernel(ShadeKernel::automatic);
         const double f = t.frames, frame_ms = (t.build + t.sheet + t.object) / f, fps = 1000.0 / frame_ms;
         std::printf("%-17s %7d %8.1f %9.2f %9.2f %10.2f %9.2f %8.2f %8.2f %9.1f %11.4fx\n", md.name, t.frames, fps,
                     t.build / f, t.sheet / f, t.object / f, frame_ms, t.cpu / f, t.best, 1000.0 / t.best, fps / 1450.0);
@@ -196,9 +206,11 @@ int main(int argc, char** argv) {
         fps_of[md.name] = fps;
     }
     if (!only_mode.empty()) return fps_of.empty() ? (std::cerr << "no mode named " << only_mode << "\n", 2) : 0;
-    std::printf("vectorised / scalar shade_points, same run: %.2fx (pom+shadow), %.2fx (flat); kernel %s\n",
-                fps_of["pom+shadow"] / fps_of["pom+shadow/scalar"], fps_of["flat"] / fps_of["flat/scalar"],
-                shade_points_vectorised(*ShadingMaterial::build(m, err0)) ? "AVX2" : "unavailable (scalar both)");
+    auto ratio = [&](const char* a, const char* b) { return fps_of.count(a) && fps_of.count(b) ? fps_of[a] / fps_of[b] : 0.0; };
+    std::printf("same run: automatic / avx2 %.2fx (pom+shadow), %.2fx (flat); automatic / scalar %.2fx (pom+shadow), "
+                "%.2fx (flat)\n",
+                ratio("pom+shadow", "pom+shadow/avx2"), ratio("flat", "flat/avx2"), ratio("pom+shadow", "pom+shadow/scalar"),
+                ratio("flat", "flat/scalar"));
 
     // POM layer count against error (vs a 256-layer reference) and render time (no rebuild), object+sheet.
     std::string err;

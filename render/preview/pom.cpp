@@ -3,6 +3,9 @@
 
 #include <mutex>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "render/shading.h"
 
 namespace matgraph::render {
@@ -42,14 +45,19 @@ HeightField make_height_field(const ShadingMaterial& sm) {
                                              1),
                                    OIIO::TypeDesc::FLOAT, hf.h.data());
     }
-    const size_t W = size_t(hf.width), H = size_t(hf.height), stride = W + 1;
-    hf.padded.assign(stride * (H + 1) + 4, 0.f);
-    for (size_t y = 0; y <= H; ++y) {
-        const float* src = &hf.h[(y % H) * W];
-        float* dst = &hf.padded[y * stride];
-        std::copy(src, src + W, dst);
-        dst[W] = src[0];
-    }
+    const size_t W = size_t(hf.width), H = size_t(hf.height);
+    hf.quads.resize(W * H * 4);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, H, 16), [&](const tbb::blocked_range<size_t>& rows) {
+        for (size_t y = rows.begin(); y < rows.end(); ++y) {
+            const float* r0 = &hf.h[y * W];
+            const float* r1 = &hf.h[(y + 1 == H ? 0 : y + 1) * W];
+            float* dst = &hf.quads[y * W * 4];
+            for (size_t x = 0; x < W; ++x, dst += 4) {
+                const size_t x1 = x + 1 == W ? 0 : x + 1;
+                dst[0] = r0[x], dst[1] = r0[x1], dst[2] = r1[x], dst[3] = r1[x1];
+            }
+        }
+    });
     hf.h_min = hf.h_max = hf.h[0];
     for (float v : hf.h) {
         hf.h_min = std::min(hf.h_min, v);

@@ -51,9 +51,10 @@ struct HeightField {
     int width = 1, height = 1;
     std::vector<float> h{0.5f};
     float h_min = 0.5f, h_max = 0.5f;
-    /// h with one extra column and row repeating the first ((W+1) x (H+1), plus vector-load padding): a
-    /// bilinear footprint is then two adjacent pairs, with no wrap. Built by make_height_field.
-    std::vector<float> padded;
+    /// Each texel's bilinear footprint as four adjacent floats, wrapped: h(x, y), h(x+1, y), h(x, y+1),
+    /// h(x+1, y+1) (W x H x 4). The batched ray marcher reads a footprint with one vector load. Built by
+    /// make_height_field.
+    std::vector<float> quads;
     float depth = 0.f;                 ///< material depth (height range in texture widths)
     glm::vec2 tiling{1.f, 1.f};
     /// True when there is relief to march (range > 0 and depth > 0).

@@ -140,17 +140,33 @@ struct ShadeBatch {
     }
 };
 
-/// shade_point for the first `count` points of `b` (count <= b.size()), written to rgb[3 * i ...]. Eight
-/// points at a time through an AVX2 kernel when the CPU has AVX2 and FMA and the material fits it (at most
-/// kMaxLobesPerPoint specular maps, identity tilt); otherwise one shade_point per point. Both agree to float
-/// rounding (tested).
+/// shade_point for the first `count` points of `b` (count <= b.size()), written to rgb[3 * i ...]. Sixteen
+/// points at a time through an AVX-512 kernel, or eight through an AVX2 + FMA one, when the CPU has the
+/// instructions and the material fits the kernel (at most kMaxLobesPerPoint specular maps, identity tilt);
+/// otherwise one shade_point per point. All agree to float rounding (tested).
 void shade_points(const ShadingMaterial& sm, const HeightField& hf, const ShadeBatch& b, size_t count,
                   const PreviewOptions& o, float* rgb);
 
-/// True when shade_points would use the vectorised kernel for this material (for tests and benchmarks).
+/// The ways shade_points can run.
+enum class ShadeKernel {
+    automatic,  ///< the widest the CPU has (for set_shade_points_kernel)
+    scalar,     ///< shade_point per point
+    avx2,       ///< eight lanes, AVX2 + FMA
+    avx512,     ///< sixteen lanes, AVX-512 F/VL/DQ/BW
+};
+const char* shade_kernel_name(ShadeKernel k);
+/// True when this binary and this CPU can run `k` (automatic and scalar always can).
+bool shade_kernel_available(ShadeKernel k);
+
+/// The kernel shade_points would use for this material now (for tests and benchmarks).
+ShadeKernel shade_points_kernel(const ShadingMaterial& sm);
+/// shade_points_kernel(sm) != scalar.
 bool shade_points_vectorised(const ShadingMaterial& sm);
 
-/// Forces shade_points onto the scalar path (tests compare the two; benchmarks chart them). Process-wide.
+/// Caps shade_points at `k` (tests compare the paths; benchmarks chart them). Process-wide. avx2 keeps an
+/// AVX-512 CPU on the eight-lane kernel; a kernel the CPU lacks falls back to the next narrower one.
+void set_shade_points_kernel(ShadeKernel k);
+/// set_shade_points_kernel(scalar) or (automatic).
 void set_shade_points_scalar(bool scalar_only);
 
 }  // namespace matgraph::render

@@ -99,12 +99,35 @@ Agreement compare(const ShadingMaterial& sm, const PreviewOptions& o, int points
 
 }  // namespace
 
+// The vectorised kernels this CPU can run; each test below runs once per kernel.
+std::vector<ShadeKernel> available_kernels() {
+    std::vector<ShadeKernel> ks;
+    for (ShadeKernel k : {ShadeKernel::avx2, ShadeKernel::avx512})
+        if (shade_kernel_available(k)) ks.push_back(k);
+    return ks;
+}
+
+// Caps shade_points at one kernel for a scope.
+struct KernelScope {
+    explicit KernelScope(ShadeKernel k) { set_shade_points_kernel(k); }
+    ~KernelScope() { set_shade_points_kernel(ShadeKernel::automatic); }
+};
+
 TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
     auto sm = build(three_lobe_material());
     ASSERT_TRUE(sm);
 #if defined(__x86_64__)
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-        EXPECT_TRUE(shade_points_vectorised(*sm));
+    EXPECT_EQ(shade_kernel_available(ShadeKernel::avx2), __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"));
+    if (shade_kernel_available(ShadeKernel::avx512)) {
+        EXPECT_EQ(shade_points_kernel(*sm), ShadeKernel::avx512);  // the widest by default
+        KernelScope cap(ShadeKernel::avx2);
+        EXPECT_EQ(shade_points_kernel(*sm), ShadeKernel::avx2);
+    } else if (shade_kernel_available(ShadeKernel::avx2)) {
+        EXPECT_EQ(shade_points_kernel(*sm), ShadeKernel::avx2);
+    }
+    {
+        KernelScope cap(ShadeKernel::scalar);
+        EXPECT_EQ(shade_points_kernel(*sm), ShadeKernel::scalar);
     }
 #endif
     // What the kernel does not model falls back to the scalar path.
@@ -118,6 +141,9 @@ TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
 }
 
 TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
+ for (ShadeKernel kernel : available_kernels()) {
+  KernelScope scope(kernel);
+  SCOPED_TRACE(shade_kernel_name(kernel));
   for (bool packed_lobes : {false, true}) {
     SCOPED_TRACE(packed_lobes ? "lobes interleaved, surface and normal apart" : "lobes apart, surface and normal interleaved");
     auto sm = build(packed_lobes ? packed_lobes_material() : three_lobe_material());
@@ -140,6 +166,7 @@ TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
         }
     }
   }
+ }
 }
 
 TEST(ShadeBatch, KernelTexturesInterleaveTheirSourcesAndFollowRebuilds) {
@@ -188,8 +215,12 @@ TEST(ShadeBatch, AgreesOnConstantMapsAndOneLobeWithoutIndex) {
     auto sm = build(m);
     ASSERT_TRUE(sm);
     PreviewOptions o;
-    const Agreement a = compare(*sm, o, 1001, 3u);
-    EXPECT_LT(a.worst, 1e-4);
+    for (ShadeKernel kernel : available_kernels()) {
+        KernelScope scope(kernel);
+        SCOPED_TRACE(shade_kernel_name(kernel));
+        const Agreement a = compare(*sm, o, 1001, 3u);
+        EXPECT_LT(a.worst, 1e-4);
+    }
 }
 
 TEST(ShadeBatch, ForcedLayersAndTheScalarSwitchGiveTheSameImage) {
@@ -200,21 +231,27 @@ TEST(ShadeBatch, ForcedLayersAndTheScalarSwitchGiveTheSameImage) {
     SheetViewport vp;
     vp.view = glm::normalize(glm::vec3(0.5f, 0.2f, 0.6f));
     vp.light = glm::normalize(glm::vec3(-0.6f, 0.1f, 0.4f));
-    OIIO::ImageBuf fast, slow;
+    OIIO::ImageBuf slow;
     std::string err;
-    ASSERT_TRUE(render_patch(*sm, vp, 61, o, fast, err)) << err;  // 61: rows end in a partial group of 8
-    set_shade_points_scalar(true);
-    ASSERT_TRUE(render_patch(*sm, vp, 61, o, slow, err)) << err;
-    set_shade_points_scalar(false);
-    EXPECT_LT(test::max_abs_diff(fast, slow), 0.05f);
-    // idiff-style: nearly every pixel within 1e-3.
-    int over = 0;
-    for (int y = 0; y < 61; ++y)
-        for (int x = 0; x < 61; ++x) {
-            float a[3], b[3];
-            fast.getpixel(x, y, a, 3);
-            slow.getpixel(x, y, b, 3);
-            for (int c = 0; c < 3; ++c) over += std::abs(a[c] - b[c]) > 1e-3f;
-        }
-    EXPECT_LT(over, 61 * 61 * 3 / 200);
+    {
+        KernelScope scalar(ShadeKernel::scalar);
+        ASSERT_TRUE(render_patch(*sm, vp, 61, o, slow, err)) << err;
+    }
+    for (ShadeKernel kernel : available_kernels()) {
+        KernelScope scope(kernel);
+        SCOPED_TRACE(shade_kernel_name(kernel));
+        OIIO::ImageBuf fast;
+        ASSERT_TRUE(render_patch(*sm, vp, 61, o, fast, err)) << err;  // 61: rows end in a partial group
+        EXPECT_LT(test::max_abs_diff(fast, slow), 0.05f);
+        // idiff-style: nearly every pixel within 1e-3.
+        int over = 0;
+        for (int y = 0; y < 61; ++y)
+            for (int x = 0; x < 61; ++x) {
+                float pa[3], pb[3];
+                fast.getpixel(x, y, pa, 3);
+                slow.getpixel(x, y, pb, 3);
+                for (int c = 0; c < 3; ++c) over += std::abs(pa[c] - pb[c]) > 1e-3f;
+            }
+        EXPECT_LT(over, 61 * 61 * 3 / 200);
+    }
 }
