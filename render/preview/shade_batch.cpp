@@ -28,8 +28,8 @@ namespace {
 
 std::atomic<ShadeKernel> g_forced{ShadeKernel::automatic};
 
-void shade_scalar(const ShadingMaterial& sm, const HeightField& hf, const ShadeBatch& b, const PreviewOptions& o,
-                  size_t first, size_t end, float* rgb) {
+void shade_scalar(const ShadingMaterial& sm, const HeightField& hf, const ShadeBatch& b,
+                  const PreviewOptions& o, size_t first, size_t end, float* rgb) {
     for (size_t i = first; i < end; ++i) {
         const glm::vec3 c = shade_point(sm, hf, {b.tx[i], b.ty[i]}, {b.vx[i], b.vy[i], b.vz[i]},
                                         {b.lx[i], b.ly[i], b.lz[i]}, o);
@@ -38,9 +38,15 @@ void shade_scalar(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
 }
 
 // The kernel's texel offsets are 32-bit.
-bool fits_int32(double width, double height, double channels) { return width * height * channels < 2147483647.0; }
-bool fits_int32(const Texture& t) { return fits_int32(t.width, t.height, t.channels); }
-bool fits_int32(const AlignedTexture& t) { return fits_int32(t.width(), t.height(), t.channels()); }
+bool fits_int32(double width, double height, double channels) {
+    return width * height * channels < 2147483647.0;
+}
+bool fits_int32(const Texture& t) {
+    return fits_int32(t.width, t.height, t.channels);
+}
+bool fits_int32(const AlignedTexture& t) {
+    return fits_int32(t.width(), t.height(), t.channels());
+}
 
 // The kernel reads whole 4-float vectors at a texel of a 3-channel texture.
 bool padded(const Texture& t) {
@@ -74,17 +80,19 @@ struct LaneFootprint {
 
 // Target regions: GCC takes a pragma; Clang applies an attribute to every function in the region.
 #if defined(__clang__)
-#define MG_TARGET_BEGIN_AVX2 _Pragma("clang attribute push(__attribute__((target(\"avx2,fma\"))), apply_to = function)")
-#define MG_TARGET_BEGIN_AVX512 \
-    _Pragma("clang attribute push(__attribute__((target(\"avx2,fma,avx512f,avx512vl,avx512dq,avx512bw\"))), apply_to = function)")
+#define MG_TARGET_BEGIN_AVX2 \
+    _Pragma("clang attribute push(__attribute__((target(\"avx2,fma\"))), apply_to = function)")
+// clang-format off (_Pragma takes one string literal: no line break inside it)
+#define MG_TARGET_BEGIN_AVX512 _Pragma("clang attribute push(__attribute__((target(\"avx2,fma,avx512f,avx512vl,avx512dq,avx512bw\"))), apply_to = function)")
+// clang-format on
 #define MG_TARGET_END _Pragma("clang attribute pop")
 #define MG_TARGET_END_AVX512 MG_TARGET_END
 #else
 #define MG_TARGET_BEGIN_AVX2 _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,fma\")")
 // GCC 12's AVX-512 intrinsics start from deliberately undefined vectors, which -Wuninitialized reports.
-#define MG_TARGET_BEGIN_AVX512                                                                                \
-    _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,fma,avx512f,avx512vl,avx512dq,avx512bw\")")     \
-        _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")                \
+#define MG_TARGET_BEGIN_AVX512                                                                         \
+    _Pragma("GCC push_options") _Pragma("GCC target(\"avx2,fma,avx512f,avx512vl,avx512dq,avx512bw\")") \
+        _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wuninitialized\"")           \
             _Pragma("GCC diagnostic ignored \"-Wmaybe-uninitialized\"")
 #define MG_TARGET_END_AVX512 _Pragma("GCC diagnostic pop") _Pragma("GCC pop_options")
 #define MG_TARGET_END _Pragma("GCC pop_options")
@@ -182,7 +190,9 @@ MG_TARGET_BEGIN_AVX512
 namespace {
 namespace avx512 {
 
-inline __m512 join(__m256 lo, __m256 hi) { return _mm512_insertf32x8(_mm512_castps256_ps512(lo), hi, 1); }
+inline __m512 join(__m256 lo, __m256 hi) {
+    return _mm512_insertf32x8(_mm512_castps256_ps512(lo), hi, 1);
+}
 
 // rows[l] = sixteen channels of lane l -> cols[c] = channel c of every lane. Within 128-bit blocks as the
 // eight-lane transpose, then the blocks of four rows' results transposed as 4 x 4 blocks.
@@ -200,8 +210,10 @@ MG_INLINE void transpose16x16(const __m512* rows, __m512* cols) {
     }
     // u[4i + j], block b = lanes 4i..4i+3 of channel 4b + j.
     for (int j = 0; j < 4; ++j) {
-        const __m512 v0 = _mm512_shuffle_f32x4(u[j], u[4 + j], 0x88), v1 = _mm512_shuffle_f32x4(u[j], u[4 + j], 0xDD);
-        const __m512 v2 = _mm512_shuffle_f32x4(u[8 + j], u[12 + j], 0x88), v3 = _mm512_shuffle_f32x4(u[8 + j], u[12 + j], 0xDD);
+        const __m512 v0 = _mm512_shuffle_f32x4(u[j], u[4 + j], 0x88),
+                     v1 = _mm512_shuffle_f32x4(u[j], u[4 + j], 0xDD);
+        const __m512 v2 = _mm512_shuffle_f32x4(u[8 + j], u[12 + j], 0x88),
+                     v3 = _mm512_shuffle_f32x4(u[8 + j], u[12 + j], 0xDD);
         cols[j] = _mm512_shuffle_f32x4(v0, v2, 0x88);
         cols[8 + j] = _mm512_shuffle_f32x4(v0, v2, 0xDD);
         cols[4 + j] = _mm512_shuffle_f32x4(v1, v3, 0x88);
@@ -302,10 +314,14 @@ bool cpu_has_avx512() {
 
 const char* shade_kernel_name(ShadeKernel k) {
     switch (k) {
-        case ShadeKernel::automatic: return "automatic";
-        case ShadeKernel::scalar: return "scalar";
-        case ShadeKernel::avx2: return "avx2";
-        case ShadeKernel::avx512: return "avx512";
+        case ShadeKernel::automatic:
+            return "automatic";
+        case ShadeKernel::scalar:
+            return "scalar";
+        case ShadeKernel::avx2:
+            return "avx2";
+        case ShadeKernel::avx512:
+            return "avx512";
     }
     return "?";
 }
@@ -313,12 +329,16 @@ const char* shade_kernel_name(ShadeKernel k) {
 bool shade_kernel_available(ShadeKernel k) {
     switch (k) {
         case ShadeKernel::automatic:
-        case ShadeKernel::scalar: return true;
+        case ShadeKernel::scalar:
+            return true;
 #if MATGRAPH_HAVE_X86_KERNELS
-        case ShadeKernel::avx2: return cpu_has_avx2();
-        case ShadeKernel::avx512: return cpu_has_avx512();
+        case ShadeKernel::avx2:
+            return cpu_has_avx2();
+        case ShadeKernel::avx512:
+            return cpu_has_avx512();
 #else
-        default: return false;
+        default:
+            return false;
 #endif
     }
     return false;
@@ -328,20 +348,26 @@ ShadeKernel shade_points_kernel(const ShadingMaterial& sm) {
     const ShadeKernel forced = g_forced.load(std::memory_order_relaxed);
     if (forced == ShadeKernel::scalar) return ShadeKernel::scalar;
     const auto& spec = sm.specular_tables();
-    if (!sm.surface_has_weights() || spec.empty() || spec.size() > size_t(kMaxLobesPerPoint)) return ShadeKernel::scalar;
+    if (!sm.surface_has_weights() || spec.empty() || spec.size() > size_t(kMaxLobesPerPoint))
+        return ShadeKernel::scalar;
     if (sm.tilt() && !sm.tilt()->identity()) return ShadeKernel::scalar;
     if (!fits_int32(sm.surface_texture()) || !fits_int32(sm.normal_texture()) || !padded(sm.normal_texture()))
         return ShadeKernel::scalar;
     for (const auto& t : spec)
         if (!fits_int32(t->texture()) || !padded(t->texture())) return ShadeKernel::scalar;
-    if (forced != ShadeKernel::avx2 && shade_kernel_available(ShadeKernel::avx512)) return ShadeKernel::avx512;
+    if (forced != ShadeKernel::avx2 && shade_kernel_available(ShadeKernel::avx512))
+        return ShadeKernel::avx512;
     if (shade_kernel_available(ShadeKernel::avx2)) return ShadeKernel::avx2;
     return ShadeKernel::scalar;
 }
 
-bool shade_points_vectorised(const ShadingMaterial& sm) { return shade_points_kernel(sm) != ShadeKernel::scalar; }
+bool shade_points_vectorised(const ShadingMaterial& sm) {
+    return shade_points_kernel(sm) != ShadeKernel::scalar;
+}
 
-void set_shade_points_kernel(ShadeKernel k) { g_forced.store(k); }
+void set_shade_points_kernel(ShadeKernel k) {
+    g_forced.store(k);
+}
 
 void set_shade_points_scalar(bool scalar_only) {
     set_shade_points_kernel(scalar_only ? ShadeKernel::scalar : ShadeKernel::automatic);
@@ -356,8 +382,9 @@ void shade_points(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
     const bool height_ok = !marches || (double(hf.width) * double(hf.height) < 16777216.0 &&
                                         hf.quads.size() == size_t(hf.width) * size_t(hf.height) * 4);
     if (kernel == ShadeKernel::scalar || !height_ok) return shade_scalar(sm, hf, b, o, 0, n, rgb);
-    KernelInputs k{&sm, &hf, &o, &sm.surface_texture(), &sm.normal_texture(), sm.surface_normal_texture(), 0, {}, true,
-                   sm.specular_pack_texture()};
+    KernelInputs k{
+        &sm, &hf, &o,   &sm.surface_texture(),     &sm.normal_texture(), sm.surface_normal_texture(),
+        0,   {},  true, sm.specular_pack_texture()};
     if (k.surface_normal && !fits_int32(*k.surface_normal)) k.surface_normal = nullptr;
     if (k.spec_pack && !fits_int32(*k.spec_pack)) k.spec_pack = nullptr;
     const auto& spec = sm.specular_tables();

@@ -5,20 +5,29 @@
 // includes and no include guard on purpose: the includer provides everything, MG_INLINE included (forced
 // inlining: a call with vector arguments costs more than most of these helpers).
 //
-// The arithmetic is shade_point's (render/preview/sheet.cpp), parallax_march's and parallax_shadow's (pom.cpp)
-// and Eq3Brdf::eval_cos's (brdf.cpp) with lanes in place of branches; a test holds the two paths together.
-// Texels are read per lane with plain vector loads (a texel's channels are contiguous) and the lanes
-// transposed into channel vectors: hardware gathers measured slower than the loads and shuffles they replace.
+// The arithmetic is shade_point's (render/preview/sheet.cpp), parallax_march's and parallax_shadow's
+// (pom.cpp) and Eq3Brdf::eval_cos's (brdf.cpp) with lanes in place of branches; a test holds the two paths
+// together. Texels are read per lane with plain vector loads (a texel's channels are contiguous) and the
+// lanes transposed into channel vectors: hardware gathers measured slower than the loads and shuffles they
+// replace.
 
 using V = S::V;
 using VI = S::VI;
 using M = S::M;
 constexpr int N = S::N;
 
-MG_INLINE V splat(float x) { return S::splat(x); }
-MG_INLINE V fract(V x) { return x - S::floor(x); }
-MG_INLINE V clamp01(V x) { return S::min(S::max(x, S::zero()), splat(1.f)); }
-MG_INLINE V finite_or_zero(V x) { return S::zero_unless(S::lt(S::abs(x), splat(INFINITY)), x); }
+MG_INLINE V splat(float x) {
+    return S::splat(x);
+}
+MG_INLINE V fract(V x) {
+    return x - S::floor(x);
+}
+MG_INLINE V clamp01(V x) {
+    return S::min(S::max(x, S::zero()), splat(1.f));
+}
+MG_INLINE V finite_or_zero(V x) {
+    return S::zero_unless(S::lt(S::abs(x), splat(INFINITY)), x);
+}
 
 // A bilinear footprint of N points: element offsets (texel index * channels) and fractions.
 struct Foot {
@@ -77,7 +86,8 @@ MG_INLINE Foot foot_clamp(V a, V b, int W, int H, int channels) {
 using LaneFoot = LaneFootprint<N>;
 
 MG_INLINE void spill(const Foot& f, LaneFoot& out) {
-    S::istore(out.i00, f.i00), S::istore(out.i10, f.i10), S::istore(out.i01, f.i01), S::istore(out.i11, f.i11);
+    S::istore(out.i00, f.i00), S::istore(out.i10, f.i10), S::istore(out.i01, f.i01),
+        S::istore(out.i11, f.i11);
     const V one = splat(1.f), gx = one - f.fx, gy = one - f.fy;
     S::store(out.w00, gx * gy), S::store(out.w10, f.fx * gy), S::store(out.w01, gx * f.fy);
     S::store(out.w11, f.fx * f.fy);
@@ -117,8 +127,10 @@ MG_INLINE void read_channels(const float* base, const LaneFoot& lf, V* cols) {
 // Sixteen channels of every lane: through the lane type's own sixteen-wide rows where it has them.
 template <class T = S>
 MG_INLINE void read_channels16(const float* base, const LaneFoot& lf, V* cols) {
-    if constexpr (T::kRows16) T::read16(base, lf, cols);
-    else read_channels<2, false>(base, lf, cols);
+    if constexpr (T::kRows16)
+        T::read16(base, lf, cols);
+    else
+        read_channels<2, false>(base, lf, cols);
 }
 
 // The height field for the ray marchers (HeightField::sample_texel), read from its footprint quads: one
@@ -130,8 +142,8 @@ struct HeightGrid {
 
 MG_INLINE HeightGrid height_grid(const HeightField& hf) {
     const int W = hf.width, H = hf.height;
-    return {hf.quads.data(), splat(float(W)), splat(float(H)), splat(1.f / float(W)), splat(1.f / float(H)),
-            splat(float(W - 1)), splat(float(H - 1))};
+    return {hf.quads.data(),       splat(float(W)),     splat(float(H)),    splat(1.f / float(W)),
+            splat(1.f / float(H)), splat(float(W - 1)), splat(float(H - 1))};
 }
 
 // Bilinear height at texel origin (x0, y0) in [0, W-1] x [0, H-1] with fractions (fx, fy).
@@ -152,7 +164,6 @@ MG_INLINE V height_inside(const HeightGrid& g, V x, V y) {
     return height_quads(g, x0, y0, x - x0, y - y0);
 }
 
-
 // True when a march from (x, y) in steps of (sx, sy) keeps every lane inside [0, W) x [0, H) for as long as
 // the loop runs, so height_inside may replace height_at for the whole march. Every lane keeps stepping until
 // the last one is done, so the bound is the largest layer count `n` over the lanes (ASan found a lane with
@@ -171,7 +182,8 @@ MG_INLINE V height_at(const HeightGrid& g, V x, V y) {
     y = y - g.hgt * S::floor(y * g.inv_h);
     // Rounding can leave x at -0 or W: clamp the texel, the fraction then stays within [0, 1].
     const V zero = S::zero();
-    const V x0 = S::min(S::max(S::floor(x), zero), g.w_last), y0 = S::min(S::max(S::floor(y), zero), g.h_last);
+    const V x0 = S::min(S::max(S::floor(x), zero), g.w_last),
+            y0 = S::min(S::max(S::floor(y), zero), g.h_last);
     return height_quads(g, x0, y0, x - x0, y - y0);
 }
 
@@ -187,7 +199,9 @@ MG_INLINE V layers_for(const MesoOptions& o, V cos_view, int forced) {
 struct Vec3 {
     V x, y, z;
 };
-MG_INLINE V dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+MG_INLINE V dot(const Vec3& a, const Vec3& b) {
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 
 // N consecutive values of `src` from i0 (a short tail repeats its last point).
 MG_INLINE V lanes(const std::vector<float>& src, size_t i0, int count) {
@@ -206,7 +220,8 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
     const Vec3 v{lanes(b.vx, i0, count), lanes(b.vy, i0, count), lanes(b.vz, i0, count)};
     const Vec3 l{lanes(b.lx, i0, count), lanes(b.ly, i0, count), lanes(b.lz, i0, count)};
     const V zero = S::zero(), one = splat(1.f);
-    const M lit = S::m_and(S::gt(l.z, zero), S::gt(v.z, zero));  // a light below the geometric surface lights nothing
+    const M lit =
+        S::m_and(S::gt(l.z, zero), S::gt(v.z, zero));  // a light below the geometric surface lights nothing
     tx = finite_or_zero(tx), ty = finite_or_zero(ty);
 
     // ---- parallax_march
@@ -233,7 +248,8 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
             const V f = fi * inv_n;
             const V e = hmax - (inside ? height_inside(grid, px, py) : height_at(grid, px, py)) - vr * f;
             const M hit = S::m_and(active, S::m_or(S::le(e, zero), S::ge(fi, n)));
-            e_at = S::select(hit, e, e_at), e_before = S::select(hit, e_prev, e_before), f_at = S::select(hit, f, f_at);
+            e_at = S::select(hit, e, e_at), e_before = S::select(hit, e_prev, e_before),
+            f_at = S::select(hit, f, f_at);
             active = S::m_andnot(hit, active);
             e_prev = e;
         }
@@ -250,8 +266,8 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
     if (const AlignedTexture* sn = k.surface_normal) {
         LaneFoot lf;
         spill(foot_wrap(fract(tx) * splat(float(sn->width())) - splat(0.5f),
-                        (one - fract(ty)) * splat(float(sn->height())) - splat(0.5f), sn->width(), sn->height(),
-                        kSurfaceNormalChannels),
+                        (one - fract(ty)) * splat(float(sn->height())) - splat(0.5f), sn->width(),
+                        sn->height(), kSurfaceNormalChannels),
               lf);
         read_channels16(sn->data(), lf, ch);
     } else {
@@ -282,9 +298,10 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
         if (!k.surface_normal) {
             const Texture& nt = *k.normal;
             LaneFoot lf;
-            spill(foot_wrap(fract(tx) * splat(float(nt.width)) - splat(0.5f),
-                            (one - fract(ty)) * splat(float(nt.height)) - splat(0.5f), nt.width, nt.height, 3),
-                  lf);
+            spill(
+                foot_wrap(fract(tx) * splat(float(nt.width)) - splat(0.5f),
+                          (one - fract(ty)) * splat(float(nt.height)) - splat(0.5f), nt.width, nt.height, 3),
+                lf);
             V nc[4];
             read_channels<0, true>(nt.pixels.data(), lf, nc);  // the texture is padded for 4-float loads
             n = {nc[0], nc[1], nc[2]};
@@ -333,8 +350,10 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
             spill(foot_clamp(ua, ub, pk->width(), pk->height(), kSpecularPackChannels), lf);
             V sc[16];  // kSpecularPackChannels used; the rest is the next texel (or padding)
             static_assert(kSpecularPackChannels <= 16);
-            if constexpr (S::kRows16) read_channels16(pk->data(), lf, sc);
-            else read_channels<1, true>(pk->data(), lf, sc);
+            if constexpr (S::kRows16)
+                read_channels16(pk->data(), lf, sc);
+            else
+                read_channels<1, true>(pk->data(), lf, sc);
             sum = {w[0] * S::max(sc[0], zero), w[0] * S::max(sc[1], zero), w[0] * S::max(sc[2], zero)};
             for (int j = 1; j < k.lobes; ++j) {
                 sum.x = S::fmadd(w[j], S::max(sc[3 * j], zero), sum.x);
@@ -353,7 +372,8 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
                 if (j == 0 || !k.spec_same_size) spill(foot_clamp(ua, ub, m.width, m.height, 3), lf);
                 const float* mp = m.pixels.data();  // padded for 4-float loads
                 for (int i = 0; i < N; ++i)
-                    acc[i] = _mm_fmadd_ps(_mm_set1_ps(wl[j][i]), _mm_max_ps(blend4(mp, lf, i), _mm_setzero_ps()), acc[i]);
+                    acc[i] = _mm_fmadd_ps(_mm_set1_ps(wl[j][i]),
+                                          _mm_max_ps(blend4(mp, lf, i), _mm_setzero_ps()), acc[i]);
             }
             V sc[4];
             S::transpose4(acc, sc);
@@ -398,10 +418,12 @@ MG_INLINE void shade_lanes(const KernelInputs& k, const ShadeBatch& b, size_t i0
     alignas(64) float out[3][N];
     S::store(out[0], c.x), S::store(out[1], c.y), S::store(out[2], c.z);
     float* dst = rgb + 3 * i0;
-    for (int j = 0; j < count; ++j) dst[3 * j] = out[0][j], dst[3 * j + 1] = out[1][j], dst[3 * j + 2] = out[2][j];
+    for (int j = 0; j < count; ++j)
+        dst[3 * j] = out[0][j], dst[3 * j + 1] = out[1][j], dst[3 * j + 2] = out[2][j];
 }
 
 // Every point of the batch, N at a time.
 inline void shade_all(const KernelInputs& k, const ShadeBatch& b, size_t n, float* rgb) {
-    for (size_t i = 0; i < n; i += size_t(N)) shade_lanes(k, b, i, rgb, int(std::min<size_t>(size_t(N), n - i)));
+    for (size_t i = 0; i < n; i += size_t(N))
+        shade_lanes(k, b, i, rgb, int(std::min<size_t>(size_t(N), n - i)));
 }
