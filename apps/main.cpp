@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "apps/cli.h"
+#include "graph/memory.h"
 #include "graph/registry.h"
 #include "nodes/common.h"
 #include "render/version.h"
@@ -23,6 +24,7 @@ static void print_help() {
 }
 
 int main(int argc, char** argv) {
+    keep_freed_memory_for_reuse();
     nodes::ensure_registered();
     std::vector<std::string> plugin_errors;
     if (!Registry::global().load_plugins_from_env(plugin_errors))

@@ -11,6 +11,7 @@
 
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "graph/memory.h"
 #include "graph/evaluator.h"
 #include "nodes/common.h"
 
@@ -23,6 +24,9 @@ static double median(std::vector<double> v) {
 }
 
 int main(int argc, char** argv) {
+    // As the command line and the Python module do (graph/memory.h); MATGRAPH_KEEP_FREED_MEMORY=0 measures without.
+    const bool kept = keep_freed_memory_for_reuse();
+    std::printf("allocator keeps freed memory: %s\n", kept ? "yes" : "no");
     nodes::ensure_registered();
     const std::string src_photo = argc > 1 ? argv[1] : std::string(MATGRAPH_SOURCE_DIR) + "/samples/photos/rusty_metal.png";
     const std::filesystem::path out_dir = argc > 2 ? argv[2] : std::string(MATGRAPH_SOURCE_DIR) + "/bench/results";

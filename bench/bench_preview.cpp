@@ -21,6 +21,7 @@
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 
+#include "graph/memory.h"
 #include "render/material.h"
 #include "render/preview/display.h"
 #include "render/preview/preview.h"
@@ -151,6 +152,9 @@ double rms_diff(const OIIO::ImageBuf& a, const OIIO::ImageBuf& b, double& max_er
 }  // namespace
 
 int main(int argc, char** argv) {
+    // As the command line and the Python module do (graph/memory.h); MATGRAPH_KEEP_FREED_MEMORY=0 measures without.
+    const bool kept = keep_freed_memory_for_reuse();
+    std::printf("allocator keeps freed memory: %s\n", kept ? "yes" : "no");
     const std::filesystem::path out_dir = argc > 1 ? argv[1] : "bench/results";
     const double seconds = argc > 2 ? std::atof(argv[2]) : 3.0;
     const std::string only_mode = argc > 3 ? argv[3] : "";

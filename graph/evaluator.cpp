@@ -96,6 +96,44 @@ size_t Evaluator::cache_size() const {
     return cache_.size();
 }
 
+size_t Evaluator::cache_bytes() const {
+    std::lock_guard lock(mutex_);
+    size_t total = 0;
+    for (const auto& [key, e] : cache_) total += e.bytes;
+    return total;
+}
+
+namespace {
+size_t image_bytes(const std::map<std::string, Value>& outputs) {
+    size_t total = 0;
+    for (const auto& [port, v] : outputs)
+        if (const OIIO::ImageBuf* img = v.get<OIIO::ImageBuf>()) total += size_t(img->spec().image_bytes());
+    return total;
+}
+}  // namespace
+
+void Evaluator::evict() {
+    using Iter = std::map<uint64_t, CacheEntry>::iterator;
+    // Each node's older results beyond versions_per_node_.
+    std::map<std::string, std::vector<Iter>> by_node;
+    for (Iter it = cache_.begin(); it != cache_.end(); ++it) by_node[it->second.node].push_back(it);
+    for (auto& [node, entries] : by_node) {
+        if (entries.size() <= versions_per_node_) continue;
+        std::sort(entries.begin(), entries.end(),
+                  [](Iter a, Iter b) { return a->second.last_use > b->second.last_use; });
+        for (size_t i = versions_per_node_; i < entries.size(); ++i) cache_.erase(entries[i]);
+    }
+    size_t bytes = 0;
+    for (const auto& [key, e] : cache_) bytes += e.bytes;
+    while (!cache_.empty() && (cache_.size() > capacity_ || bytes > byte_capacity_)) {
+        const Iter oldest = std::min_element(cache_.begin(), cache_.end(), [](const auto& a, const auto& b) {
+            return a.second.last_use < b.second.last_use;
+        });
+        bytes -= oldest->second.bytes;
+        cache_.erase(oldest);
+    }
+}
+
 EvalReport Evaluator::evaluate(const GraphDocument& doc, const std::vector<std::string>& wanted_in,
                                EvalResults& results, const EvalOptions& options) {
     using clock = std::chrono::steady_clock;
@@ -274,7 +312,7 @@ EvalReport Evaluator::evaluate(const GraphDocument& doc, const std::vector<std::
         }
         if (ok) {
             std::lock_guard lock(mutex_);
-            cache_[keys.at(id)] = CacheEntry{outs, ++clock_};
+            cache_[keys.at(id)] = CacheEntry{outs, ++clock_, id + " " + inst.type, image_bytes(outs)};
         }
         for (const auto& dep : ready) group.run([&, dep] { run_node(dep); });
     };
@@ -293,15 +331,9 @@ EvalReport Evaluator::evaluate(const GraphDocument& doc, const std::vector<std::
         group.wait();
     });
 
-    // Evict least recently used entries beyond capacity.
     {
         std::lock_guard lock(mutex_);
-        while (cache_.size() > capacity_) {
-            auto oldest = std::min_element(cache_.begin(), cache_.end(), [](const auto& a, const auto& b) {
-                return a.second.last_use < b.second.last_use;
-            });
-            cache_.erase(oldest);
-        }
+        evict();
     }
 
     for (const auto& w : wanted) {

@@ -5,6 +5,8 @@
 // run in parallel; kernels are deterministic, so results do not depend on the thread count.
 #pragma once
 
+#include <algorithm>
+
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -67,20 +69,33 @@ public:
                         const EvalOptions& options = {});
 
     void clear_cache();
+    /// Entries (one per node result) and the bytes of the images they hold.
     size_t cache_size() const;
-    /// Cache entries hold every output of a node; the least recently used beyond this count are dropped.
+    size_t cache_bytes() const;
+    /// A cache entry holds every output of one run of a node. After each evaluation the cache drops, least
+    /// recently used first: a node's results beyond the newest `versions_per_node` (a slider drag makes one
+    /// result per position, and only the latest few are wanted again; freeing the rest also lets the
+    /// allocator reuse their memory instead of faulting in new pages, see graph/memory.h), then entries beyond
+    /// `entries`, then entries until the images held fit in `bytes`. Defaults: 256 entries, 1 GiB, 4 versions.
     void set_cache_capacity(size_t entries) { capacity_ = entries; }
+    void set_cache_byte_capacity(size_t bytes) { byte_capacity_ = bytes; }
+    void set_cache_versions_per_node(size_t versions) { versions_per_node_ = std::max<size_t>(versions, 1); }
 
 private:
     struct CacheEntry {
         std::map<std::string, Value> outputs;
         uint64_t last_use = 0;
+        std::string node;  // "id type": the node the entry is a result of
+        size_t bytes = 0;  // of the images among the outputs
     };
+    void evict();  // the policy of set_cache_capacity; mutex_ held
     const Registry& reg_;
     mutable std::mutex mutex_;
     std::map<uint64_t, CacheEntry> cache_;
     uint64_t clock_ = 0;
     size_t capacity_ = 256;
+    size_t byte_capacity_ = size_t(1) << 30;
+    size_t versions_per_node_ = 4;
 };
 
 /// Convenience: read a file, apply "node.param=value" settings, evaluate. Errors land in the report.

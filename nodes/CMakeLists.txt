@@ -6,3 +6,7 @@ target_include_directories(matgraph_nodes PUBLIC $<BUILD_INTERFACE:${PROJECT_SOU
 target_link_libraries(matgraph_nodes
   PUBLIC matgraph_graph matgraph_render
   PRIVATE OpenColorIO::OpenColorIO TBB::tbb Threads::Threads)
+# As in render/: calls between this library's own functions bind locally (and inline); errno-free math.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(matgraph_nodes PRIVATE -fno-semantic-interposition -fno-math-errno)
+endif()

@@ -9,6 +9,7 @@
 
 #include <tbb/task_arena.h>
 
+#include "graph/memory.h"
 #include "graph/document.h"
 #include "graph/evaluator.h"
 #include "graph/registry.h"
@@ -244,6 +245,7 @@ py::object map_to_python(const render::Map& m) {
 
 PYBIND11_MODULE(matgraph, m) {
     m.doc() = "matgraph: artist-friendly material design (node graphs, materials, previews, path tracing)";
+    keep_freed_memory_for_reuse();  // see graph/memory.h; MATGRAPH_KEEP_FREED_MEMORY=0 opts out
     nodes::ensure_registered();
     g_error = py::exception<std::runtime_error>(m, "Error", PyExc_RuntimeError);
     {

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <OpenImageIO/imagebufalgo.h>
 
 #include "graph/document.h"
 #include "graph/evaluator.h"
@@ -109,6 +110,22 @@ const NodeRegistrar reg_wait([] {
             g_wait_cv.wait_for(lock, std::chrono::seconds(5), [] { return g_wait_arrived >= g_wait_target; });
             --g_wait_running;
             ctx.set_output("out", make_float(float(ctx.param_float("value"))));
+            return true;
+        });
+}());
+
+// t_image: a size x size one-channel image filled with `value`.
+const NodeRegistrar reg_image([] {
+    return NodeDecl("t_image", "test", "A constant image.")
+        .param_float("value", 0.0, -1e6, 1e6, "the fill")
+        .param_int("size", 16, 1, 4096, "width and height")
+        .output("out", types::image, "the image")
+        .set_kernel([](NodeContext& ctx) {
+            const int n = int(ctx.param_int("size"));
+            OIIO::ImageBuf img(OIIO::ImageSpec(n, n, 1, OIIO::TypeDesc::FLOAT));
+            const float v = float(ctx.param_float("value"));
+            OIIO::ImageBufAlgo::fill(img, {v});
+            ctx.set_output("out", make_image(std::move(img)));
             return true;
         });
 }());
@@ -462,4 +479,38 @@ TEST(GraphRegistry, MisuseThrows) {
     Value v = make_float(1.f);
     EXPECT_THROW(v.as<int64_t>(), std::logic_error);
     EXPECT_EQ(v.get<int64_t>(), nullptr);
+}
+
+TEST(GraphEvaluator, CacheKeepsEachNodesNewestResultsWithinItsByteBudget) {
+    GraphDocument doc = parse_ok(R"({"matgraph_graph": 1, "nodes": {"img": {"type": "t_image", "params": {"size": 64}}},
+                                    "outputs": {"image": "img.out"}})");
+    Evaluator ev;
+    EvalResults res;
+    std::string error;
+    // A slider drag: ten values, one result each; only the newest four stay.
+    for (int i = 0; i < 10; ++i) {
+        ASSERT_TRUE(set_param_from_string(doc, "img.value=" + std::to_string(i), error)) << error;
+        ASSERT_TRUE(ev.evaluate(doc, {}, res).ok);
+    }
+    EXPECT_EQ(ev.cache_size(), 4u);
+    EXPECT_EQ(ev.cache_bytes(), 4u * 64 * 64 * 4);
+    ASSERT_TRUE(set_param_from_string(doc, "img.value=7", error));
+    EXPECT_EQ(ev.evaluate(doc, {}, res).kernel_calls, 0);  // among the newest: cached
+    ASSERT_TRUE(set_param_from_string(doc, "img.value=2", error));
+    EXPECT_EQ(ev.evaluate(doc, {}, res).kernel_calls, 1);  // dropped: computed again
+    float px = -1.f;
+    res.at("image").as<OIIO::ImageBuf>().getpixel(3, 5, &px, 1);
+    EXPECT_EQ(px, 2.f);
+
+    // A byte budget of two images keeps two, whatever the version count allows.
+    ev.set_cache_byte_capacity(2 * 64 * 64 * 4);
+    for (int i = 20; i < 25; ++i) {
+        ASSERT_TRUE(set_param_from_string(doc, "img.value=" + std::to_string(i), error));
+        ASSERT_TRUE(ev.evaluate(doc, {}, res).ok);
+        EXPECT_LE(ev.cache_bytes(), 2u * 64 * 64 * 4);
+    }
+    EXPECT_EQ(ev.cache_size(), 2u);
+    // The result of the evaluation that evicted survives in the results.
+    res.at("image").as<OIIO::ImageBuf>().getpixel(0, 0, &px, 1);
+    EXPECT_EQ(px, 24.f);
 }
