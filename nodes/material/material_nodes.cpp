@@ -193,6 +193,8 @@ const NodeRegistrar reg_assemble([] {
         d.input("specular_" + std::to_string(k), t::image,
                 "specular colour map S_" + std::to_string(k) + ": parabolic RGB (connect in order)", true);
     d.input("tilt", t::curve, "tilt curve T (absent: identity)", true)
+        .input("depth_from", t::float_,
+               "height range from upstream, e.g. normal_integrate.depth (absent: parameter 'depth')", true)
         .param_float("depth", 0.02, 0.0, 10.0, "height range in texture widths")
         .param_float("specular_scale", 1.0, 0.0, 1000.0, "multiplies the specular term")
         .param_float("tiling_u", 1.0, 1e-3, 1e4, "texture repeats along u")
@@ -226,6 +228,13 @@ const NodeRegistrar reg_assemble([] {
             in.tilt = *c;
         }
         in.depth = float(ctx.param_float("depth"));
+        if (ctx.has_input("depth_from")) {
+            const float* depth = ctx.input_as<float>("depth_from");
+            if (!depth) return ctx.fail("input 'depth_from': not a float");
+            if (!std::isfinite(*depth) || *depth < 0.f || *depth > 10.f)
+                return ctx.fail("input 'depth_from': " + std::to_string(*depth) + " is outside [0, 10]");
+            in.depth = *depth;
+        }
         in.specular_scale = float(ctx.param_float("specular_scale"));
         in.tiling_u = float(ctx.param_float("tiling_u"));
         in.tiling_v = float(ctx.param_float("tiling_v"));

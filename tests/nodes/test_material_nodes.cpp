@@ -59,6 +59,20 @@ TEST(MaterialNodes, AssembleDefaultsAndConstants) {
     EXPECT_TRUE(m->tilt.is_identity());
 }
 
+TEST(MaterialNodes, AssembleDepthFromUpstreamOverridesTheParameter) {
+    std::unique_ptr<NodeContext> h;
+    NodeContext* ctx;
+    auto in = basic_inputs();
+    in["depth_from"] = make_float(0.125f);  // as normal_integrate.depth delivers it
+    ASSERT_TRUE(run("material_assemble", in, {{"depth", 0.05}}, &ctx, h)) << ctx->error();
+    EXPECT_EQ(ctx->outputs()["material"].get<render::Material>()->depth, 0.125f);
+    for (float bad : {-0.5f, NAN, 11.f}) {
+        in["depth_from"] = make_float(bad);
+        EXPECT_FALSE(run("material_assemble", in, nlohmann::json::object(), &ctx, h));
+        EXPECT_NE(ctx->error().find("input 'depth_from'"), std::string::npos) << ctx->error();
+    }
+}
+
 TEST(MaterialNodes, AssembleRotationHueAndTilt) {
     auto in = basic_inputs();
     const auto rgb = render::rotation_to_rgb(1.0f);
