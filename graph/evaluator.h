@@ -6,7 +6,6 @@
 #pragma once
 
 #include <algorithm>
-
 #include <atomic>
 #include <cstdint>
 #include <functional>

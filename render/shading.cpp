@@ -315,19 +315,13 @@ StoragePool& storage_pool() {
 
 }  // namespace
 
-namespace {
-size_t aligned_bytes(int width, int height, int channels) {
-    const size_t floats = size_t(std::max(width, 1)) * size_t(std::max(height, 1)) * size_t(std::max(channels, 1));
-    return ((floats + 16) * sizeof(float) + 63) / 64 * 64;  // aligned_alloc: a multiple of the alignment
-}
-}  // namespace
-
 AlignedTexture::AlignedTexture(int width, int height, int channels)
-    : width_(std::max(width, 1)), height_(std::max(height, 1)), channels_(std::max(channels, 1)),
-      data_(storage_pool().take(aligned_bytes(width, height, channels)), Free{aligned_bytes(width, height, channels)}) {
-    if (!data_) throw std::bad_alloc();
+    : width_(std::max(width, 1)), height_(std::max(height, 1)), channels_(std::max(channels, 1)) {
     const size_t texel_floats = size_t(width_) * size_t(height_) * size_t(channels_);
-    std::fill(data_.get() + texel_floats, data_.get() + data_.get_deleter().bytes / sizeof(float), 0.0f);
+    const size_t bytes = ((texel_floats + 16) * sizeof(float) + 63) / 64 * 64;  // aligned_alloc: a multiple of 64
+    data_ = std::unique_ptr<float[], Free>(storage_pool().take(bytes), Free{bytes});
+    if (!data_) throw std::bad_alloc();
+    std::fill(data_.get() + texel_floats, data_.get() + bytes / sizeof(float), 0.0f);
 }
 
 void AlignedTexture::Free::operator()(float* p) const { storage_pool().give(p, bytes); }

@@ -123,7 +123,7 @@ public:
 
 private:
     struct Free {
-        size_t bytes = 0;
+        size_t bytes;  // no default initialiser: it would keep unique_ptr from default-constructing a Free here
         void operator()(float* p) const;
     };
     int width_, height_, channels_;

@@ -231,8 +231,9 @@ const NodeRegistrar reg_assemble([] {
         if (ctx.has_input("depth_from")) {
             const float* depth = ctx.input_as<float>("depth_from");
             if (!depth) return ctx.fail("input 'depth_from': not a float");
-            if (!std::isfinite(*depth) || *depth < 0.f || *depth > 10.f)
-                return ctx.fail("input 'depth_from': " + std::to_string(*depth) + " is outside [0, 10]");
+            // Held to the 'depth' parameter's own declaration (finite, in its range).
+            const std::string why = check_param_value(*ctx.decl().find_param("depth"), double(*depth));
+            if (!why.empty()) return ctx.fail("input 'depth_from': " + why);
             in.depth = *depth;
         }
         in.specular_scale = float(ctx.param_float("specular_scale"));
