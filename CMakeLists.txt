@@ -44,6 +44,7 @@ foreach(_t OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util OpenColorIO::O
   matgraph_drop_missing_includes(${_t})
 endforeach()
 
+add_subdirectory(core)
 add_subdirectory(graph)
 add_subdirectory(render)
 add_subdirectory(nodes)

@@ -4,7 +4,7 @@ matgraph_sources(RENDER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(matgraph_render SHARED ${RENDER_SOURCES})
 target_include_directories(matgraph_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(matgraph_render
-  PUBLIC OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json glm::glm TBB::tbb
+  PUBLIC matgraph_core OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json glm::glm TBB::tbb
   PRIVATE OpenColorIO::OpenColorIO embree tinyobjloader::tinyobjloader Threads::Threads)
 # The shading loops call across translation units of this library (brdf.cpp -> shading.cpp): without
 # semantic interposition those calls bind locally and inline; errno-free math lets sqrt inline too.

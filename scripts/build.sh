@@ -12,5 +12,11 @@ else
 fi
 shift || true
 jobs=$(nproc 2>/dev/null || echo 2)
+# ccache, where installed, makes rebuilds in other clones of the repository (worktrees, CI) cheap: paths
+# under the repository root are hashed relative to it.
+if command -v ccache >/dev/null 2>&1; then
+  export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
+  extra+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
 cmake -S . -B "$dir" -G Ninja -DMATGRAPH_PYTHON=/usr/bin/python3 "${extra[@]}" "$@"
 cmake --build "$dir" -j "$jobs"
