@@ -1,15 +1,48 @@
 // matgraph create PHOTO -o OUT.material [--set node.param=value ...] [--graph FLOW.json]
 // The single-photo creation flow (SPEC section 7): samples/graphs/single_photo.json, built into the binary.
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <iostream>
+
+#include <unistd.h>
 
 #include "apps/cli.h"
 #include "apps/graph_runner.h"
 
 namespace matgraph::cli {
 
-extern const char* const kDefaultFlowGraph;  // generated from samples/graphs/single_photo.json
+// Generated from samples/graphs/: (path relative to that folder, file text).
+extern const std::vector<std::pair<const char*, const char*>> kDefaultFlowFiles;
 
 namespace {
+
+// The built-in flow uses sub-graph files; they are written to a private temporary folder for the run.
+class BuiltinFlow {
+public:
+    bool materialise(std::string& error) {
+        char pattern[] = "/tmp/matgraph-flow-XXXXXX";
+        if (!::mkdtemp(pattern)) return error = std::string("cannot create a temporary folder: ") + std::strerror(errno), false;
+        dir_ = pattern;
+        for (const auto& [name, text] : kDefaultFlowFiles) {
+            const auto file = dir_ / name;
+            std::filesystem::create_directories(file.parent_path());
+            std::ofstream out(file, std::ios::binary);
+            out << text;
+            if (!out.good()) return error = file.string() + ": cannot write the built-in flow", false;
+        }
+        return true;
+    }
+    std::filesystem::path main_file() const { return dir_ / "single_photo.json"; }
+    ~BuiltinFlow() {
+        std::error_code ec;
+        if (!dir_.empty()) std::filesystem::remove_all(dir_, ec);
+    }
+
+private:
+    std::filesystem::path dir_;
+};
 
 int run_create(const std::vector<std::string>& args) {
     std::string photo, out, graph_file, error;
@@ -34,10 +67,10 @@ int run_create(const std::vector<std::string>& args) {
     if (out.empty()) return fail("create", "needs -o OUT.material", 2);
     if (!std::filesystem::exists(photo)) return fail("create", photo + ": no such file");
     GraphDocument doc;
+    BuiltinFlow builtin;
     if (!graph_file.empty()) {
         if (!read_graph(graph_file, doc, error)) return fail("create", error);
-    } else if (!parse_graph(kDefaultFlowGraph, std::filesystem::current_path(), doc, error,
-                            "samples/graphs/single_photo.json")) {
+    } else if (!builtin.materialise(error) || !read_graph(builtin.main_file(), doc, error)) {
         return fail("create", error);
     }
     if (!doc.nodes.count("photo") || !doc.nodes.count("save"))

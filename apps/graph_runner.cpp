@@ -43,6 +43,7 @@ bool parse_common_option(const std::vector<std::string>& args, size_t& i, RunSet
 int run_graph(const std::string& cmd, GraphDocument& doc, const std::vector<std::string>& wanted,
               const RunSettings& settings, EvalResults& results) {
     std::string error;
+    for (const auto& w : doc.warnings) std::cerr << "matgraph " << cmd << ": warning: " << w << "\n";
     for (const auto& s : settings.sets)
         if (!set_param_from_string(doc, s, error)) return fail(cmd, error, 2);
     EvalOptions opt;

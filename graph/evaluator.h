@@ -57,13 +57,19 @@ struct EvalOptions {
 /// Values of the requested outputs, keyed "node.port".
 using EvalResults = std::map<std::string, Value>;
 
+namespace detail {
+class EvalRun;
+}
+
 /// Evaluates graphs and keeps the results cache between calls. One evaluation at a time per evaluator.
 class Evaluator {
 public:
     explicit Evaluator(const Registry& reg = Registry::global());
 
-    /// Evaluates `wanted` ("node.port"; empty = the document's named outputs, or every output of every node
-    /// if it names none). Validates first and runs nothing if the graph is invalid.
+    /// Evaluates `wanted` ("node.port" or a graph output name; empty = the document's named outputs, or every
+    /// output of every node if it names none). Results are keyed by the names asked for (each once).
+    /// Validates first and runs nothing if the graph is invalid. Sub-graph instances are inlined: their
+    /// inner nodes appear in the report as "instance/inner".
     EvalReport evaluate(const GraphDocument& doc, const std::vector<std::string>& wanted, EvalResults& results,
                         const EvalOptions& options = {});
 
@@ -81,6 +87,7 @@ public:
     void set_cache_versions_per_node(size_t versions) { versions_per_node_ = std::max<size_t>(versions, 1); }
 
 private:
+    friend class detail::EvalRun;
     struct CacheEntry {
         std::map<std::string, Value> outputs;
         uint64_t last_use = 0;
@@ -96,6 +103,14 @@ private:
     size_t byte_capacity_ = size_t(1) << 30;
     size_t versions_per_node_ = 4;
 };
+
+/// The one "run one node" path (CLI `matgraph node`, Python `run_node`): runs node type `type` on in-memory
+/// inputs (a list input takes every value of its vector, others the single one; parameters connected
+/// this way are checked like any connected parameter) with `params` (JSON, validated). Outputs land in
+/// `out` by port name. Errors name the node by its type.
+EvalReport run_node(const std::string& type, const std::map<std::string, std::vector<Value>>& inputs,
+                    const nlohmann::json& params, EvalResults& out, const EvalOptions& options = {},
+                    const Registry& reg = Registry::global(), const std::filesystem::path& base_dir = {});
 
 /// Convenience: read a file, apply "node.param=value" settings, evaluate. Errors land in the report.
 EvalReport evaluate_file(const std::filesystem::path& graph_file, const std::vector<std::string>& settings,

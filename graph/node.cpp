@@ -11,6 +11,10 @@ NodeDecl& NodeDecl::input(std::string name, std::string type, std::string doc, b
     inputs.push_back({std::move(name), std::move(type), std::move(doc), optional});
     return *this;
 }
+NodeDecl& NodeDecl::input_list(std::string name, std::string type, std::string doc, bool optional) {
+    inputs.push_back({std::move(name), std::move(type), std::move(doc), optional, true});
+    return *this;
+}
 NodeDecl& NodeDecl::output(std::string name, std::string type, std::string doc) {
     outputs.push_back({std::move(name), std::move(type), std::move(doc), false});
     return *this;
@@ -57,6 +61,16 @@ NodeDecl& NodeDecl::param_path(std::string name, std::string def, std::string do
 NodeDecl& NodeDecl::set_kernel(Kernel k) {
     kernel = std::move(k);
     return *this;
+}
+
+void NodeDecl::fill_params(const std::vector<ParamSetter>& setters, void* obj, const NodeContext& ctx) {
+    for (size_t i = 0; i < setters.size(); ++i) setters[i](obj, ctx.param_value(i), ctx);
+}
+
+std::filesystem::path NodeDecl::resolve_param_path(const std::string& value, const NodeContext& ctx) {
+    if (value.empty()) return {};
+    std::filesystem::path p(value);
+    return p.is_absolute() || ctx.base_dir().empty() ? p : ctx.base_dir() / p;
 }
 
 const PortDecl* NodeDecl::find_input(std::string_view name) const {
@@ -223,9 +237,76 @@ bool parse_param_string(const ParamDecl& d, const std::string& text, json& out, 
     return true;
 }
 
+// ---- connected parameters ------------------------------------------------------------------------------
+
+std::string param_port_type(const ParamDecl& d) {
+    if (d.type == params::enum_ || d.type == params::path) return types::string;
+    return d.type;  // float, int, bool, string, color3, vector3, curve share their names with port types
+}
+
+std::string param_json_from_value(const ParamDecl& d, const Value& v, json& out) {
+    const std::string want = param_port_type(d);
+    if (v.type() != want) return "expects a " + want + " connection, got a " + v.type();
+    if (const auto* f = v.get<float>()) out = double(*f);
+    else if (const auto* i = v.get<int64_t>()) out = *i;
+    else if (const auto* b = v.get<bool>()) out = *b;
+    else if (const auto* s = v.get<std::string>()) out = *s;
+    else if (const auto* c = v.get<Color3>()) out = json::array({(*c)[0], (*c)[1], (*c)[2]});
+    else if (const auto* cv = v.get<Curve>()) out = curve_to_json(*cv);
+    else return "cannot take a value of type " + v.type();
+    const std::string why = check_param_value(d, out);
+    return why.empty() ? "" : "connected value " + out.dump() + ": " + why;
+}
+
+Value value_from_param_json(const ParamDecl& d, const json& j) {
+    const std::string t = param_port_type(d);
+    if (t == types::float_) return make_float(j.get<float>());
+    if (t == types::int_) return make_int(j.get<int64_t>());
+    if (t == types::bool_) return make_bool(j.get<bool>());
+    if (t == types::string) return make_string(j.get<std::string>());
+    if (t == types::color3) return make_color3({j[0].get<float>(), j[1].get<float>(), j[2].get<float>()});
+    if (t == types::vector3) return make_vector3({j[0].get<float>(), j[1].get<float>(), j[2].get<float>()});
+    if (t == types::curve) {
+        Curve c;
+        curve_from_json(j, c);
+        return make_curve(std::move(c));
+    }
+    throw std::logic_error("value_from_param_json: parameter kind '" + d.type + "' has no port type");
+}
+
+json declaration_to_json(const NodeDecl& d) {
+    json j{{"type", d.type_name}, {"category", d.category}, {"doc", d.doc}};
+    auto ports = [](const std::vector<PortDecl>& ps, bool inputs) {
+        json a = json::array();
+        for (const auto& p : ps) {
+            json jp{{"name", p.name}, {"type", p.type}, {"doc", p.doc}};
+            if (inputs) {
+                jp["optional"] = p.optional;
+                jp["list"] = p.list;
+            }
+            a.push_back(jp);
+        }
+        return a;
+    };
+    j["inputs"] = ports(d.inputs, true);
+    j["outputs"] = ports(d.outputs, false);
+    json ps = json::array();
+    for (const auto& p : d.params) {
+        json jp{{"name", p.name}, {"type", p.type}, {"default", p.default_value}, {"doc", p.doc},
+                {"connectable_as", param_port_type(p)}};
+        if (p.min) jp["min"] = *p.min;
+        if (p.max) jp["max"] = *p.max;
+        if (!p.choices.empty()) jp["choices"] = p.choices;
+        ps.push_back(jp);
+    }
+    j["params"] = ps;
+    if (d.subgraph) j["graph_file"] = d.source_file;
+    return j;
+}
+
 // ---- NodeContext -----------------------------------------------------------------------------------------
 
-NodeContext::NodeContext(const NodeDecl& decl, std::string node_id, std::map<std::string, Value> inputs,
+NodeContext::NodeContext(const NodeDecl& decl, std::string node_id, std::map<std::string, std::vector<Value>> inputs,
                          json params, std::filesystem::path base_dir, const std::atomic<bool>* cancel)
     : decl_(decl),
       node_id_(std::move(node_id)),
@@ -236,13 +317,25 @@ NodeContext::NodeContext(const NodeDecl& decl, std::string node_id, std::map<std
 
 bool NodeContext::has_input(std::string_view port) const {
     auto it = inputs_.find(std::string(port));
-    return it != inputs_.end() && !it->second.empty();
+    return it != inputs_.end() && !it->second.empty() && !it->second.front().empty();
 }
 
 const Value& NodeContext::input(std::string_view port) const {
     static const Value empty;
     auto it = inputs_.find(std::string(port));
-    return it == inputs_.end() ? empty : it->second;
+    return it == inputs_.end() || it->second.empty() ? empty : it->second.front();
+}
+
+const std::vector<Value>& NodeContext::input_list(std::string_view port) const {
+    static const std::vector<Value> none;
+    auto it = inputs_.find(std::string(port));
+    return it == inputs_.end() ? none : it->second;
+}
+
+const json& NodeContext::param_value(size_t index) const {
+    const ParamDecl& d = decl_.params.at(index);
+    auto it = params_.find(d.name);
+    return it != params_.end() ? *it : d.default_value;
 }
 
 ImagePtr NodeContext::input_image(std::string_view port) const { return input(port).shared<OIIO::ImageBuf>(); }

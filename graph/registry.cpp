@@ -1,5 +1,7 @@
 #include "graph/registry.h"
 
+#include "graph/document.h"
+
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
@@ -16,7 +18,8 @@ Registry& Registry::global() {
 
 void Registry::add(NodeDecl decl) {
     if (decl.type_name.empty()) throw std::logic_error("node declaration without a type name");
-    if (!decl.kernel) throw std::logic_error("node '" + decl.type_name + "' declared without a kernel");
+    if (!decl.kernel && !decl.subgraph)
+        throw std::logic_error("node '" + decl.type_name + "' declared without a kernel");
     for (const auto& p : decl.params) {
         const std::string why = check_param_value(p, p.default_value);
         if (!why.empty())
@@ -55,10 +58,15 @@ bool Registry::load_plugins(const std::string& search_path, std::vector<std::str
             ok = false;
             continue;
         }
-        std::vector<fs::path> files;
-        for (const auto& entry : fs::directory_iterator(dir, ec))
+        std::vector<fs::path> files, graphs;
+        for (const auto& entry : fs::directory_iterator(dir, ec)) {
+            const std::string name = entry.path().filename().string();
             if (entry.path().extension() == ".so") files.push_back(entry.path());
+            else if (name.size() > 11 && name.ends_with(".graph.json")) graphs.push_back(entry.path());
+        }
         std::sort(files.begin(), files.end());  // load order must not depend on the file system
+        std::sort(graphs.begin(), graphs.end());
+
         for (const auto& file : files) {
             const std::string canonical = fs::weakly_canonical(file, ec).string();
             {
@@ -90,8 +98,34 @@ bool Registry::load_plugins(const std::string& search_path, std::vector<std::str
             std::lock_guard lock(mutex_);
             loaded_plugins_.push_back(canonical);
         }
+        // Graph files after the libraries: a sub-graph may use nodes a plug-in adds.
+        for (const auto& g : graphs) ok = load_graph_node(g, errors) && ok;
     }
     return ok;
+}
+
+bool Registry::load_graph_node(const std::filesystem::path& file, std::vector<std::string>& errors) {
+    std::error_code ec;
+    const std::string canonical = std::filesystem::weakly_canonical(file, ec).string();
+    {
+        std::lock_guard lock(mutex_);
+        if (std::find(loaded_plugins_.begin(), loaded_plugins_.end(), canonical) != loaded_plugins_.end()) return true;
+        loaded_plugins_.push_back(canonical);
+    }
+    std::string name = file.filename().string();
+    name = name.substr(0, name.size() - std::string(".graph.json").size());
+    std::shared_ptr<const NodeDecl> decl;
+    std::string error;
+    if (!load_subgraph_decl(file, name, decl, error, *this)) {
+        errors.push_back("graph node '" + file.string() + "': " + error);
+        return false;
+    }
+    if (find(name)) {
+        errors.push_back("graph node '" + file.string() + "': node type '" + name + "' already exists");
+        return false;
+    }
+    add(*decl);
+    return true;
 }
 
 bool Registry::load_plugins_from_env(std::vector<std::string>& errors) {

@@ -2,6 +2,7 @@
 // Node declarations by type name, and plug-in loading from MATGRAPH_PLUGIN_PATH.
 #pragma once
 
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <mutex>
@@ -26,12 +27,15 @@ public:
     /// Every type name, sorted.
     std::vector<std::string> type_names() const;
 
-    /// Loads every shared library (*.so) in the ':'-separated folders of MATGRAPH_PLUGIN_PATH (or the
+    /// Loads every shared library (*.so) and every graph node (*.graph.json) in the ':'-separated folders of MATGRAPH_PLUGIN_PATH (or the
     /// given list). Each plug-in exports `extern "C" void matgraph_register_plugin(matgraph::Registry&)`.
     /// Returns false and fills `errors` (naming the file) for each plug-in that could not be loaded;
     /// the others stay loaded. Loading the same file twice is a no-op.
     bool load_plugins(const std::string& search_path, std::vector<std::string>& errors);
     bool load_plugins_from_env(std::vector<std::string>& errors);
+    /// Adds the node type defined by a graph file with an "interface" block, named after the file
+    /// (NAME.graph.json -> NAME). load_plugins calls it for every such file in the plug-in folders.
+    bool load_graph_node(const std::filesystem::path& file, std::vector<std::string>& errors);
 
 private:
     Registry() = default;

@@ -162,19 +162,20 @@ private:
 };
 
 /// Runs one node directly: numpy arrays (or materials, floats, strings) as inputs, a dict of parameters.
-py::dict run_node(const std::string& type, const py::dict& inputs, const py::dict& parameters, int threads) {
+py::dict run_node_py(const std::string& type, const py::dict& inputs, const py::dict& parameters, int threads) {
     const NodeDecl* d = Registry::global().find(type);
     if (!d) raise("unknown node type '" + type + "'");
-    std::map<std::string, Value> ins;
+    std::map<std::string, std::vector<Value>> ins;
     for (auto [k, v] : inputs) {
         const std::string port = k.cast<std::string>();
         const PortDecl* pd = d->find_input(port);
         if (!pd) raise("node type '" + type + "' has no input '" + port + "'");
-        if (pd->type == types::image) ins[port] = make_image(numpy_to_image(py::reinterpret_borrow<py::array>(v), "input '" + port + "'"));
-        else if (pd->type == types::float_) ins[port] = make_float(v.cast<float>());
-        else if (pd->type == types::int_) ins[port] = make_int(v.cast<int64_t>());
-        else if (pd->type == types::string) ins[port] = make_string(v.cast<std::string>());
-        else if (pd->type == nodes::kMaterialType) ins[port] = nodes::make_material(v.cast<render::Material>());
+        auto& slot = ins[port];
+        if (pd->type == types::image) slot.push_back(make_image(numpy_to_image(py::reinterpret_borrow<py::array>(v), "input '" + port + "'")));
+        else if (pd->type == types::float_) slot.push_back(make_float(v.cast<float>()));
+        else if (pd->type == types::int_) slot.push_back(make_int(v.cast<int64_t>()));
+        else if (pd->type == types::string) slot.push_back(make_string(v.cast<std::string>()));
+        else if (pd->type == nodes::kMaterialType) slot.push_back(nodes::make_material(v.cast<render::Material>()));
         else raise("input '" + port + "' of type " + pd->type + " cannot be given from Python");
     }
     for (const auto& in : d->inputs)
@@ -190,21 +191,21 @@ py::dict run_node(const std::string& type, const py::dict& inputs, const py::dic
         if (!why.empty()) raise("parameter '" + name + "' " + why);
         params[name] = j;
     }
-    NodeContext ctx(*d, type, std::move(ins), params, std::filesystem::current_path(), nullptr);
-    bool ok = false;
+    EvalResults results;
+    EvalReport report;
     {
         py::gil_scoped_release release;
-        try {
-            tbb::task_arena arena(threads > 0 ? threads : tbb::this_task_arena::max_concurrency());
-            arena.execute([&] { ok = d->kernel(ctx); });
-        } catch (const std::exception& e) {
-            ctx.fail(std::string("internal error: ") + e.what());
-            ok = false;
-        }
+        EvalOptions opt;
+        opt.threads = threads;
+        report = matgraph::run_node(type, ins, params, results, opt, Registry::global(), std::filesystem::current_path());
     }
-    if (!ok) raise("node '" + type + "': " + ctx.error());
+    if (!report.ok) {
+        std::string msg;
+        for (const auto& e : report.errors) msg += (msg.empty() ? "" : "\n") + e;
+        raise(msg);
+    }
     py::dict out;
-    for (const auto& [name, v] : ctx.outputs()) out[py::str(name)] = value_to_python(v);
+    for (const auto& [name, v] : results) out[py::str(name)] = value_to_python(v);
     return out;
 }
 
@@ -292,7 +293,7 @@ PYBIND11_MODULE(matgraph, m) {
         .def_property_readonly("nodes", &PyGraph::node_ids)
         .def_property_readonly("report", &PyGraph::report, "The last evaluation's report.");
 
-    m.def("run_node", &run_node, py::arg("type"), py::arg("inputs") = py::dict(), py::arg("params") = py::dict(),
+    m.def("run_node", &run_node_py, py::arg("type"), py::arg("inputs") = py::dict(), py::arg("params") = py::dict(),
           py::arg("threads") = 0, "Runs one node on numpy images; returns {output: value}.");
     m.def("nodes", &node_list, "Every registered node declaration.");
     m.def("load_plugins", [](const std::string& path) {

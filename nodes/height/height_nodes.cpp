@@ -6,29 +6,21 @@ namespace matgraph::nodes {
 namespace {
 
 const NodeRegistrar reg_grayscale_to_height([] {
+    using P = GrayToHeightOptions;
     return NodeDecl("grayscale_to_height", "height",
                     "Height (1 channel, 0..1) from an image's luminance (SPEC 7 step 2).")
         .input("image", types::image, "linear colour or grey image (e.g. the photo)")
-        .param_float("brightness", 0.0, -1.0, 1.0, "added after the contrast")
-        .param_float("contrast", 0.0, -1.0, 10.0, "slope around 0.5 is 1 + contrast")
-        .param_float("blur", 0.0, 0.0, 100.0, "Gaussian blur sigma in pixels (0 = none)")
-        .param_bool("highpass", false, "remove uneven lighting: subtract a wide blur, renormalise to 0..1")
-        .param_float("highpass_sigma", 32.0, 0.5, 4096.0, "sigma in pixels of the subtracted blur")
-        .param_bool("invert", false, "dark = high")
-        .param_enum("border", "wrap", {"wrap", "clamp"}, "border handling of the blurs")
+        .param_float(&P::brightness, "brightness", 0.0, -1.0, 1.0, "added after the contrast")
+        .param_float(&P::contrast, "contrast", 0.0, -1.0, 10.0, "slope around 0.5 is 1 + contrast")
+        .param_float(&P::blur_sigma, "blur", 0.0, 0.0, 100.0, "Gaussian blur sigma in pixels (0 = none)")
+        .param_bool(&P::highpass, "highpass", false, "remove uneven lighting: subtract a wide blur, renormalise to 0..1")
+        .param_float(&P::highpass_sigma, "highpass_sigma", 32.0, 0.5, 4096.0, "sigma in pixels of the subtracted blur")
+        .param_bool(&P::invert, "invert", false, "dark = high")
+        .param_enum(&P::border, "border", Border::wrap, kBorderNames, "border handling of the blurs")
         .output("height", types::image, "height map, 1 channel, 0..1")
-        .set_kernel([](NodeContext& ctx) {
+        .set_kernel<P>([](NodeContext& ctx, const P& o) {
             ImagePtr img = ctx.input_image("image");
             if (!require_image(ctx, "image", img)) return false;
-            GrayToHeightOptions o;
-            o.brightness = float(ctx.param_float("brightness"));
-            o.contrast = float(ctx.param_float("contrast"));
-            o.blur_sigma = float(ctx.param_float("blur"));
-            o.highpass = ctx.param_bool("highpass");
-            o.highpass_sigma = float(ctx.param_float("highpass_sigma"));
-            o.invert = ctx.param_bool("invert");
-            if (!parse_border(ctx.param_string("border"), o.border))
-                return ctx.fail("parameter 'border': expected wrap or clamp");
             OIIO::ImageBuf out;
             std::string e;
             if (!grayscale_to_height(*img, out, o, e)) return ctx.fail(e);
@@ -37,31 +29,30 @@ const NodeRegistrar reg_grayscale_to_height([] {
         });
 });
 
+struct SobelParams : SobelOptions {
+    bool encode = false;
+};
+
 const NodeRegistrar reg_sobel_normal([] {
+    using P = SobelParams;
     return NodeDecl("sobel_normal", "height", "Normal map from height by 3x3 Sobel (SPEC 3).")
         .input("height", types::image, "height map, 1 channel, 0..1")
-        .param_float("depth", 0.02, 0.0, 10.0, "height range in texture widths")
-        .param_enum("border", "wrap", {"wrap", "clamp"}, "wrap (tileable) or clamp with one-sided differences")
-        .param_enum("convention", "opengl", {"opengl", "directx"}, "directx negates n.y (green down)")
-        .param_enum("method", "default", {"default", "paper"},
-                    "default: normalize(-depth dh/du, -depth dh/dv, 1); paper: (dx, dy, 1 - sqrt(dx^2+dy^2))")
-        .param_bool("encode", false, "write n * 0.5 + 0.5 (for saving as a file) instead of unit vectors")
+        .param_float<P>(&P::depth, "depth", 0.02, 0.0, 10.0, "height range in texture widths")
+        .param_enum<P>(&P::border, "border", Border::wrap, kBorderNames,
+                       "wrap (tileable) or clamp with one-sided differences")
+        .param_enum<P>(&P::convention, "convention", NormalConvention::opengl, kNormalConventionNames,
+                       "directx negates n.y (green down)")
+        .param_enum<P>(&P::method, "method", SobelMethod::standard, kSobelMethodNames,
+                       "default: normalize(-depth dh/du, -depth dh/dv, 1); paper: (dx, dy, 1 - sqrt(dx^2+dy^2))")
+        .param_bool<P>(&P::encode, "encode", false, "write n * 0.5 + 0.5 (for saving as a file) instead of unit vectors")
         .output("normal", types::image, "normals, 3 channels: [-1,1] in memory, or 0..1 when encoded")
-        .set_kernel([](NodeContext& ctx) {
+        .set_kernel<P>([](NodeContext& ctx, const P& o) {
             ImagePtr img = ctx.input_image("height");
             if (!require_image(ctx, "height", img, 1)) return false;
-            SobelOptions o;
-            o.depth = float(ctx.param_float("depth"));
-            if (!parse_border(ctx.param_string("border"), o.border))
-                return ctx.fail("parameter 'border': expected wrap or clamp");
-            if (!parse_normal_convention(ctx.param_string("convention"), o.convention))
-                return ctx.fail("parameter 'convention': expected opengl or directx");
-            if (!parse_sobel_method(ctx.param_string("method"), o.method))
-                return ctx.fail("parameter 'method': expected default or paper");
             OIIO::ImageBuf n;
             std::string e;
             if (!sobel_normal(*img, n, o, e)) return ctx.fail(e);
-            if (ctx.param_bool("encode")) {
+            if (o.encode) {
                 OIIO::ImageBuf enc;
                 if (!normal_encode(n, enc, e)) return ctx.fail(e);
                 n = std::move(enc);
@@ -86,20 +77,23 @@ const NodeRegistrar reg_normal_encode([] {
         });
 });
 
+struct DecodeParams {
+    NormalConvention convention;
+};
+
 const NodeRegistrar reg_normal_decode([] {
+    using P = DecodeParams;
     return NodeDecl("normal_decode", "height", "Normal map file (0..1, loaded as data) to unit vectors, OpenGL frame.")
         .input("image", types::image, "encoded normal map, 3+ channels")
-        .param_enum("convention", "opengl", {"opengl", "directx"}, "Y convention of the file")
+        .param_enum(&P::convention, "convention", NormalConvention::opengl, kNormalConventionNames,
+                    "Y convention of the file")
         .output("normal", types::image, "unit normals, 3 channels, [-1,1], +Y = +v")
-        .set_kernel([](NodeContext& ctx) {
+        .set_kernel<P>([](NodeContext& ctx, const P& p) {
             ImagePtr img = ctx.input_image("image");
             if (!require_image(ctx, "image", img)) return false;
-            NormalConvention c;
-            if (!parse_normal_convention(ctx.param_string("convention"), c))
-                return ctx.fail("parameter 'convention': expected opengl or directx");
             OIIO::ImageBuf out;
             std::string e;
-            if (!normal_decode(*img, out, c, e)) return ctx.fail(e);
+            if (!normal_decode(*img, out, p.convention, e)) return ctx.fail(e);
             ctx.set_output_image("normal", std::move(out));
             return true;
         });

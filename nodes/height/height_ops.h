@@ -15,6 +15,8 @@ namespace matgraph::nodes {
 /// Normal-map Y convention: OpenGL (+Y = +v, green up the image; the in-memory frame) or DirectX (green
 /// down).
 enum class NormalConvention { opengl, directx };
+inline const std::vector<std::pair<std::string, NormalConvention>> kNormalConventionNames = {
+    {"opengl", NormalConvention::opengl}, {"directx", NormalConvention::directx}};
 /// Parses "opengl" / "directx".
 bool parse_normal_convention(const std::string& text, NormalConvention& out);
 
@@ -41,6 +43,8 @@ enum class SobelMethod {
     paper,     ///< the paper's (dx, dy, 1 - sqrt(dx^2 + dy^2)), dx = -depth dh/du, dy = -depth dh/dv:
                ///< not unit length, n.z <= 0 where the slope reaches 1 (for comparison only)
 };
+inline const std::vector<std::pair<std::string, SobelMethod>> kSobelMethodNames = {
+    {"default", SobelMethod::standard}, {"paper", SobelMethod::paper}};
 /// Parses "default" / "standard" / "paper".
 bool parse_sobel_method(const std::string& text, SobelMethod& out);
 

@@ -16,12 +16,17 @@ namespace matgraph::nodes {
 /// How filters read outside the image: `wrap` for tileable textures (the default of every filter here),
 /// `clamp` repeats the edge pixel.
 enum class Border { wrap, clamp };
+/// The spellings of Border in graph files and on the command line (node declarations take them from here).
+inline const std::vector<std::pair<std::string, Border>> kBorderNames = {{"wrap", Border::wrap},
+                                                                         {"clamp", Border::clamp}};
 /// Parses "wrap" / "clamp".
 bool parse_border(const std::string& text, Border& out);
 
 /// What the values of an image are, for filters: `color` filters the channels directly; `rotation` is a
 /// hue-encoded rotation map (SPEC section 6) filtered through (cos, sin) of its angle.
 enum class FilterMode { color, rotation };
+inline const std::vector<std::pair<std::string, FilterMode>> kFilterModeNames = {{"color", FilterMode::color},
+                                                                                 {"rotation", FilterMode::rotation}};
 /// Parses "color" / "rotation".
 bool parse_filter_mode(const std::string& text, FilterMode& out);
 

@@ -119,7 +119,7 @@ bool assemble_material(const AssembleInputs& in, render::Material& out, std::str
     }
 
     auto port_of = [&](size_t k) {
-        return k < in.specular_ports.size() ? in.specular_ports[k] : "specular_" + std::to_string(k);
+        return k < in.specular_ports.size() ? in.specular_ports[k] : "specular[" + std::to_string(k) + "]";
     };
     for (size_t k = 0; k < in.specular.size(); ++k) {
         const ImagePtr& s = in.specular[k];
@@ -179,7 +179,12 @@ namespace {
 
 namespace t = matgraph::types;
 
+struct AssembleParams {
+    float depth, specular_scale, tiling_u, tiling_v, mask_constant, fresnel_constant, height_constant;
+};
+
 const NodeRegistrar reg_assemble([] {
+    using P = AssembleParams;
     NodeDecl d("material_assemble", "material",
                "Assembles a material (SPEC 2) from its maps; absent inputs become constants, no specular map "
                "gives one soft white lobe.");
@@ -188,22 +193,18 @@ const NodeRegistrar reg_assemble([] {
         .input("specular_mask", t::image, "specular mask C_mask, 1 channel (absent: mask_constant)", true)
         .input("fresnel", t::image, "Fresnel r0, 1 channel (absent: fresnel_constant)", true)
         .input("index", t::image, "K channels weighting the K specular maps (needed when K > 1)", true)
-        .input("rotation", t::image, "1-channel radians or 3-channel hue RGB (absent: 0)", true);
-    for (int k = 0; k < kAssembleSpecularPorts; ++k)
-        d.input("specular_" + std::to_string(k), t::image,
-                "specular colour map S_" + std::to_string(k) + ": parabolic RGB (connect in order)", true);
-    d.input("tilt", t::curve, "tilt curve T (absent: identity)", true)
-        .input("depth_from", t::float_,
-               "height range from upstream, e.g. normal_integrate.depth (absent: parameter 'depth')", true)
-        .param_float("depth", 0.02, 0.0, 10.0, "height range in texture widths")
-        .param_float("specular_scale", 1.0, 0.0, 1000.0, "multiplies the specular term")
-        .param_float("tiling_u", 1.0, 1e-3, 1e4, "texture repeats along u")
-        .param_float("tiling_v", 1.0, 1e-3, 1e4, "texture repeats along v")
-        .param_float("mask_constant", 1.0, 0.0, 1.0, "specular mask when 'specular_mask' is absent")
-        .param_float("fresnel_constant", 0.04, 0.0, 1.0, "r0 when 'fresnel' is absent")
-        .param_float("height_constant", 0.5, 0.0, 1.0, "height when 'height' is absent")
+        .input("rotation", t::image, "1-channel radians or 3-channel hue RGB (absent: 0)", true)
+        .input_list("specular", t::image, "specular colour maps S_0..S_K-1: parabolic RGB, in index order")
+        .input("tilt", t::curve, "tilt curve T (absent: identity)", true)
+        .param_float(&P::depth, "depth", 0.02, 0.0, 10.0, "height range in texture widths")
+        .param_float(&P::specular_scale, "specular_scale", 1.0, 0.0, 1000.0, "multiplies the specular term")
+        .param_float(&P::tiling_u, "tiling_u", 1.0, 1e-3, 1e4, "texture repeats along u")
+        .param_float(&P::tiling_v, "tiling_v", 1.0, 1e-3, 1e4, "texture repeats along v")
+        .param_float(&P::mask_constant, "mask_constant", 1.0, 0.0, 1.0, "specular mask when 'specular_mask' is absent")
+        .param_float(&P::fresnel_constant, "fresnel_constant", 0.04, 0.0, 1.0, "r0 when 'fresnel' is absent")
+        .param_float(&P::height_constant, "height_constant", 0.5, 0.0, 1.0, "height when 'height' is absent")
         .output("material", kMaterialType, "the material");
-    d.set_kernel([](NodeContext& ctx) {
+    d.set_kernel<P>([](NodeContext& ctx, const P& p) {
         AssembleInputs in;
         in.diffuse = ctx.input_image("diffuse");
         in.height = ctx.input_image("height");
@@ -211,37 +212,19 @@ const NodeRegistrar reg_assemble([] {
         in.fresnel = ctx.input_image("fresnel");
         in.index = ctx.input_image("index");
         in.rotation = ctx.input_image("rotation");
-        int last = -1;
-        for (int k = 0; k < kAssembleSpecularPorts; ++k)
-            if (ctx.has_input("specular_" + std::to_string(k))) last = k;
-        for (int k = 0; k <= last; ++k) {
-            const std::string port = "specular_" + std::to_string(k);
-            if (!ctx.has_input(port))
-                return ctx.fail("input '" + port + "': not connected, but 'specular_" + std::to_string(last) +
-                                "' is (connect specular maps in order)");
-            in.specular.push_back(ctx.input_image(port));
-            in.specular_ports.push_back(port);
+        const auto& specular = ctx.input_list("specular");
+        for (size_t k = 0; k < specular.size(); ++k) {
+            in.specular.push_back(specular[k].shared<OIIO::ImageBuf>());
+            in.specular_ports.push_back("specular[" + std::to_string(k) + "]");
         }
-        if (ctx.has_input("tilt")) {
-            const Curve* c = ctx.input_as<Curve>("tilt");
-            if (!c) return ctx.fail("input 'tilt': not a curve");
-            in.tilt = *c;
-        }
-        in.depth = float(ctx.param_float("depth"));
-        if (ctx.has_input("depth_from")) {
-            const float* depth = ctx.input_as<float>("depth_from");
-            if (!depth) return ctx.fail("input 'depth_from': not a float");
-            // Held to the 'depth' parameter's own declaration (finite, in its range).
-            const std::string why = check_param_value(*ctx.decl().find_param("depth"), double(*depth));
-            if (!why.empty()) return ctx.fail("input 'depth_from': " + why);
-            in.depth = *depth;
-        }
-        in.specular_scale = float(ctx.param_float("specular_scale"));
-        in.tiling_u = float(ctx.param_float("tiling_u"));
-        in.tiling_v = float(ctx.param_float("tiling_v"));
-        in.mask_constant = float(ctx.param_float("mask_constant"));
-        in.fresnel_constant = float(ctx.param_float("fresnel_constant"));
-        in.height_constant = float(ctx.param_float("height_constant"));
+        if (ctx.has_input("tilt")) in.tilt = ctx.input("tilt").as<Curve>();
+        in.depth = p.depth;
+        in.specular_scale = p.specular_scale;
+        in.tiling_u = p.tiling_u;
+        in.tiling_v = p.tiling_v;
+        in.mask_constant = p.mask_constant;
+        in.fresnel_constant = p.fresnel_constant;
+        in.height_constant = p.height_constant;
         render::Material m;
         std::string error;
         if (!assemble_material(in, m, error)) return ctx.fail(error);

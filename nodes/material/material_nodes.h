@@ -15,7 +15,7 @@
 
 namespace matgraph::nodes {
 
-/// Most specular colour map inputs of the material_assemble node (specular_0 .. specular_7).
+/// Specular colour map outputs of the material_split node (specular_0 .. specular_7).
 inline constexpr int kAssembleSpecularPorts = 8;
 
 /// What material_assemble takes. Null images fall back to the constants below.
@@ -31,7 +31,7 @@ struct AssembleInputs {
     float depth = 0.02f, specular_scale = 1.0f, tiling_u = 1.0f, tiling_v = 1.0f;
     float mask_constant = 1.0f, fresnel_constant = 0.04f, height_constant = 0.5f;
     /// Port names used in error messages, in the order of the fields above (diffuse .. rotation).
-    std::vector<std::string> specular_ports;  ///< name of each specular entry (default "specular_<k>")
+    std::vector<std::string> specular_ports;  ///< name of each specular entry (default "specular[k]")
 };
 
 /// Builds and validates a material. On failure returns false with a message naming the port: mismatched

@@ -9,8 +9,6 @@
 namespace matgraph::nodes {
 namespace {
 
-constexpr int kImagePorts = 16;
-
 bool run_photometric(NodeContext& ctx) {
     const auto lights_file = ctx.param_path("lights");
     if (lights_file.empty()) return ctx.fail("parameter 'lights': no lights file given");
@@ -18,27 +16,16 @@ bool run_photometric(NodeContext& ctx) {
     std::string error;
     if (!read_lights_file(lights_file, lights, error)) return ctx.fail("parameter 'lights': " + error);
 
-    // Connected image_k inputs replace the files of the lights file, in order; otherwise the node loads
-    // (and linearises) the files itself.
-    int connected = 0;
-    for (int k = 0; k < kImagePorts; ++k)
-        if (ctx.has_input("image_" + std::to_string(k))) connected = k + 1;
+    // Connected images replace the files of the lights file, in order; otherwise the node loads (and
+    // linearises) the files itself.
+    const auto& connected = ctx.input_list("images");
     std::vector<OIIO::ImageBuf> loaded;
-    std::vector<ImagePtr> held;
     std::vector<const OIIO::ImageBuf*> images;
-    if (connected > 0) {
-        if (size_t(connected) != lights.size())
-            return ctx.fail("inputs image_0..image_" + std::to_string(connected - 1) + " give " +
-                            std::to_string(connected) + " images but the lights file '" +
+    if (!connected.empty()) {
+        if (connected.size() != lights.size())
+            return ctx.fail("input 'images': " + std::to_string(connected.size()) + " images but the lights file '" +
                             lights_file.string() + "' lists " + std::to_string(lights.size()));
-        for (int k = 0; k < connected; ++k) {
-            const std::string port = "image_" + std::to_string(k);
-            ImagePtr img = ctx.input_image(port);
-            if (!img)
-                return ctx.fail("input '" + port + "': not connected (image inputs must be contiguous)");
-            held.push_back(img);
-            images.push_back(img.get());
-        }
+        for (const auto& v : connected) images.push_back(&v.as<OIIO::ImageBuf>());
     } else {
         loaded.resize(lights.size());
         for (size_t k = 0; k < lights.size(); ++k) {
@@ -67,11 +54,8 @@ const NodeRegistrar reg_photometric([] {
     NodeDecl d("photometric_stereo", "photometric",
                "Normals and albedo from N >= 3 linear photos under known distant lights (Lambertian least "
                "squares with shadow and highlight rejection).");
-    for (int k = 0; k < kImagePorts; ++k)
-        d.input(
-            "image_" + std::to_string(k), types::image,
-            "photo k (linear), replacing the k-th file of the lights file; connect image_0.. contiguously",
-            true);
+    d.input_list("images", types::image,
+                 "photos (linear), replacing the files of the lights file in order (absent: its files)");
     d.param_path(
          "lights", "",
          "lights JSON: {\"images\": [{\"file\", \"direction\": [x,y,z], \"intensity\"}]}; its files are "

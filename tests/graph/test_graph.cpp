@@ -166,7 +166,7 @@ const char* kChain = R"({
 TEST(GraphDocument, ParsesAndRoundTrips) {
     GraphDocument doc = parse_ok(kChain);
     ASSERT_EQ(doc.nodes.size(), 4u);
-    EXPECT_EQ(doc.nodes["sum"].inputs["a"].str(), "s.out");
+    EXPECT_EQ(doc.nodes["sum"].inputs["a"].sources.front().str(), "s.out");
     EXPECT_EQ(doc.outputs["result"].str(), "sum.out");
     GraphDocument again = parse_ok(graph_to_json(doc).dump());
     EXPECT_EQ(graph_to_json(again), graph_to_json(doc));
@@ -214,7 +214,7 @@ TEST(GraphValidation, CollectsEveryProblemEachNamed) {
     EXPECT_TRUE(any_contains(problems, "node 'r' (t_scale): parameter 'factor' value 42 is out of range")) << all;
     EXPECT_TRUE(any_contains(problems, "parameter 'mode' value 'pow' is not one of mul|div")) << all;
     EXPECT_TRUE(any_contains(problems, "parameter 'repeat' expects an integer")) << all;
-    EXPECT_TRUE(any_contains(problems, "node 'r' (t_scale): unknown input 'extra'")) << all;
+    EXPECT_TRUE(any_contains(problems, "node 'r' (t_scale): unknown input or parameter 'extra'")) << all;
     EXPECT_TRUE(any_contains(problems, "node 'm' (t_add): missing required input 'a'")) << all;
     EXPECT_TRUE(any_contains(problems, "node 't' (t_add): input 'a' expects float but 'txt.out' is string")) << all;
     EXPECT_TRUE(any_contains(problems, "node 'd' (t_add): input 'a' connects to missing node 'ghost'")) << all;

@@ -104,7 +104,7 @@ TEST(MaskFresnel, BadInputIsAnError) {
 TEST(MaskFresnel, Node) {
     const NodeDecl* d = Registry::global().find("mask_fresnel_init");
     ASSERT_NE(d, nullptr);
-    std::map<std::string, Value> in{{"diffuse", make_image(ramp())}};
+    std::map<std::string, std::vector<Value>> in{{"diffuse", {make_image(ramp())}}};
     NodeContext ctx(*d, "mf", in, {{"mask_brightness", 0.1}, {"fresnel_invert", true}}, {}, nullptr);
     ASSERT_TRUE(d->kernel(ctx)) << ctx.error();
     const auto m = read_pixels(*ctx.outputs().at("mask").shared<OIIO::ImageBuf>());

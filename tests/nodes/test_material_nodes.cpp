@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "graph/evaluator.h"
 #include "graph/registry.h"
 #include "nodes/common.h"
 #include "nodes/material/material_nodes.h"
@@ -30,7 +31,13 @@ bool run(const char* type, std::map<std::string, Value> inputs, nlohmann::json p
     const NodeDecl* d = Registry::global().find(type);
     EXPECT_NE(d, nullptr) << type;
     if (!d) return false;
-    holder = std::make_unique<NodeContext>(*d, type, std::move(inputs), std::move(params), fs::path{}, nullptr);
+    // "specular[k]" entries form the list input "specular", in k order.
+    std::map<std::string, std::vector<Value>> ins;
+    for (auto& [port, v] : inputs) {
+        const auto bracket = port.find('[');
+        ins[bracket == std::string::npos ? port : port.substr(0, bracket)].push_back(std::move(v));
+    }
+    holder = std::make_unique<NodeContext>(*d, type, std::move(ins), std::move(params), fs::path{}, nullptr);
     *keep = holder.get();
     return d->kernel(*holder);
 }
@@ -59,17 +66,21 @@ TEST(MaterialNodes, AssembleDefaultsAndConstants) {
     EXPECT_TRUE(m->tilt.is_identity());
 }
 
-TEST(MaterialNodes, AssembleDepthFromUpstreamOverridesTheParameter) {
-    std::unique_ptr<NodeContext> h;
-    NodeContext* ctx;
-    auto in = basic_inputs();
-    in["depth_from"] = make_float(0.125f);  // as normal_integrate.depth delivers it
-    ASSERT_TRUE(run("material_assemble", in, {{"depth", 0.05}}, &ctx, h)) << ctx->error();
-    EXPECT_EQ(ctx->outputs()["material"].get<render::Material>()->depth, 0.125f);
+TEST(MaterialNodes, AssembleDepthConnectedFromUpstream) {
+    // Connecting the 'depth' parameter (e.g. to normal_integrate.depth) replaces the old depth_from port.
+    std::map<std::string, std::vector<Value>> in;
+    for (auto& [port, v] : basic_inputs()) in[port] = {v};
+    in["depth"] = {make_float(0.125f)};
+    EvalResults out;
+    auto rep = run_node("material_assemble", in, nlohmann::json::object(), out);
+    ASSERT_TRUE(rep.ok) << (rep.errors.empty() ? "" : rep.errors[0]);
+    EXPECT_EQ(out.at("material").get<render::Material>()->depth, 0.125f);
     for (float bad : {-0.5f, NAN, 11.f}) {
-        in["depth_from"] = make_float(bad);
-        EXPECT_FALSE(run("material_assemble", in, nlohmann::json::object(), &ctx, h));
-        EXPECT_NE(ctx->error().find("input 'depth_from'"), std::string::npos) << ctx->error();
+        in["depth"] = {make_float(bad)};
+        rep = run_node("material_assemble", in, nlohmann::json::object(), out);
+        ASSERT_FALSE(rep.ok);
+        EXPECT_NE(rep.errors[0].find("parameter 'depth' (connected to 'depth.value')"), std::string::npos)
+            << rep.errors[0];
     }
 }
 
@@ -81,8 +92,8 @@ TEST(MaterialNodes, AssembleRotationHueAndTilt) {
     c.points = {{0, 0}, {0.5f, 0.7f}, {1, 1}};
     c.interpolation = "linear";
     in["tilt"] = make_curve(c);
-    in["specular_0"] = make_image(lobe());
-    in["specular_1"] = make_image(lobe());
+    in["specular[0]"] = make_image(lobe());
+    in["specular[1]"] = make_image(lobe());
     in["index"] = make_image(img(16, 8, 2, [](int x, int, int c) { return (x % 2 == c) ? 1.f : 0.f; }));
     std::unique_ptr<NodeContext> h;
     NodeContext* ctx;
@@ -112,15 +123,15 @@ TEST(MaterialNodes, AssembleErrorsNameThePort) {
     in["specular_mask"] = make_image(img(16, 8, 3, [](int, int, int) { return 0.5f; }));
     expect_fail(in, "input 'specular_mask': expected 1 channel");
     in = basic_inputs();
-    in["specular_0"] = make_image(lobe());
-    in["specular_1"] = make_image(lobe());
+    in["specular[0]"] = make_image(lobe());
+    in["specular[1]"] = make_image(lobe());
     in["index"] = make_image(img(16, 8, 3, [](int, int, int) { return 0.3f; }));
     expect_fail(in, "input 'index': 3 channel(s) but 2");
     in.erase("index");
     expect_fail(in, "input 'index': not connected");
     in = basic_inputs();
-    in["specular_1"] = make_image(lobe());
-    expect_fail(in, "input 'specular_0': not connected");
+    in["specular[0]"] = make_image(img(8, 8, 1, [](int, int, int) { return 0.5f; }));
+    expect_fail(in, "input 'specular[0]': expected 3 channel(s)");
     in = basic_inputs();
     in["fresnel"] = make_image(img(16, 8, 1, [](int x, int, int) { return x == 2 ? NAN : 0.1f; }));
     expect_fail(in, "input 'fresnel': NaN/Inf");

@@ -204,7 +204,7 @@ TEST(Rotation, EncodeDecodeNodes) {
     const auto hue = e.outputs().at("rotation").shared<OIIO::ImageBuf>();
     const auto angle = e.outputs().at("angle").shared<OIIO::ImageBuf>();
     ASSERT_EQ(hue->spec().nchannels, 3);
-    NodeContext d(*dec, "dec", {{"rotation", e.outputs().at("rotation")}}, nlohmann::json::object(), {},
+    NodeContext d(*dec, "dec", {{"rotation", {e.outputs().at("rotation")}}}, nlohmann::json::object(), {},
                   nullptr);
     ASSERT_TRUE(dec->kernel(d)) << d.error();
     const auto back = d.outputs().at("angle").shared<OIIO::ImageBuf>();

@@ -266,7 +266,7 @@ TEST(Segmentation, DegenerateAndBadInput) {
 TEST(Segmentation, Node) {
     const NodeDecl* d = Registry::global().find("segmentation_to_index");
     ASSERT_NE(d, nullptr);
-    std::map<std::string, Value> in{{"diffuse", make_image(four_regions())}};
+    std::map<std::string, std::vector<Value>> in{{"diffuse", {make_image(four_regions())}}};
     NodeContext ctx(*d, "seg", in, {{"k", 4}, {"mode", "feathered"}, {"feather", 4.0}}, {}, nullptr);
     ASSERT_TRUE(d->kernel(ctx)) << ctx.error();
     const auto idx = ctx.outputs().at("index").shared<OIIO::ImageBuf>();

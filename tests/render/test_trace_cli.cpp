@@ -96,7 +96,7 @@ TEST(TraceNode, RendersTheInputMaterial) {
     render::Material m;
     m.diffuse = render::Map(std::vector<float>{0.9f, 0.0f, 0.0f});
     m.specular_maps = {render::Map(std::vector<float>{0.f, 0.f, 0.f})};
-    NodeContext ctx(*decl, "r", {{"material", nodes::make_material(m)}},
+    NodeContext ctx(*decl, "r", {{"material", {nodes::make_material(m)}}},
                     nlohmann::json{{"scene", "scene.json"}, {"spp", 2}, {"width", 8}, {"height", 6}}, dir.path(), nullptr);
     ASSERT_TRUE(decl->kernel(ctx)) << ctx.error();
     const ImagePtr img = ctx.outputs().at("image").shared<OIIO::ImageBuf>();
