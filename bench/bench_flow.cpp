@@ -3,6 +3,7 @@
 // Goals (issue 2): whole flow < 1 s, re-evaluation < 20 ms, on this 2-core machine.
 //   bench_flow [PHOTO] [OUT_DIR]   (PHOTO defaults to samples/photos/rusty_metal.png, resized to 1024^2)
 #include <algorithm>
+#include <cstdlib>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -44,7 +45,11 @@ int main(int argc, char** argv) {
 
     GraphDocument doc;
     std::string error;
-    const auto graph_file = std::filesystem::path(MATGRAPH_SOURCE_DIR) / "samples/graphs/single_photo.json";
+    // MATGRAPH_BENCH_FLOW_GRAPH runs another flow (e.g. a flat version of the default, to compare evaluators).
+    const char* graph_env = std::getenv("MATGRAPH_BENCH_FLOW_GRAPH");
+    const auto graph_file = graph_env && *graph_env
+                                ? std::filesystem::path(graph_env)
+                                : std::filesystem::path(MATGRAPH_SOURCE_DIR) / "samples/graphs/single_photo.json";
     if (!read_graph(graph_file, doc, error)) {
         std::fprintf(stderr, "bench_flow: %s\n", error.c_str());
         return 1;
@@ -68,24 +73,27 @@ int main(int argc, char** argv) {
         for (const auto& n : rep.nodes) per_node[n.id + " (" + n.type + ")"].push_back(n.seconds);
     }
 
-    // Re-evaluation after one edit of mask_fresnel_init: find the node and its first float parameter.
+    // Re-evaluation after one edit of mask_fresnel_init: its first float parameter, or, where the flow wraps it
+    // in a sub-graph (samples/graphs/flow/specular.json), the interface parameter that drives it.
     std::string mf_id, mf_param;
+    const ParamDecl* pd = nullptr;
     for (const auto& [id, n] : doc.nodes) {
-        if (n.type != "mask_fresnel_init") continue;
-        mf_id = id;
-        for (const auto& p : Registry::global().find(n.type)->params)
-            if (p.type == params::float_) {
-                mf_param = p.name;
-                break;
-            }
+        const NodeDecl* d = doc.find_decl(n.type);
+        if (n.type == "mask_fresnel_init") {
+            for (const auto& p : d->params)
+                if (p.type == params::float_ && !pd) pd = &p;
+        } else if (d && d->subgraph && d->find_param("mask_contrast")) {
+            pd = d->find_param("mask_contrast");
+        }
+        if (pd && mf_id.empty()) mf_id = id;
     }
+    if (pd) mf_param = pd->name;
     std::vector<double> warm;
     int warm_calls = 0;
     if (!mf_id.empty() && !mf_param.empty()) {
         Evaluator ev;
         EvalResults res;
         ev.evaluate(doc, wanted, res);
-        const ParamDecl* pd = Registry::global().find("mask_fresnel_init")->find_param(mf_param);
         const double lo = pd->min.value_or(0.0), hi = pd->max.value_or(1.0);
         for (int i = 0; i < 21; ++i) {
             doc.nodes[mf_id].params[mf_param] = lo + (hi - lo) * (0.2 + 0.6 * i / 21.0);  // a new value each time
