@@ -232,26 +232,19 @@ EditResult GraphEditor::set_node_extra(const std::string& id, const std::string&
     return commit(std::move(next), {});
 }
 
-EditResult GraphEditor::undo() {
-    if (undo_.empty()) return refuse("nothing to undo");
-    redo_.push_back(std::move(doc_));
-    doc_ = std::move(undo_.back());
-    undo_.pop_back();
+// Moves the current document onto `to` and the newest of `from` into its place.
+EditResult GraphEditor::step(std::vector<GraphDocument>& from, std::vector<GraphDocument>& to, const char* what) {
+    if (from.empty()) return refuse(std::string("nothing to ") + what);
+    to.push_back(std::move(doc_));
+    doc_ = std::move(from.back());
+    from.pop_back();
     EditResult r;
     r.ok = true;
     r.invalidated = doc_.order;
     return r;
 }
 
-EditResult GraphEditor::redo() {
-    if (redo_.empty()) return refuse("nothing to redo");
-    undo_.push_back(std::move(doc_));
-    doc_ = std::move(redo_.back());
-    redo_.pop_back();
-    EditResult r;
-    r.ok = true;
-    r.invalidated = doc_.order;
-    return r;
-}
+EditResult GraphEditor::undo() { return step(undo_, redo_, "undo"); }
+EditResult GraphEditor::redo() { return step(redo_, undo_, "redo"); }
 
 }  // namespace matgraph

@@ -76,6 +76,7 @@ public:
 
 private:
     EditResult commit(GraphDocument next, std::vector<std::string> touched);
+    EditResult step(std::vector<GraphDocument>& from, std::vector<GraphDocument>& to, const char* what);
     const NodeDecl* decl_of(const std::string& id) const;
     const Registry& reg_;
     GraphDocument doc_;
