@@ -9,11 +9,21 @@ function(matgraph_test_binary area)
     return()
   endif()
   set(_name matgraph_test_${area})
+  if(area STREQUAL "core")
+    # core/ depends on nothing, and so do its tests (the shared helpers need OpenImageIO).
+    add_executable(${_name} ${_srcs})
+    target_link_libraries(${_name} PRIVATE matgraph_core GTest::gtest GTest::gtest_main)
+    gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+    return()
+  endif()
   add_executable(${_name} ${_srcs} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
   target_include_directories(${_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  # graph/ tests link the graph library alone: they prove it stands without materials or rendering.
+  # Each library's tests link that library alone: graph/ stands without materials or rendering, render/
+  # without graphs. Tests that need the nodes or the CLI live in tests/nodes and tests/cli.
   if(area STREQUAL "graph")
     target_link_libraries(${_name} PRIVATE matgraph_graph)
+  elseif(area STREQUAL "render")
+    target_link_libraries(${_name} PRIVATE matgraph_render)
   else()
     target_link_libraries(${_name} PRIVATE matgraph_nodes OpenColorIO::OpenColorIO)
   endif()
@@ -35,7 +45,7 @@ add_library(matgraph_test_plugin MODULE plugin/test_plugin.cpp)
 target_link_libraries(matgraph_test_plugin PRIVATE matgraph_graph)
 set_target_properties(matgraph_test_plugin PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test_plugins)
 
-foreach(area graph render nodes cli)
+foreach(area core graph render nodes cli)
   matgraph_test_binary(${area})
 endforeach()
 

@@ -5,8 +5,10 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <random>
 
+#include "core/math.h"
 #include "preview_test_util.h"
 #include "render/preview/preview.h"
 
@@ -15,7 +17,6 @@ using namespace matgraph::render;
 
 namespace {
 
-constexpr float kTwoPi = 6.2831853f;
 
 std::shared_ptr<const ShadingMaterial> build(const Material& m) {
     std::string err;
@@ -50,7 +51,8 @@ Material packed_lobes_material() {
     m.fresnel = Map(std::vector<float>{0.1f});
     m.rotation = Map(std::vector<float>{0.7f});
     m.index = Map(std::vector<float>{0.5f, 0.3f, 0.2f});
-    for (int k = 0; k < 3; ++k) m.specular_maps.push_back(test::glossy_lobe(40, 0.15f + 0.1f * k, 1.f - 0.3f * k));
+    for (int k = 0; k < 3; ++k)
+        m.specular_maps.push_back(test::glossy_lobe(40, 0.15f + 0.1f * k, 1.f - 0.3f * k));
     m.height = Map(test::share(test::make_image(48, 48, 1, [](int x, int y, int) {
         return 0.5f + 0.3f * std::sin(kTwoPi * 3.f * x / 48) * std::sin(kTwoPi * 2.f * y / 48);
     })));
@@ -68,7 +70,8 @@ Agreement compare(const ShadingMaterial& sm, const PreviewOptions& o, int points
     std::mt19937 rng(seed);
     std::uniform_real_distribution<float> u01(0.f, 1.f);
     auto direction = [&](float min_z) {
-        const float z = min_z + (1.f - min_z) * u01(rng), phi = kTwoPi * u01(rng), r = std::sqrt(std::max(0.f, 1 - z * z));
+        const float z = min_z + (1.f - min_z) * u01(rng), phi = kTwoPi * u01(rng),
+                    r = std::sqrt(std::max(0.f, 1 - z * z));
         return glm::vec3(r * std::cos(phi), r * std::sin(phi), z);
     };
     const HeightField hf = make_height_field(sm);
@@ -99,25 +102,35 @@ Agreement compare(const ShadingMaterial& sm, const PreviewOptions& o, int points
 
 }  // namespace
 
-// The vectorised kernels this CPU can run; each test below runs once per kernel.
-std::vector<ShadeKernel> available_kernels() {
-    std::vector<ShadeKernel> ks;
-    for (ShadeKernel k : {ShadeKernel::avx2, ShadeKernel::avx512})
-        if (shade_kernel_available(k)) ks.push_back(k);
-    return ks;
-}
-
 // Caps shade_points at one kernel for a scope.
 struct KernelScope {
     explicit KernelScope(ShadeKernel k) { set_shade_points_kernel(k); }
     ~KernelScope() { set_shade_points_kernel(ShadeKernel::automatic); }
 };
 
+// The agreement tests run once per vectorised kernel; on a CPU without the instruction set the test says so
+// (skipped) instead of passing without having compared anything.
+class ShadeBatchKernel : public ::testing::TestWithParam<ShadeKernel> {
+  protected:
+    void SetUp() override {
+        if (!shade_kernel_available(GetParam()))
+            GTEST_SKIP() << "skipped: no " << (GetParam() == ShadeKernel::avx512 ? "AVX-512" : "AVX2");
+        scope_.emplace(GetParam());
+    }
+    std::optional<KernelScope> scope_;
+};
+
+INSTANTIATE_TEST_SUITE_P(Kernels, ShadeBatchKernel, ::testing::Values(ShadeKernel::avx2, ShadeKernel::avx512),
+                         [](const ::testing::TestParamInfo<ShadeKernel>& i) {
+                             return std::string(shade_kernel_name(i.param));
+                         });
+
 TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
     auto sm = build(three_lobe_material());
     ASSERT_TRUE(sm);
 #if defined(__x86_64__)
-    EXPECT_EQ(shade_kernel_available(ShadeKernel::avx2), __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"));
+    EXPECT_EQ(shade_kernel_available(ShadeKernel::avx2),
+              __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"));
     if (shade_kernel_available(ShadeKernel::avx512)) {
         EXPECT_EQ(shade_points_kernel(*sm), ShadeKernel::avx512);  // the widest by default
         KernelScope cap(ShadeKernel::avx2);
@@ -136,42 +149,41 @@ TEST(ShadeBatch, VectorisedKernelIsChosenWhereTheCpuHasIt) {
     EXPECT_FALSE(shade_points_vectorised(*build(tilted)));
     Material many = three_lobe_material();
     many.specular_maps.resize(5, test::glossy_lobe(16));
-    many.index = Map(test::share(test::make_image(64, 64, 5, [](int, int, int c) { return 0.2f + 0.0f * c; })));
+    many.index =
+        Map(test::share(test::make_image(64, 64, 5, [](int, int, int c) { return 0.2f + 0.0f * c; })));
     EXPECT_FALSE(shade_points_vectorised(*build(many)));
 }
 
-TEST(ShadeBatch, AgreesWithShadePointInEveryMesoMode) {
- for (ShadeKernel kernel : available_kernels()) {
-  KernelScope scope(kernel);
-  SCOPED_TRACE(shade_kernel_name(kernel));
-  for (bool packed_lobes : {false, true}) {
-    SCOPED_TRACE(packed_lobes ? "lobes interleaved, surface and normal apart" : "lobes apart, surface and normal interleaved");
-    auto sm = build(packed_lobes ? packed_lobes_material() : three_lobe_material());
-    ASSERT_TRUE(sm);
-    // Both ways of reading the textures are exercised.
-    EXPECT_EQ(sm->specular_pack_texture() != nullptr, packed_lobes);
-    EXPECT_EQ(sm->surface_normal_texture() != nullptr, !packed_lobes);
-    for (MesoMode mode : {MesoMode::flat, MesoMode::normal, MesoMode::pom}) {
-        for (bool shadow : {false, true}) {
-            PreviewOptions o;
-            o.meso.mode = mode;
-            o.meso.self_shadow = shadow;
-            const Agreement a = compare(*sm, o, 4003, 7u + unsigned(mode) * 2u + shadow);
-            SCOPED_TRACE(std::string(meso_mode_name(mode)) + (shadow ? " + shadow" : ""));
-            EXPECT_LT(a.rms, 2e-4);
-            EXPECT_LT(a.fraction_over, 0.005);
-            if (mode != MesoMode::pom) {
-                EXPECT_LT(a.worst, 1e-3);  // no layer choices without parallax
+TEST_P(ShadeBatchKernel, AgreesWithShadePointInEveryMesoMode) {
+    for (bool packed_lobes : {false, true}) {
+        SCOPED_TRACE(packed_lobes ? "lobes interleaved, surface and normal apart"
+                                  : "lobes apart, surface and normal interleaved");
+        auto sm = build(packed_lobes ? packed_lobes_material() : three_lobe_material());
+        ASSERT_TRUE(sm);
+        // Both ways of reading the textures are exercised.
+        EXPECT_EQ(sm->specular_pack_texture() != nullptr, packed_lobes);
+        EXPECT_EQ(sm->surface_normal_texture() != nullptr, !packed_lobes);
+        for (MesoMode mode : {MesoMode::flat, MesoMode::normal, MesoMode::pom}) {
+            for (bool shadow : {false, true}) {
+                PreviewOptions o;
+                o.meso.mode = mode;
+                o.meso.self_shadow = shadow;
+                const Agreement a = compare(*sm, o, 4003, 7u + unsigned(mode) * 2u + shadow);
+                SCOPED_TRACE(std::string(meso_mode_name(mode)) + (shadow ? " + shadow" : ""));
+                EXPECT_LT(a.rms, 2e-4);
+                EXPECT_LT(a.fraction_over, 0.005);
+                if (mode != MesoMode::pom) {
+                    EXPECT_LT(a.worst, 1e-3);  // no layer choices without parallax
+                }
             }
         }
     }
-  }
- }
 }
 
 TEST(ShadeBatch, KernelTexturesInterleaveTheirSourcesAndFollowRebuilds) {
     Material m = three_lobe_material();
-    for (int k = 0; k < 3; ++k) m.specular_maps[size_t(k)] = test::glossy_lobe(40, 0.15f + 0.1f * k, 1.f - 0.3f * k);
+    for (int k = 0; k < 3; ++k)
+        m.specular_maps[size_t(k)] = test::glossy_lobe(40, 0.15f + 0.1f * k, 1.f - 0.3f * k);
     auto sm = build(m);
     ASSERT_TRUE(sm);
     const AlignedTexture* sn = sm->surface_normal_texture();
@@ -192,38 +204,36 @@ TEST(ShadeBatch, KernelTexturesInterleaveTheirSourcesAndFollowRebuilds) {
         for (int x : {0, 13, 39})
             for (int c = 0; c < kSpecularPackChannels; ++c) {
                 const size_t k = size_t(c / 3);
-                EXPECT_EQ(sp->texel(x, y)[c], k < tables.size() ? tables[k]->texture().texel(x, y)[c % 3] : 0.f);
+                EXPECT_EQ(sp->texel(x, y)[c],
+                          k < tables.size() ? tables[k]->texture().texel(x, y)[c % 3] : 0.f);
             }
     // A new height: a new surface + normal texture (the normal changed), the same specular pack.
     Material edited = m;
-    edited.height = Map(test::share(test::make_image(64, 64, 1, [](int x, int, int) { return 0.2f + 0.01f * float(x); })));
+    edited.height = Map(
+        test::share(test::make_image(64, 64, 1, [](int x, int, int) { return 0.2f + 0.01f * float(x); })));
     std::string err;
     auto next = ShadingMaterial::rebuild(sm.get(), edited, err);
     ASSERT_TRUE(next) << err;
     EXPECT_EQ(next->specular_pack_texture(), sp);
     ASSERT_TRUE(next->surface_normal_texture());
-    EXPECT_NE(next->surface_normal_texture()->texel(5, 5)[kSurfaceChannels], sn->texel(5, 5)[kSurfaceChannels]);
+    EXPECT_NE(next->surface_normal_texture()->texel(5, 5)[kSurfaceChannels],
+              sn->texel(5, 5)[kSurfaceChannels]);
     // Lobes of different sizes, or a height of another size, are read apart.
     EXPECT_FALSE(build(three_lobe_material())->specular_pack_texture());
     EXPECT_FALSE(build(packed_lobes_material())->surface_normal_texture());
 }
 
-TEST(ShadeBatch, AgreesOnConstantMapsAndOneLobeWithoutIndex) {
+TEST_P(ShadeBatchKernel, AgreesOnConstantMapsAndOneLobeWithoutIndex) {
     Material m;  // every map a constant, one specular map, no index map
     m.specular_maps.push_back(test::glossy_lobe(16));
     m.rotation = Map(std::vector<float>{1.0f});
     auto sm = build(m);
     ASSERT_TRUE(sm);
-    PreviewOptions o;
-    for (ShadeKernel kernel : available_kernels()) {
-        KernelScope scope(kernel);
-        SCOPED_TRACE(shade_kernel_name(kernel));
-        const Agreement a = compare(*sm, o, 1001, 3u);
-        EXPECT_LT(a.worst, 1e-4);
-    }
+    const Agreement a = compare(*sm, PreviewOptions{}, 1001, 3u);
+    EXPECT_LT(a.worst, 1e-4);
 }
 
-TEST(ShadeBatch, ForcedLayersAndTheScalarSwitchGiveTheSameImage) {
+TEST_P(ShadeBatchKernel, ForcedLayersAndTheScalarSwitchGiveTheSameImage) {
     auto sm = build(three_lobe_material());
     ASSERT_TRUE(sm);
     PreviewOptions o;
@@ -237,9 +247,8 @@ TEST(ShadeBatch, ForcedLayersAndTheScalarSwitchGiveTheSameImage) {
         KernelScope scalar(ShadeKernel::scalar);
         ASSERT_TRUE(render_patch(*sm, vp, 61, o, slow, err)) << err;
     }
-    for (ShadeKernel kernel : available_kernels()) {
-        KernelScope scope(kernel);
-        SCOPED_TRACE(shade_kernel_name(kernel));
+    set_shade_points_kernel(GetParam());
+    {
         OIIO::ImageBuf fast;
         ASSERT_TRUE(render_patch(*sm, vp, 61, o, fast, err)) << err;  // 61: rows end in a partial group
         EXPECT_LT(test::max_abs_diff(fast, slow), 0.05f);

@@ -1,4 +1,4 @@
-// `matgraph render` and the `render` node: the path tracer from the command line and from a graph.
+// `matgraph render`: the path tracer from the command line (the `render` node: tests/nodes/test_render_node.cpp).
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -6,8 +6,6 @@
 
 #include <OpenImageIO/imagebuf.h>
 
-#include "graph/registry.h"
-#include "nodes/common.h"
 #include "render/trace/mesh.h"
 #include "support/test_support.h"
 
@@ -72,40 +70,4 @@ TEST(TraceCli, SceneErrorsAreMessagesAndExitCodes) {
     EXPECT_EQ(run("'" + (dir / "scene.json").string() + "' -o '" + (dir / "o.exr").string() + "' --width 0", dir / "log3.txt"), 1);
     EXPECT_NE(slurp(dir / "log3.txt").find("empty"), std::string::npos) << slurp(dir / "log3.txt");
     EXPECT_EQ(run("'" + (dir / "scene.json").string() + "' -o x.exr --spp many", dir / "log4.txt"), 2);
-}
-
-// The render node: a graph can end in a render. The material input replaces the scene's first material.
-TEST(TraceNode, RendersTheInputMaterial) {
-    nodes::ensure_registered();
-    const NodeDecl* decl = Registry::global().find("render");
-    ASSERT_NE(decl, nullptr);
-    test::TempDir dir("trace_node");
-    write_scene(dir.path(), R"("shape": "plane", "size": 2, "transform": {"rotate": [90, 0, 0]})");
-    // Plain call (no material input): the scene's grey.
-    {
-        NodeContext ctx(*decl, "r", {}, nlohmann::json{{"scene", "scene.json"}, {"spp", 2}, {"width", 8}, {"height", 6}},
-                        dir.path(), nullptr);
-        ASSERT_TRUE(decl->kernel(ctx)) << ctx.error();
-        const ImagePtr img = ctx.outputs().at("image").shared<OIIO::ImageBuf>();
-        ASSERT_TRUE(img);
-        EXPECT_EQ(img->spec().width, 8);
-        EXPECT_EQ(img->spec().height, 6);
-        EXPECT_EQ(img->spec().nchannels, 3);
-    }
-    // With a bright red material the centre pixel turns red.
-    render::Material m;
-    m.diffuse = render::Map(std::vector<float>{0.9f, 0.0f, 0.0f});
-    m.specular_maps = {render::Map(std::vector<float>{0.f, 0.f, 0.f})};
-    NodeContext ctx(*decl, "r", {{"material", nodes::make_material(m)}},
-                    nlohmann::json{{"scene", "scene.json"}, {"spp", 2}, {"width", 8}, {"height", 6}}, dir.path(), nullptr);
-    ASSERT_TRUE(decl->kernel(ctx)) << ctx.error();
-    const ImagePtr img = ctx.outputs().at("image").shared<OIIO::ImageBuf>();
-    float px[3];
-    img->getpixel(4, 3, px, 3);
-    EXPECT_GT(px[0], 0.05f);
-    EXPECT_LT(px[1], 0.25f * px[0]);
-    // A bad scene path is the node's error, naming the parameter.
-    NodeContext bad(*decl, "r", {}, nlohmann::json{{"scene", "nope.json"}}, dir.path(), nullptr);
-    EXPECT_FALSE(decl->kernel(bad));
-    EXPECT_NE(bad.error().find("scene"), std::string::npos) << bad.error();
 }
