@@ -16,6 +16,7 @@
 
 #include <tbb/global_control.h>
 
+#include "core/math.h"
 #include "nodes/common.h"
 #include "nodes/photometric/normal_integrate.h"
 #include "nodes/photometric/photometric_stereo.h"
@@ -25,7 +26,6 @@ using namespace matgraph::nodes;
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 double now_ms() {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch())
@@ -81,7 +81,7 @@ Field peaks(int n, double s) {
 Field sinusoid(int n, double amp) {
     Field f;
     f.z.resize(size_t(n) * n), f.p.resize(f.z.size()), f.q.resize(f.z.size());
-    const double k1 = 2 * kPi * 3 / n, k2 = 2 * kPi * 2 / n;
+    const double k1 = 2 * kPiD * 3 / n, k2 = 2 * kPiD * 2 / n;
     for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
             const double x = i + 0.5, y = n - j - 0.5;
@@ -108,7 +108,7 @@ struct Noise {
         state = state * 6364136223846793005ull + 1442695040888963407ull;
         return (double(state >> 11) + 0.5) / double(1ull << 53);
     }
-    double gauss() { return std::sqrt(-2 * std::log(uniform())) * std::cos(2 * kPi * uniform()); }
+    double gauss() { return std::sqrt(-2 * std::log(uniform())) * std::cos(2 * kPiD * uniform()); }
 };
 
 // Unit normals of a sphere cap of radius r (texels) on a flat plate, n x n.
@@ -133,7 +133,7 @@ std::vector<PhotometricLight> ring(int count, double elevation_deg) {
     std::vector<PhotometricLight> l(count);
     // Two rings for many lights, so that every pixel keeps well-spread samples.
     for (int k = 0; k < count; ++k) {
-        const double el = (elevation_deg + (k % 2 ? 20.0 : 0.0)) * kPi / 180, az = 0.3 + 2 * kPi * k / count;
+        const double el = (elevation_deg + (k % 2 ? 20.0 : 0.0)) * kPiD / 180, az = 0.3 + 2 * kPiD * k / count;
         l[k].direction = {float(std::cos(el) * std::cos(az)), float(std::cos(el) * std::sin(az)),
                           float(std::sin(el))};
     }
@@ -171,7 +171,7 @@ double mean_angle_deg(const PhotometricResult& r, const std::vector<float>& trut
         s += std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), a0 * b0 + a1 * b1 + a2 * b2);
         ++counted;
     }
-    return counted ? s / double(counted) * 180 / kPi : 0.0;
+    return counted ? s / double(counted) * 180 / kPiD : 0.0;
 }
 
 std::vector<const OIIO::ImageBuf*> ptrs(const std::vector<OIIO::ImageBuf>& v) {

@@ -17,6 +17,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <tbb/info.h>
 
+#include "core/color.h"
 #include "nodes/common.h"
 #include "nodes/specular/mask_fresnel.h"
 #include "nodes/specular/segmentation.h"
@@ -95,10 +96,7 @@ int main(int argc, char** argv) {
     }
     OIIO::ImageBuf big = OIIO::ImageBufAlgo::resize(src, "", 0, OIIO::ROI(0, 1024, 0, 1024, 0, 1, 0, 3));
     std::vector<float> px = read_pixels(big);
-    for (float& v : px) {
-        v = std::clamp(v, 0.f, 1.f);
-        v = v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-    }
+    srgb_decode(px.data(), px.size());
     const OIIO::ImageBuf diffuse = image_from_pixels(1024, 1024, 3, px);
     std::printf("bench_segmentation: %s at 1024x1024, %d threads\n", photo.c_str(),
                 tbb::info::default_concurrency());

@@ -14,6 +14,9 @@
 
 namespace matgraph::render {
 
+/// A coordinate or texel that is NaN or infinite becomes 0, so that one bad value cannot poison a lookup.
+inline float finite_or_zero(float x) { return std::isfinite(x) ? x : 0.0f; }
+
 /// floor(x) split into its integer and its fractional part, for finite |x| < 2^30.
 struct FloorSplit {
     int index;

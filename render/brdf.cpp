@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "core/color.h"
+#include "core/math.h"
 #include "render/shading.h"
 #include "render/tilt.h"
 
@@ -12,13 +14,12 @@ namespace matgraph::render {
 
 namespace {
 
-constexpr float kPi = 3.14159265358979323846f;
-constexpr float kInvPi = 1.0f / kPi;
-
 inline float pos(float x) { return x > 0.0f ? x : 0.0f; }  // NaN -> 0
 inline float unit01(float x) { return x > 0.0f ? (x < 1.0f ? x : 1.0f) : 0.0f; }
 inline bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
-inline float luminance(const glm::vec3& c) { return 0.2126f * pos(c.x) + 0.7152f * pos(c.y) + 0.0722f * pos(c.z); }
+// Lobe-selection weights use the luminance of the non-negative part: a slightly negative filtered texel
+// must not take weight away from the other channels.
+inline float luminance(const glm::vec3& c) { return luminance_nonnegative(c.x, c.y, c.z); }
 
 inline float schlick(float r0, float c) {
     const float m = 1.0f - unit01(c);

@@ -1,6 +1,8 @@
 // matgraph — render/material.cpp: Map helpers and Material::validate. Folder I/O is in material_io.cpp.
 #include "render/material.h"
 
+#include "core/finite.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -36,7 +38,7 @@ size_t count_non_finite(const OIIO::ImageBuf& img) {
                                    OIIO::TypeDesc::FLOAT, row.data());
                     p = row.data();
                 }
-                for (size_t i = 0; i < row_values; ++i) bad += !std::isfinite(p[i]);
+                bad += matgraph::count_non_finite(p, row_values);
             }
             return bad;
         },

@@ -74,11 +74,6 @@ struct SaveOptions {
     int fail_after_files = -1;
 };
 
-/// The exact sRGB transfer curve (IEC 61966-2-1) and its inverse, for values in [0, 1] (clamped outside).
-/// Used for the colour maps of the material folder; encode(decode(x)) == x to float precision.
-float srgb_to_linear(float encoded);
-float linear_to_srgb(float linear);
-
 /// Writes `dir` (material.json + one image per non-constant map: diffuse.png, specular_<k>.png sRGB
 /// 8/16-bit; height/mask/fresnel/index as 16-bit PNG data; rotation as hue-encoded PNG; float maps EXR).
 /// A map with values outside [0, 1] is written as a float EXR (linear / data) so nothing is clipped. The

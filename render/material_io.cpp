@@ -1,5 +1,5 @@
 // matgraph — render/material_io.cpp: the material folder (material.json + one image per map), written
-// atomically, and the exact sRGB curve its colour maps use.
+// atomically; its colour maps go through the exact sRGB curve of core/color.h.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -11,6 +11,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "core/color.h"
 #include "render/material.h"
 #include "render/rotation.h"
 
@@ -18,16 +19,6 @@ namespace matgraph::render {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
-
-float srgb_to_linear(float e) {
-    const double x = std::clamp(double(e), 0.0, 1.0);
-    return float(x <= 0.04045 ? x / 12.92 : std::pow((x + 0.055) / 1.055, 2.4));
-}
-
-float linear_to_srgb(float l) {
-    const double x = std::clamp(double(l), 0.0, 1.0);
-    return float(x <= 0.0031308 ? x * 12.92 : 1.055 * std::pow(x, 1.0 / 2.4) - 0.055);
-}
 
 namespace {
 
@@ -173,7 +164,7 @@ struct Writer {
         }
         if (kind == Kind::colour) {
             if (!in_unit_range(p.px)) return write(stem, p, false, "linear", entry);
-            for (float& v : p.px) v = linear_to_srgb(v);
+            srgb_encode(p.px.data(), p.px.size());
             return write(stem, p, true, "srgb", entry);
         }
         return write(stem, p, in_unit_range(p.px), "data", entry);
@@ -291,7 +282,7 @@ struct Reader {
         }
         p = take_channels(p, kind == Kind::colour ? 3 : 1);
         if (enc == "srgb") {
-            for (float& v : p.px) v = srgb_to_linear(v);
+            srgb_decode(p.px.data(), p.px.size());
         } else if (enc != "linear" && enc != "data") {
             return fail(what, "unknown encoding '" + enc + "'");
         }

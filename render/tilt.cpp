@@ -1,74 +1,13 @@
-// matgraph — render/tilt.cpp: curve evaluation (Fritsch–Carlson / linear) and the tilt LUT.
+// matgraph — render/tilt.cpp: the tilt LUT (its curve is core/curve.h's MonotoneCurve).
 #include "render/tilt.h"
 
 #include <algorithm>
 #include <cmath>
 
+#include "core/curve.h"
+#include "core/math.h"
+
 namespace matgraph::render {
-
-namespace {
-constexpr float kHalfPi = 1.57079632679489661923f;
-
-// Control points sorted by x with duplicate x removed (the later point wins, like a curves tool that
-// replaces a point dragged onto another).
-std::vector<std::pair<double, double>> clean_points(const std::vector<std::pair<float, float>>& points) {
-    std::vector<std::pair<double, double>> p;
-    p.reserve(points.size());
-    for (const auto& [x, y] : points)
-        if (std::isfinite(x) && std::isfinite(y)) p.emplace_back(x, y);
-    std::stable_sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    std::vector<std::pair<double, double>> out;
-    for (const auto& q : p) {
-        if (!out.empty() && q.first - out.back().first <= 1e-9)
-            out.back() = q;
-        else
-            out.push_back(q);
-    }
-    return out;
-}
-}  // namespace
-
-float eval_curve(const std::vector<std::pair<float, float>>& points, bool linear, float xf) {
-    const auto p = clean_points(points);
-    if (p.empty()) return xf;  // no points: identity
-    const double x = std::isfinite(xf) ? double(xf) : 0.0;
-    if (p.size() == 1) return float(p[0].second);
-    // Flat beyond the end points, like an image editor's curves tool.
-    if (x <= p.front().first) return float(p.front().second);
-    if (x >= p.back().first) return float(p.back().second);
-    const size_t n = p.size();
-    size_t k = 0;
-    while (k + 2 < n && x >= p[k + 1].first) ++k;
-    const double x0 = p[k].first, x1 = p[k + 1].first, y0 = p[k].second, y1 = p[k + 1].second;
-    const double h = x1 - x0, t = (x - x0) / h;
-    if (linear || n == 2) return float(y0 + (y1 - y0) * t);
-
-    // Fritsch–Carlson monotone tangents: secants, averaged at interior points, zeroed at extrema, then
-    // limited so that the Hermite segment stays monotone.
-    std::vector<double> d(n - 1), m(n);
-    for (size_t i = 0; i + 1 < n; ++i) d[i] = (p[i + 1].second - p[i].second) / (p[i + 1].first - p[i].first);
-    m[0] = d[0];
-    m[n - 1] = d[n - 2];
-    for (size_t i = 1; i + 1 < n; ++i) m[i] = (d[i - 1] * d[i] <= 0.0) ? 0.0 : 0.5 * (d[i - 1] + d[i]);
-    for (size_t i = 0; i + 1 < n; ++i) {
-        if (d[i] == 0.0) {
-            m[i] = m[i + 1] = 0.0;
-            continue;
-        }
-        const double al = m[i] / d[i], be = m[i + 1] / d[i];
-        if (al < 0.0) m[i] = 0.0;
-        if (be < 0.0) m[i + 1] = 0.0;
-        const double s = al * al + be * be;
-        if (s > 9.0) {
-            const double tau = 3.0 / std::sqrt(s);
-            m[i] = tau * al * d[i];
-            m[i + 1] = tau * be * d[i];
-        }
-    }
-    const double t2 = t * t, t3 = t2 * t;
-    const double h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
-    return float(h00 * y0 + h10 * h * m[k] + h01 * y1 + h11 * h * m[k + 1]);
-}
 
 bool TiltCurve::is_identity() const {
     if (points.empty()) return true;
@@ -85,10 +24,11 @@ TiltLut::TiltLut(const TiltCurve& curve, int size) {
     size = std::max(size, 256);
     lut_.resize(size_t(size));
     identity_ = curve.is_identity();
+    const MonotoneCurve t(curve.points, curve.linear);
     bool all_identity = true;
     for (int i = 0; i < size; ++i) {
         const float x = float(i) / float(size - 1);
-        const float y = identity_ ? x : std::clamp(eval_curve(curve.points, curve.linear, x), 0.0f, 1.0f);
+        const float y = identity_ ? x : std::clamp(t(x), 0.0f, 1.0f);
         lut_[size_t(i)] = y * kHalfPi;
         if (std::fabs(y - x) > 1e-6f) all_identity = false;
     }

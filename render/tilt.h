@@ -8,9 +8,6 @@
 
 namespace matgraph::render {
 
-/// Evaluates a curve given by control points (x sorted, in [0,1]): monotone cubic (Fritsch–Carlson) or linear.
-float eval_curve(const std::vector<std::pair<float, float>>& points, bool linear, float x);
-
 /// T(theta) for theta in [0, pi/2], through a LUT of `size` entries (at least 256), and its inverse.
 class TiltLut {
 public:

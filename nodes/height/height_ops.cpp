@@ -8,6 +8,10 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/color.h"
+#include "core/finite.h"
+#include "core/sobel.h"
+
 namespace matgraph::nodes {
 
 namespace {
@@ -41,12 +45,6 @@ bool view_pixels(const OIIO::ImageBuf& img, FloatView& v, std::string& error, co
     return true;
 }
 
-size_t count_non_finite(const float* p, size_t n) {
-    size_t bad = 0;
-    for (size_t i = 0; i < n; ++i) bad += std::isfinite(p[i]) ? 0 : 1;
-    return bad;
-}
-
 OIIO::ImageBuf make_float_image(int w, int h, int c, const std::vector<float>& px,
                                 std::vector<std::string> names = {}) {
     OIIO::ImageSpec s(w, h, c, OIIO::TypeDesc::FLOAT);
@@ -54,19 +52,6 @@ OIIO::ImageBuf make_float_image(int w, int h, int c, const std::vector<float>& p
     OIIO::ImageBuf img(s, OIIO::InitializePixels::No);
     std::copy(px.begin(), px.end(), static_cast<float*>(img.localpixels()));
     return img;
-}
-
-// Neighbour rows/columns of index i and the span (in texels) of the difference between them: 2 inside,
-// 1 at a clamped border (one-sided difference), 0 for a 1-texel dimension.
-struct Neighbours {
-    int m, p;
-    float span;
-};
-inline Neighbours neighbours(int i, int n, Border border) {
-    if (n == 1) return {0, 0, 0.f};
-    if (border == Border::wrap) return {i == 0 ? n - 1 : i - 1, i == n - 1 ? 0 : i + 1, 2.f};
-    const int m = i > 0 ? i - 1 : 0, p = i < n - 1 ? i + 1 : n - 1;
-    return {m, p, float(p - m)};
 }
 
 template <bool Paper>
@@ -83,41 +68,17 @@ inline void store_normal(float nx, float ny, float* o) {
     }
 }
 
-// nx = cx * gx / span_x, ny = cy * gy / span_y, with gx, gy the unnormalised Sobel sums (weights 1, 2, 1).
-template <bool Paper>
-void sobel_row(const float* up, const float* md, const float* dn, int W, Border border, float cx, float sy,
-               float* out) {
-    auto pixel = [&](int x, int xm, int xp, float sx) {
-        const float gx = (up[xp] - up[xm]) + 2.f * (md[xp] - md[xm]) + (dn[xp] - dn[xm]);
-        const float gy = (dn[xm] + 2.f * dn[x] + dn[xp]) - (up[xm] + 2.f * up[x] + up[xp]);
-        store_normal<Paper>(sx * gx, sy * gy, out + 3 * x);
-    };
-    const float sx_in = cx * 0.5f;
-    for (int x = 1; x < W - 1; ++x) {
-        const float gx = (up[x + 1] - up[x - 1]) + 2.f * (md[x + 1] - md[x - 1]) + (dn[x + 1] - dn[x - 1]);
-        const float gy = (dn[x - 1] + 2.f * dn[x] + dn[x + 1]) - (up[x - 1] + 2.f * up[x] + up[x + 1]);
-        store_normal<Paper>(sx_in * gx, sy * gy, out + 3 * x);
-    }
-    for (int x : {0, W - 1}) {
-        const Neighbours n = neighbours(x, W, border);
-        pixel(x, n.m, n.p, n.span > 0.f ? cx / n.span : 0.f);
-        if (W == 1) break;
-    }
-}
-
 template <bool Paper>
 void sobel_all(const float* hgt, int W, int H, const SobelOptions& o, float* out) {
-    // Per-texel derivative = sum / (4 span); per texture width times W (or H); v runs up, against the rows.
-    const float cx = -o.depth * float(W) / 4.f;
-    const float cy = o.depth * float(H) / 4.f * (o.convention == NormalConvention::directx ? -1.f : 1.f);
+    // Per-texel derivatives times W (or H): slopes per texture width; v runs up, against the rows.
+    const float cx = -o.depth * float(W);
+    const float cy = o.depth * float(H) * (o.convention == NormalConvention::directx ? -1.f : 1.f);
+    const SobelBorder border = o.border == Border::wrap ? SobelBorder::wrap : SobelBorder::clamp;
     const int grain = std::max(1, 16384 / std::max(1, W));
     tbb::parallel_for(tbb::blocked_range<int>(0, H, grain), [&](const tbb::blocked_range<int>& r) {
-        for (int y = r.begin(); y < r.end(); ++y) {
-            const Neighbours n = neighbours(y, H, o.border);
-            const float sy = n.span > 0.f ? cy / n.span : 0.f;
-            sobel_row<Paper>(hgt + size_t(n.m) * W, hgt + size_t(y) * W, hgt + size_t(n.p) * W, W, o.border, cx,
-                             sy, out + size_t(y) * W * 3);
-        }
+        sobel_gradient_rows(hgt, W, H, 1, border, r.begin(), r.end(), [&](int x, int y, float dx, float dy) {
+            store_normal<Paper>(cx * dx, cy * dy, out + (size_t(y) * W + x) * 3);
+        });
     });
 }
 
@@ -126,19 +87,11 @@ void sobel_gradients(const float* hgt, int W, int H, Border border, std::vector<
                      std::vector<float>& gv) {
     gu.assign(size_t(W) * H, 0.f);
     gv.assign(size_t(W) * H, 0.f);
-    for (int y = 0; y < H; ++y) {
-        const Neighbours ny = neighbours(y, H, border);
-        const float* up = hgt + size_t(ny.m) * W;
-        const float* md = hgt + size_t(y) * W;
-        const float* dn = hgt + size_t(ny.p) * W;
-        for (int x = 0; x < W; ++x) {
-            const Neighbours nx = neighbours(x, W, border);
-            const float gx = (up[nx.p] - up[nx.m]) + 2.f * (md[nx.p] - md[nx.m]) + (dn[nx.p] - dn[nx.m]);
-            const float gy = (dn[nx.m] + 2.f * dn[x] + dn[nx.p]) - (up[nx.m] + 2.f * up[x] + up[nx.p]);
-            gu[size_t(y) * W + x] = nx.span > 0.f ? float(W) * gx / (4.f * nx.span) : 0.f;
-            gv[size_t(y) * W + x] = ny.span > 0.f ? -float(H) * gy / (4.f * ny.span) : 0.f;
-        }
-    }
+    sobel_gradient_rows(hgt, W, H, 1, border == Border::wrap ? SobelBorder::wrap : SobelBorder::clamp, 0, H,
+                        [&](int x, int y, float dx, float dy) {
+                            gu[size_t(y) * W + x] = float(W) * dx;
+                            gv[size_t(y) * W + x] = -float(H) * dy;
+                        });
 }
 
 }  // namespace
@@ -178,7 +131,7 @@ bool sobel_normal(const OIIO::ImageBuf& height, OIIO::ImageBuf& normal, const So
         return false;
     }
     const size_t n = size_t(s.width) * s.height;
-    if (size_t bad = count_non_finite(v.data, n)) {
+    if (size_t bad = matgraph::count_non_finite(v.data, n)) {
         error = "sobel_normal: input 'height' holds " + std::to_string(bad) + " NaN/Inf value(s)";
         return false;
     }
@@ -329,9 +282,9 @@ bool grayscale_to_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, co
     std::vector<float> px(size_t(w) * h);
     for (size_t i = 0; i < px.size(); ++i) {
         const float* p = in.data + i * nc;
-        px[i] = nc < 3 ? p[0] : 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2];
+        px[i] = matgraph::luminance(p, nc);
     }
-    if (size_t bad = count_non_finite(px.data(), px.size())) {
+    if (size_t bad = matgraph::count_non_finite(px.data(), px.size())) {
         error = "grayscale_to_height: input 'image' holds " + std::to_string(bad) + " NaN/Inf value(s)";
         return false;
     }

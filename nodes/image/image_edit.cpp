@@ -10,6 +10,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/color.h"
+#include "core/curve.h"
 #include "nodes/specular/rotation_ops.h"
 
 namespace matgraph::nodes {
@@ -288,43 +290,16 @@ bool levels(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, const LevelsOptions& 
     return true;
 }
 
-float eval_curve(const Curve& curve, float x) {
-    // Sort by x; a later duplicate x replaces an earlier one.
-    std::map<float, float> pts;
-    for (const auto& p : curve.points) pts[p.x] = p.y;
-    if (pts.empty()) return x;
-    std::vector<float> xs, ys;
-    for (auto& [px, py] : pts) xs.push_back(px), ys.push_back(py);
-    const size_t n = xs.size();
-    if (n == 1 || x <= xs.front()) return ys.front();
-    if (x >= xs.back()) return ys.back();
-    size_t i = size_t(std::upper_bound(xs.begin(), xs.end(), x) - xs.begin()) - 1;
-    const float h = xs[i + 1] - xs[i];
-    const float t = (x - xs[i]) / h;
-    if (curve.interpolation == "linear" || n == 2) return ys[i] + t * (ys[i + 1] - ys[i]);
-    // Fritsch–Carlson tangents: secants, averaged, zeroed at extrema, limited to keep monotone segments.
-    std::vector<float> d(n - 1), m(n);
-    for (size_t k = 0; k + 1 < n; ++k) d[k] = (ys[k + 1] - ys[k]) / (xs[k + 1] - xs[k]);
-    m[0] = d[0];
-    m[n - 1] = d[n - 2];
-    for (size_t k = 1; k + 1 < n; ++k) m[k] = (d[k - 1] * d[k] <= 0.f) ? 0.f : 0.5f * (d[k - 1] + d[k]);
-    for (size_t k = 0; k + 1 < n; ++k) {
-        if (d[k] == 0.f) {
-            m[k] = m[k + 1] = 0.f;
-            continue;
-        }
-        const float a = m[k] / d[k], b = m[k + 1] / d[k];
-        const float s = a * a + b * b;
-        if (s > 9.f) {
-            const float tau = 3.f / std::sqrt(s);
-            m[k] = tau * a * d[k];
-            m[k + 1] = tau * b * d[k];
-        }
-    }
-    const float t2 = t * t, t3 = t2 * t;
-    const float h00 = 2 * t3 - 3 * t2 + 1, h10 = t3 - 2 * t2 + t, h01 = -2 * t3 + 3 * t2, h11 = t3 - t2;
-    return h00 * ys[i] + h10 * h * m[i] + h01 * ys[i + 1] + h11 * h * m[i + 1];
+namespace {
+MonotoneCurve monotone_curve(const Curve& curve) {
+    std::vector<std::pair<float, float>> points;
+    points.reserve(curve.points.size());
+    for (const auto& p : curve.points) points.emplace_back(p.x, p.y);
+    return MonotoneCurve(points, curve.interpolation == "linear");
 }
+}  // namespace
+
+float eval_curve(const Curve& curve, float x) { return monotone_curve(curve)(x); }
 
 bool curves(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, const Curve& curve, std::string& error) {
     if (curve.points.empty()) {
@@ -339,7 +314,8 @@ bool curves(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, const Curve& curve, s
     if (!get(in, p, "curves", error)) return false;
     constexpr int N = 4096;
     std::vector<float> lut(N + 1);
-    for (int i = 0; i <= N; ++i) lut[i] = eval_curve(curve, float(i) / N);
+    const MonotoneCurve f = monotone_curve(curve);
+    for (int i = 0; i <= N; ++i) lut[i] = f(float(i) / N);
     for_each_colour(p, alpha_channel_of(in.spec()), [&](float v) {
         const float x = clamp01(v) * N;
         const int i = std::min(N - 1, int(x));
@@ -636,11 +612,7 @@ bool luminance(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, std::string& error
     Pixels o;
     o.w = p.w, o.h = p.h, o.c = 1;
     o.v.resize(size_t(p.w) * p.h);
-    const bool grey = p.c < 3;
-    for (size_t i = 0; i < o.v.size(); ++i) {
-        const float* px = p.v.data() + i * p.c;
-        o.v[i] = grey ? px[0] : 0.2126f * px[0] + 0.7152f * px[1] + 0.0722f * px[2];
-    }
+    for (size_t i = 0; i < o.v.size(); ++i) o.v[i] = matgraph::luminance(p.v.data() + i * p.c, p.c);
     OIIO::ImageSpec s(o.w, o.h, 1, OIIO::TypeDesc::FLOAT);
     s.channelnames = {"Y"};
     OIIO::ImageBuf img(s);

@@ -48,7 +48,8 @@ bool levels(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, const LevelsOptions& 
 
 /// Evaluates a curves-tool curve at x (clamped to the first/last control point outside their range):
 /// monotone cubic (Fritsch–Carlson, no overshoot) or piecewise linear per `curve.interpolation`. Points need
-/// not be sorted; duplicates in x keep the last.
+/// not be sorted; duplicates in x keep the last. The project's one curve evaluator, core/curve.h's
+/// MonotoneCurve, does the work.
 float eval_curve(const Curve& curve, float x);
 /// Applies `curve` to every colour channel (through a 4096-entry LUT over [0,1], linear between entries).
 /// Fails on a curve without points or an unknown interpolation.

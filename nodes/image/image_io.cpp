@@ -1,5 +1,7 @@
 #include "nodes/image/image_io.h"
 
+#include "core/finite.h"
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -153,26 +155,12 @@ bool apply_config_colorspace(OIIO::ImageBuf& image, const std::string& colorspac
     return true;
 }
 
-size_t count_non_finite(const std::vector<float>& px) {
-    size_t n = 0;
-    for (float v : px) n += std::isfinite(v) ? 0 : 1;
-    return n;
-}
-
 std::string unique_suffix() {
     static std::atomic<unsigned> counter{0};
     return std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
 }
 
 }  // namespace
-
-float srgb_to_linear(float v) {
-    return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
-}
-
-float linear_to_srgb(float v) {
-    return v <= 0.0031308f ? v * 12.92f : 1.055f * std::pow(v, 1.f / 2.4f) - 0.055f;
-}
 
 bool parse_image_kind(const std::string& text, ImageKind& out) {
     if (text == "color" || text == "colour") out = ImageKind::color;
@@ -263,7 +251,7 @@ bool load_image(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& op
         return false;
     }
     in->close();
-    if (size_t bad = count_non_finite(px)) {
+    if (size_t bad = matgraph::count_non_finite(px.data(), px.size())) {
         error = "load_image: " + quoted(file) + " holds " + std::to_string(bad) + " NaN/Inf value(s)";
         return false;
     }
@@ -315,7 +303,7 @@ bool save_image(const fs::path& file, const OIIO::ImageBuf& image, const SaveOpt
         error = "save_image: " + quoted(file) + ": cannot read pixels: " + image.geterror();
         return false;
     }
-    if (size_t bad = count_non_finite(px)) {
+    if (size_t bad = matgraph::count_non_finite(px.data(), px.size())) {
         error = "save_image: " + quoted(file) + ": the image holds " + std::to_string(bad) +
                 " NaN/Inf value(s); refusing to write it";
         return false;

@@ -57,10 +57,6 @@ bool parse_image_kind(const std::string& text, ImageKind& out);
 /// Parses "auto" / "8" / "16" / "half" / "float". False on anything else.
 bool parse_save_bits(const std::string& text, SaveBits& out);
 
-/// sRGB-encoded value -> linear (the exact piecewise IEC 61966-2-1 curve; reference for tests and LUTs).
-float srgb_to_linear(float v);
-/// Linear value -> sRGB-encoded (inverse of srgb_to_linear).
-float linear_to_srgb(float v);
 
 /// Converts the colour channels (not alpha) of a float image in place between sRGB encoding and linear,
 /// through an OCIO ExponentWithLinearTransform (gamma 2.4, offset 0.055: the sRGB curve). `to_linear`

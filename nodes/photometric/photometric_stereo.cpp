@@ -16,6 +16,7 @@
 #include <tbb/parallel_for.h>
 #include <nlohmann/json.hpp>
 
+#include "core/color.h"
 #include "nodes/common.h"
 
 namespace OCIO = OCIO_NAMESPACE;
@@ -379,7 +380,7 @@ bool photometric_stereo(const std::vector<const OIIO::ImageBuf*>& images,
                 float mx = 0.f;
                 for (size_t k = 0; k < n; ++k) {
                     const float* s = views[k].data + i * nc;
-                    const float v = nc >= 3 ? 0.2126f * s[0] + 0.7152f * s[1] + 0.0722f * s[2] : s[0];
+                    const float v = matgraph::luminance(s, int(nc));
                     g[k] = v * inv_intensity[k];
                     mx = std::max(mx, g[k]);
                 }

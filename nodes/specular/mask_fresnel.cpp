@@ -6,6 +6,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "core/color.h"
 #include "nodes/common.h"
 #include "nodes/specular/pixel_buffers.h"
 
@@ -27,10 +28,6 @@ float apply_levels(float y, const Levels& l) {
     return l.invert ? 1.f - v : v;
 }
 
-float luminance709(const float* p, int nc) {
-    return nc >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
-}
-
 void luminance_percentiles(const OIIO::ImageBuf& img, float& low, float& high) {
     const OIIO::ImageSpec& spec = img.spec();
     const size_t n = size_t(spec.width) * spec.height;
@@ -48,7 +45,7 @@ void luminance_percentiles(const OIIO::ImageBuf& img, float& low, float& high) {
     std::vector<float> lum;
     lum.reserve(n / stride + 1);
     for (size_t i = 0; i < n; i += stride) {
-        const float y = luminance709(src + i * nc, nc);
+        const float y = matgraph::luminance(src + i * nc, nc);
         if (std::isfinite(y)) lum.push_back(y);
     }
     if (lum.empty()) return;
@@ -96,7 +93,7 @@ bool mask_fresnel_init(const OIIO::ImageBuf& diffuse, const Levels& ml, const Le
         bool bad = false;
         for (int x = 0; x < w; ++x) {
             const float* p = row + size_t(x) * nc;
-            const float lum = (luminance709(p, nc) - lum_low) * lum_scale;
+            const float lum = (matgraph::luminance(p, nc) - lum_low) * lum_scale;
             bad |= !std::isfinite(lum);
             mr[x] = apply_levels(lum, ml);
             fr[x] = apply_levels(lum, fl);

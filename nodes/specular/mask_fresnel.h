@@ -21,10 +21,6 @@ struct Levels {
 /// Applies `l` to one value (the formula above).
 float apply_levels(float luminance, const Levels& l);
 
-/// Rec.709 luminance of a linear pixel (0.2126 R + 0.7152 G + 0.0722 B); 1- and 2-channel images use channel
-/// 0.
-float luminance709(const float* pixel, int channels);
-
 /// The 1st and 99th percentiles of the luminance of `img` (from at most ~256k evenly strided pixels, so it is
 /// cheap and deterministic). Used to stretch a photo's luminance to 0..1 before the levels: real photos are
 /// often far darker than 0.5 in linear light, where fixed brightness/contrast settings clamp to 0.

@@ -2,18 +2,17 @@
 
 #include <atomic>
 #include <cmath>
-#include <numbers>
 
 #include <OpenImageIO/imagebufalgo.h>
 #include <tbb/parallel_for.h>
 
+#include "core/math.h"
 #include "nodes/common.h"
 #include "render/rotation.h"
 
 namespace matgraph::nodes {
 
 namespace {
-constexpr float kTwoPi = 2.f * std::numbers::pi_v<float>;
 
 inline float wrap_angle(float a) {
     a = std::fmod(a, kTwoPi);
@@ -87,7 +86,7 @@ bool rotation_angle_field(const RotationFieldOptions& o, const OIIO::ImageBuf* d
     if (!std::isfinite(o.angle_deg) || !std::isfinite(o.offset_deg) || !std::isfinite(o.centre_u) ||
         !std::isfinite(o.centre_v))
         return error = "hsv_rotation_encode: angle, offset and centre must be finite", false;
-    const float deg = std::numbers::pi_v<float> / 180.f;
+    const float deg = kDegToRad;
     const float offset = o.offset_deg * deg;
     const float sign = o.invert ? -1.f : 1.f;
     auto finish = [&](float a) { return wrap_angle(sign * (a + offset)); };
@@ -127,7 +126,7 @@ bool rotation_angle_field(const RotationFieldOptions& o, const OIIO::ImageBuf* d
             if (o.field != RotationField::constant) {
                 const float du = u - o.centre_u, dv = v - o.centre_v;
                 a = (du * du + dv * dv > 0.f) ? std::atan2(dv, du) : 0.f;
-                if (o.field == RotationField::circular) a += 0.5f * std::numbers::pi_v<float>;
+                if (o.field == RotationField::circular) a += kHalfPi;
             }
             out[size_t(j) * w + i] = finish(a);
         }

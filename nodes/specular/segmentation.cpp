@@ -9,6 +9,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/random.h"
 #include "nodes/common.h"
 #include "nodes/specular/pixel_buffers.h"
 
@@ -55,18 +56,9 @@ inline float dist2(const float* a, const float* b) {
     return d0 * d0 + d1 * d1 + d2 * d2;
 }
 
-// splitmix64: a tiny, fully specified generator, so results do not depend on the standard library's
-// distributions (which differ between implementations).
-struct Rng {
-    uint64_t s;
-    uint64_t next() {
-        uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    double uniform() { return double(next() >> 11) * (1.0 / 9007199254740992.0); }
-};
+// SplitMix64 (core/random.h): fully specified, so results do not depend on the standard library's
+// distributions.
+using Rng = SplitMix64;
 
 template <class F>
 double chunked_sum(size_t n, F&& f) {

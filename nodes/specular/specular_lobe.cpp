@@ -2,19 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include <OpenImageIO/imagebufalgo.h>
 #include <tbb/parallel_for.h>
 
+#include "core/math.h"
 #include "nodes/common.h"
 #include "render/rotation.h"
 
 namespace matgraph::nodes {
 
 namespace {
-constexpr float kPi = std::numbers::pi_v<float>;
-constexpr float kDeg = kPi / 180.f;
 constexpr float kLn2 = 0.69314718056f;
 
 inline float wrap360(float a) {
@@ -65,10 +63,10 @@ bool specular_lobe(const LobeOptions& o, const OIIO::ImageBuf* paint, PaintMode 
             if (!std::isfinite(v)) return error = "specular_lobe: input 'paint' has a NaN/Inf pixel", false;
     }
 
-    const float inv_w = 1.f / (o.width_deg * kDeg);
-    const float inv_wx = 1.f / (o.width_x_deg * kDeg), inv_wy = 1.f / (o.width_y_deg * kDeg);
-    const float ca = std::cos(o.angle_deg * kDeg), sa = std::sin(o.angle_deg * kDeg);
-    const float theta0 = o.theta_deg * kDeg;
+    const float inv_w = 1.f / (o.width_deg * kDegToRad);
+    const float inv_wx = 1.f / (o.width_x_deg * kDegToRad), inv_wy = 1.f / (o.width_y_deg * kDegToRad);
+    const float ca = std::cos(o.angle_deg * kDegToRad), sa = std::sin(o.angle_deg * kDegToRad);
+    const float theta0 = o.theta_deg * kDegToRad;
     const float arc = o.partial ? wrap360(o.belt_end_deg - o.belt_start_deg) : 360.f;
     std::vector<float> px(size_t(n) * n * 3, 0.f);
     tbb::parallel_for(0, n, [&](int j) {
@@ -100,7 +98,7 @@ bool specular_lobe(const LobeOptions& o, const OIIO::ImageBuf* paint, PaintMode 
                     const float q = (theta - theta0) * inv_w;
                     value = std::exp(-kLn2 * q * q);
                     if (o.partial) {
-                        const float pos = wrap360(phi / kDeg - o.belt_start_deg);
+                        const float pos = wrap360(phi / kDegToRad - o.belt_start_deg);
                         if (pos > arc) {
                             value = 0.f;
                         } else if (o.belt_soft_deg > 0.f) {
@@ -108,7 +106,7 @@ bool specular_lobe(const LobeOptions& o, const OIIO::ImageBuf* paint, PaintMode 
                         }
                     }
                     if (o.shape == LobeShape::color_belt) {
-                        const auto hue = render::rotation_to_rgb(phi + o.hue_offset_deg * kDeg);
+                        const auto hue = render::rotation_to_rgb(phi + o.hue_offset_deg * kDegToRad);
                         for (int c = 0; c < 3; ++c) col[c] *= hue[c];
                     }
                     break;
@@ -140,7 +138,7 @@ bool draw_disc_outline(OIIO::ImageBuf& image, const std::array<float, 3>& color,
     for (float deg : rings_deg) {
         if (!std::isfinite(deg) || deg < 0.f || deg > 90.f)
             return error = "draw_disc_outline: ring inclinations must be in 0..90 degrees", false;
-        radii.push_back(std::tan(0.5f * deg * kDeg));
+        radii.push_back(std::tan(0.5f * deg * kDegToRad));
     }
     std::vector<float> px = read_pixels(image);
     const float mean = (color[0] + color[1] + color[2]) / 3.f;

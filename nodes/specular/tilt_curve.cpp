@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/curve.h"
 #include "render/tilt.h"
 
 namespace matgraph::nodes {
@@ -35,16 +36,16 @@ std::string check_curve(const Curve& c) {
 
 float curve_eval(const Curve& c, float x) {
     const render::TiltCurve t = to_tilt_curve(c);
-    return std::clamp(render::eval_curve(t.points, t.linear, x), 0.f, 1.f);
+    return std::clamp(MonotoneCurve(t.points, t.linear)(x), 0.f, 1.f);
 }
 
 std::vector<float> curve_lut(const Curve& c, int n) {
     n = std::max(n, 2);
-    // One evaluator for the whole project: the shading side's render::eval_curve (Fritsch–Carlson).
+    // One evaluator for the whole project (core/curve.h), the one the shading side's tilt LUT uses.
     const render::TiltCurve t = to_tilt_curve(c);
+    const MonotoneCurve f(t.points, t.linear);
     std::vector<float> lut(n);
-    for (int i = 0; i < n; ++i)
-        lut[i] = std::clamp(render::eval_curve(t.points, t.linear, float(i) / float(n - 1)), 0.f, 1.f);
+    for (int i = 0; i < n; ++i) lut[i] = std::clamp(f(float(i) / float(n - 1)), 0.f, 1.f);
     return lut;
 }
 

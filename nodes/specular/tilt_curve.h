@@ -27,8 +27,8 @@ Curve tilt_preset_curve(TiltPreset preset, float strength);
 std::string check_curve(const Curve& curve);
 
 /// Evaluates a valid curve at x (clamped to the first/last point's x, constant beyond): monotone cubic
-/// (Fritsch–Carlson) or piecewise linear per curve.interpolation, through render::eval_curve, so the node and
-/// the shading side agree exactly.
+/// (Fritsch–Carlson) or piecewise linear per curve.interpolation, through core/curve.h's MonotoneCurve, so the node
+/// and the shading side's tilt LUT agree exactly.
 float curve_eval(const Curve& curve, float x);
 
 /// The curve sampled at n >= 2 evenly spaced x = i/(n-1), for plots and LUTs.

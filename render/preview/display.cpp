@@ -9,7 +9,7 @@
 
 #include <OpenColorIO/OpenColorIO.h>
 
-#include "render/material.h"  // the exact sRGB curve
+#include "core/color.h"
 
 namespace OCIO = OCIO_NAMESPACE;
 
@@ -50,7 +50,7 @@ bool encode_for_display(const OIIO::ImageBuf& linear, OIIO::ImageBuf& out, const
         for (size_t i = 0; i < px.size(); ++i) {
             const int c = int(i % size_t(nc));
             // Alpha (4th channel) is coverage, not colour.
-            px[i] = c == 3 ? std::clamp(px[i], 0.f, 1.f) : linear_to_srgb(px[i]);
+            px[i] = c == 3 ? std::clamp(px[i], 0.f, 1.f) : srgb_encode(px[i]);
         }
     }
     out.reset(OIIO::ImageSpec(s.width, s.height, nc, OIIO::TypeDesc::FLOAT));

@@ -9,13 +9,13 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/math.h"
 #include "render/preview/preview.h"
 
 namespace matgraph::render {
 
 namespace {
 
-constexpr float kPi = 3.14159265358979f;
 constexpr float kFill = 0.95f;  // the object spans this fraction of the frame (sphere radius, mesh extent)
 
 inline void put(float* p, const glm::vec3& c) {

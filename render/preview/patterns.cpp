@@ -8,6 +8,8 @@
 
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "core/math.h"
+#include "core/random.h"
 #include "render/rotation.h"
 
 namespace matgraph::render {
@@ -57,17 +59,6 @@ void block_letters(const TextMaskOptions& o, std::vector<float>& px) {
     }
 }
 
-// Small, fast, deterministic generator (splitmix64): the same seed gives the same dots everywhere.
-struct SplitMix {
-    uint64_t s;
-    uint64_t next() {
-        uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    float uniform() { return float(next() >> 40) / float(1ull << 24); }
-};
 
 }  // namespace
 
@@ -105,11 +96,11 @@ bool spray_dots(const SprayOptions& o, OIIO::ImageBuf& mask, OIIO::ImageBuf& rot
         return (error = "spray dots: need 0 < radius_min <= radius_max <= 1000"), false;
     const int w = o.width, h = o.height;
     std::vector<float> m(size_t(w) * h, 0.f), rgb(size_t(w) * h * 3, 0.f);
-    SplitMix rng{uint64_t(o.seed) * 0x2545F4914F6CDD1Dull + 1};
+    SplitMix64 rng{uint64_t(o.seed) * 0x2545F4914F6CDD1Dull + 1};
     for (int d = 0; d < o.count; ++d) {
-        const float cx = rng.uniform() * w, cy = rng.uniform() * h;
-        const float r = o.radius_min + (o.radius_max - o.radius_min) * rng.uniform();
-        const auto hue = rotation_to_rgb(rng.uniform() * 6.2831853f);
+        const float cx = rng.uniform_float() * w, cy = rng.uniform_float() * h;
+        const float r = o.radius_min + (o.radius_max - o.radius_min) * rng.uniform_float();
+        const auto hue = rotation_to_rgb(rng.uniform_float() * kTwoPi);
         const int ri = int(std::ceil(r + 1.f));
         for (int y = int(cy) - ri; y <= int(cy) + ri; ++y)
             for (int x = int(cx) - ri; x <= int(cx) + ri; ++x) {
@@ -142,10 +133,10 @@ bool cell_pattern(const CellOptions& o, OIIO::ImageBuf& height, OIIO::ImageBuf& 
         return (error = "cell pattern: size must be in [1, 16384]"), false;
     if (o.cells < 1 || o.cells > 1024) return (error = "cell pattern: cells must be in [1, 1024]"), false;
     const int g = o.cells, w = o.width, h = o.height;
-    SplitMix rng{uint64_t(o.seed) * 0x9E3779B97F4A7C15ull + 7};
+    SplitMix64 rng{uint64_t(o.seed) * 0x9E3779B97F4A7C15ull + 7};
     std::vector<float> fx(size_t(g) * g), fy(size_t(g) * g), noise(size_t(g * 4) * (g * 4));
-    for (size_t i = 0; i < fx.size(); ++i) fx[i] = rng.uniform(), fy[i] = rng.uniform();
-    for (float& v : noise) v = rng.uniform();
+    for (size_t i = 0; i < fx.size(); ++i) fx[i] = rng.uniform_float(), fy[i] = rng.uniform_float();
+    for (float& v : noise) v = rng.uniform_float();
     std::vector<float> hv(size_t(w) * h), cv(size_t(w) * h * 3);
     const int ng = g * 4;
     for (int y = 0; y < h; ++y)

@@ -7,6 +7,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/math.h"
 #include "render/parabolic.h"
 #include "render/preview/preview.h"
 #include "render/tilt.h"
@@ -14,8 +15,6 @@
 namespace matgraph::render {
 
 namespace {
-
-constexpr float kPi = 3.14159265358979f;
 
 glm::vec3 spherical(float theta, float phi) {
     return {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};

@@ -6,6 +6,7 @@
 
 #include <tbb/global_control.h>
 
+#include "core/math.h"
 #include "graph/evaluator.h"
 #include "nodes/common.h"
 #include "nodes/height/height_ops.h"
@@ -17,7 +18,6 @@ using namespace matgraph::nodes;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::vector<float> px_of(const OIIO::ImageBuf& img) { return read_pixels(img); }
 
@@ -30,21 +30,21 @@ double angle_deg(const float* n, double ex, double ey, double ez) {
     double c = (n[0] * ex + n[1] * ey + n[2] * ez) /
                (len * std::sqrt(double(n[0]) * n[0] + double(n[1]) * n[1] + double(n[2]) * n[2]));
     c = std::min(1.0, std::max(-1.0, c));
-    return std::acos(c) * 180.0 / kPi;
+    return std::acos(c) * 180.0 / kPiD;
 }
 
 // A smooth, exactly periodic surface and its analytic derivatives in u and v.
 struct Waves {
     static double h(double u, double v) {
-        return 0.5 + 0.2 * std::sin(2 * kPi * u) * std::cos(2 * kPi * v) + 0.05 * std::sin(2 * kPi * (2 * u + v));
+        return 0.5 + 0.2 * std::sin(2 * kPiD * u) * std::cos(2 * kPiD * v) + 0.05 * std::sin(2 * kPiD * (2 * u + v));
     }
     static double du(double u, double v) {
-        return 0.2 * 2 * kPi * std::cos(2 * kPi * u) * std::cos(2 * kPi * v) +
-               0.05 * 4 * kPi * std::cos(2 * kPi * (2 * u + v));
+        return 0.2 * 2 * kPiD * std::cos(2 * kPiD * u) * std::cos(2 * kPiD * v) +
+               0.05 * 4 * kPiD * std::cos(2 * kPiD * (2 * u + v));
     }
     static double dv(double u, double v) {
-        return -0.2 * 2 * kPi * std::sin(2 * kPi * u) * std::sin(2 * kPi * v) +
-               0.05 * 2 * kPi * std::cos(2 * kPi * (2 * u + v));
+        return -0.2 * 2 * kPiD * std::sin(2 * kPiD * u) * std::sin(2 * kPiD * v) +
+               0.05 * 2 * kPiD * std::cos(2 * kPiD * (2 * u + v));
     }
 };
 
@@ -347,7 +347,7 @@ TEST(GrayscaleToHeight, HighPassRemovesUnevenLighting) {
     // A tileable uneven light: bright on one side, dark on the other, over a whole period (a smooth offset
     // far stronger than the relief, plus a milder change of contrast).
     auto lit = test::make_image(N, N, 3, [&](int x, int y, int) {
-        const double light = std::cos(2 * kPi * x / N);
+        const double light = std::cos(2 * kPiD * x / N);
         return float(pattern(x, y) * (0.8 + 0.2 * light) + 0.5 * light + 0.5);
     });
     std::vector<float> truth(size_t(N) * N);
@@ -381,7 +381,7 @@ TEST(GrayscaleToHeight, NaNInputIsAnError) {
 TEST(HeightNodes, LoadSobelSaveThroughTheGraph) {
     test::TempDir dir("height-graph");
     auto h = test::make_image(64, 48, 1, [](int x, int y, int) {
-        return float(0.5 + 0.4 * std::sin(2 * kPi * x / 64.0) * std::cos(2 * kPi * y / 48.0));
+        return float(0.5 + 0.4 * std::sin(2 * kPiD * x / 64.0) * std::cos(2 * kPiD * y / 48.0));
     });
     std::string err;
     SaveOptions so;

@@ -7,6 +7,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "core/color.h"
 #include "graph/evaluator.h"
 #include "nodes/common.h"
 #include "nodes/image/image_io.h"
@@ -47,17 +48,13 @@ int count_files(const fs::path& dir) {
 
 }  // namespace
 
-TEST(ImageIo, SrgbCurveReferenceValues) {
-    EXPECT_NEAR(srgb_to_linear(0.5f), 0.214041f, 2e-6f);
-    EXPECT_NEAR(srgb_to_linear(0.04045f), 0.0031308f, 1e-6f);
-    EXPECT_NEAR(srgb_to_linear(1.f), 1.f, 1e-6f);
-    EXPECT_NEAR(linear_to_srgb(0.214041f), 0.5f, 2e-6f);
-    // The OCIO path agrees with the reference formula.
+// The OCIO transform that loads and saves sRGB files agrees with core/color.h's exact curve.
+TEST(ImageIo, OcioSrgbAgreesWithTheExactCurve) {
     auto img = test::make_image(256, 1, 3, [](int x, int, int) { return x / 255.f; });
     std::string err;
     ASSERT_TRUE(convert_srgb(img, true, err)) << err;
     const auto p = read_pixels(img);
-    for (int x = 0; x < 256; ++x) ASSERT_NEAR(p[x * 3], srgb_to_linear(x / 255.f), 2e-5f) << x;
+    for (int x = 0; x < 256; ++x) ASSERT_NEAR(p[x * 3], srgb_decode(x / 255.f), 2e-5f) << x;
     ASSERT_TRUE(convert_srgb(img, false, err));
     const auto q = read_pixels(img);
     for (int x = 0; x < 256; ++x) ASSERT_NEAR(q[x * 3 + 1], x / 255.f, 5e-5f) << x;
@@ -104,8 +101,8 @@ TEST(ImageIo, ColourRoundTripsThroughSrgbFiles) {
         ASSERT_TRUE(load(f, back, ImageKind::color, err));
         const auto p = read_pixels(img), r = read_pixels(raw), b = read_pixels(back);
         for (size_t i = 0; i < p.size(); ++i) {
-            ASSERT_NEAR(r[i], std::round(linear_to_srgb(p[i]) * q) / q, 1.f / q + 1e-6f) << name << " " << i;
-            ASSERT_NEAR(b[i], srgb_to_linear(r[i]), 3e-5f) << name;
+            ASSERT_NEAR(r[i], std::round(srgb_encode(p[i]) * q) / q, 1.f / q + 1e-6f) << name << " " << i;
+            ASSERT_NEAR(b[i], srgb_decode(r[i]), 3e-5f) << name;
             ASSERT_NEAR(b[i], p[i], q < 300 ? 0.01f : 1e-4f) << name;
         }
     }

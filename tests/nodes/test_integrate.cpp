@@ -6,15 +6,16 @@
 
 #include <gtest/gtest.h>
 
+#include "core/math.h"
 #include "nodes/common.h"
 #include "nodes/photometric/fft.h"
 #include "nodes/photometric/normal_integrate.h"
 
 using namespace matgraph::nodes;
+using matgraph::kPiD;
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 // z(x, y) in texels and its gradient, x = column + 0.5, y = rows from the bottom + 0.5 (y up).
 struct Field {
@@ -49,7 +50,7 @@ Field peaks(int w, int h, double s) {
 
 Field sinusoid(int w, int h, double amp, int fx, int fy) {
     return sample(w, h, [=](double x, double y, double& z, double& p, double& q) {
-        const double kx = 2 * kPi * fx / w, ky = 2 * kPi * fy / h;
+        const double kx = 2 * kPiD * fx / w, ky = 2 * kPiD * fy / h;
         z = amp * std::sin(kx * x) * std::cos(ky * y);
         p = amp * kx * std::cos(kx * x) * std::cos(ky * y);
         q = -amp * ky * std::sin(kx * x) * std::sin(ky * y);
@@ -109,7 +110,7 @@ TEST(Fft, MatchesDirectDft) {
         for (size_t k = 0; k < n; ++k) {
             fft::cplx s = 0;
             for (size_t j = 0; j < n; ++j)
-                s += x[j] * std::polar(1.0, -2 * kPi * double(j * k % n) / double(n));
+                s += x[j] * std::polar(1.0, -2 * kPiD * double(j * k % n) / double(n));
             err = std::max(err, std::abs(s - X[k]));
         }
         EXPECT_LT(err, 1e-11) << n;
@@ -129,7 +130,7 @@ TEST(Fft, DctMatchesDirectSum) {
         for (size_t k = 0; k < n; ++k) {
             double sa = 0, sb = 0;
             for (size_t j = 0; j < n; ++j) {
-                const double c = std::cos(kPi * double(k) * (2.0 * double(j) + 1) / (2.0 * double(n)));
+                const double c = std::cos(kPiD * double(k) * (2.0 * double(j) + 1) / (2.0 * double(n)));
                 sa += a[j] * c, sb += b[j] * c;
             }
             EXPECT_NEAR(A[k], sa, 1e-11) << n;
@@ -205,8 +206,8 @@ TEST(NormalIntegrate, SobelRoundTrip) {
     for (int j = 0; j < h; ++j)
         for (int i = 0; i < w; ++i)
             hmap[size_t(j) * w + i] =
-                float(0.5 + 0.25 * std::sin(2 * kPi * i / w) * std::cos(4 * kPi * j / h) +
-                      0.15 * std::cos(2 * kPi * (i + 2 * j) / w));
+                float(0.5 + 0.25 * std::sin(2 * kPiD * i / w) * std::cos(4 * kPiD * j / h) +
+                      0.15 * std::cos(2 * kPiD * (i + 2 * j) / w));
     auto at = [&](int i, int j) { return hmap[size_t((j + h) % h) * w + (i + w) % w]; };
     std::vector<float> n(size_t(w) * h * 3);
     for (int j = 0; j < h; ++j)

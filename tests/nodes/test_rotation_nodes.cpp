@@ -7,6 +7,7 @@
 
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "core/math.h"
 #include "graph/registry.h"
 #include "nodes/common.h"
 #include "nodes/specular/rotation_ops.h"
@@ -17,7 +18,6 @@ using namespace matgraph;
 using namespace matgraph::nodes;
 
 namespace {
-constexpr float kPi = std::numbers::pi_v<float>;
 
 // Circular distance between two angles, in radians, in [0, pi].
 float adist(float a, float b) {

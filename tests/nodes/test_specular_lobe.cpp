@@ -5,6 +5,7 @@
 #include <map>
 #include <numbers>
 
+#include "core/math.h"
 #include "graph/registry.h"
 #include "nodes/common.h"
 #include "nodes/specular/specular_lobe.h"
@@ -15,7 +16,6 @@ using namespace matgraph;
 using namespace matgraph::nodes;
 
 namespace {
-constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kDeg = kPi / 180.f;
 
 OIIO::ImageBuf lobe(const LobeOptions& o, const OIIO::ImageBuf* paint = nullptr,

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/math.h"
 #include "render/brdf.h"
 #include "render/shading.h"
 #include "render/tilt.h"
@@ -30,7 +31,6 @@ Material lobe_material(float sigma = 0.15f) {
     return m;
 }
 
-constexpr float kPi = 3.14159265f;
 
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/math.h"
 #include "render/brdf.h"
 #include "render/shading.h"
 #include "test_brdf_util.h"
@@ -18,7 +19,6 @@ using matgraph::test::spherical;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Regularised upper incomplete gamma Q(a, x): series below a + 1, continued fraction (Lentz) above.
 double gamma_q(double a, double x) {
@@ -59,7 +59,7 @@ struct Case {
 
 std::vector<Case> cases() {
     std::vector<Case> out;
-    auto wo = [](float theta_deg, float phi) { return spherical(theta_deg * float(kPi) / 180.f, phi); };
+    auto wo = [](float theta_deg, float phi) { return spherical(theta_deg * float(kPiD) / 180.f, phi); };
     {
         Material m;
         m.diffuse = Map(std::vector<float>{0.3f, 0.3f, 0.3f});
@@ -114,8 +114,8 @@ constexpr int kThetaBins = 20, kPhiBins = 40;
 int bin_of(const glm::vec3& wi) {
     const int t = std::clamp(int((1.0f - wi.z) * kThetaBins), 0, kThetaBins - 1);  // uniform in cos theta
     float phi = std::atan2(wi.y, wi.x);
-    if (phi < 0) phi += float(2 * kPi);
-    const int p = std::clamp(int(phi / float(2 * kPi) * kPhiBins), 0, kPhiBins - 1);
+    if (phi < 0) phi += float(2 * kPiD);
+    const int p = std::clamp(int(phi / float(2 * kPiD) * kPhiBins), 0, kPhiBins - 1);
     return t * kPhiBins + p;
 }
 
@@ -123,7 +123,7 @@ int bin_of(const glm::vec3& wi) {
 template <class F>
 std::vector<double> integrate_bins(F f, int sub) {
     std::vector<double> out(kThetaBins * kPhiBins, 0.0);
-    const double dc = 1.0 / (kThetaBins * sub), dp = 2 * kPi / (kPhiBins * sub);
+    const double dc = 1.0 / (kThetaBins * sub), dp = 2 * kPiD / (kPhiBins * sub);
     for (int i = 0; i < kThetaBins * sub; ++i) {
         const double c = 1.0 - (i + 0.5) * dc, s = std::sqrt(std::max(0.0, 1 - c * c));
         for (int j = 0; j < kPhiBins * sub; ++j) {
@@ -224,9 +224,9 @@ TEST(BrdfSampling, EstimatorMatchesNumericalAlbedo) {
         for (int i = 0; i < nc; ++i) {
             const double cth = 1.0 - (i + 0.5) / nc, sth = std::sqrt(1 - cth * cth);
             for (int j = 0; j < np; ++j) {
-                const double p = (j + 0.5) / np * 2 * kPi;
+                const double p = (j + 0.5) / np * 2 * kPiD;
                 const glm::vec3 wi(float(sth * std::cos(p)), float(sth * std::sin(p)), float(cth));
-                ref += glm::dvec3(f.eval_cos(c.wo, wi)) * (1.0 / nc) * (2 * kPi / np);
+                ref += glm::dvec3(f.eval_cos(c.wo, wi)) * (1.0 / nc) * (2 * kPiD / np);
             }
         }
         std::mt19937 rng(5);
@@ -266,5 +266,5 @@ TEST(BrdfSampling, TableSampleHalfAgreesWithPdfHalf) {
     EXPECT_EQ(black.pdf_half(glm::vec3(0, 0, 1)), 0.f);
     // The integral of luminance over the hemisphere: a constant map of 1 integrates to 2 pi.
     SpecularMapTable white{Map(std::vector<float>{1, 1, 1})};
-    EXPECT_NEAR(white.luminance_integral(), 2 * kPi, 0.01);
+    EXPECT_NEAR(white.luminance_integral(), 2 * kPiD, 0.01);
 }

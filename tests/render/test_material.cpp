@@ -265,15 +265,6 @@ TEST(Material, LoadErrorsNameTheFile) {
     EXPECT_NE(err.find("missing.png"), std::string::npos) << err;
 }
 
-TEST(Material, SrgbCurveIsExactAndInvertible) {
-    EXPECT_FLOAT_EQ(srgb_to_linear(0.5f), float(std::pow((0.5 + 0.055) / 1.055, 2.4)));
-    EXPECT_FLOAT_EQ(srgb_to_linear(0.02f), 0.02f / 12.92f);
-    for (int i = 0; i <= 65535; i += 7) {
-        const float e = i / 65535.0f;
-        EXPECT_LT(std::fabs(linear_to_srgb(srgb_to_linear(e)) - e), 0.5f / 65535 * 0.05f) << i;
-    }
-}
-
 TEST(Material, LoadsMapsEditedInAPaintProgram) {
     // A grey + alpha diffuse and an RGBA (8-bit) mask, as a paint program may save them.
     test::TempDir tmp("matgraph-material");

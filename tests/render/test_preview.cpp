@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "core/color.h"
 #include "render/brdf.h"
 #include "render/parabolic.h"
 #include "render/preview/display.h"
@@ -225,9 +226,9 @@ TEST(PreviewObject, MeshMatchesThePlaneItDescribes) {
 }
 
 TEST(PreviewDisplay, SrgbCurveAndFiles) {
-    EXPECT_FLOAT_EQ(linear_to_srgb(0.f), 0.f);
-    EXPECT_FLOAT_EQ(linear_to_srgb(1.f), 1.f);
-    EXPECT_NEAR(linear_to_srgb(0.18f), 0.4613f, 1e-3f);
+    EXPECT_FLOAT_EQ(srgb_encode(0.f), 0.f);
+    EXPECT_FLOAT_EQ(srgb_encode(1.f), 1.f);
+    EXPECT_NEAR(srgb_encode(0.18f), 0.4613f, 1e-3f);
     test::TempDir dir("preview-display");
     OIIO::ImageBuf img = test::make_image(8, 8, 3, [](int x, int, int) { return x / 7.f * 2.f; });
     std::string err;
@@ -242,5 +243,5 @@ TEST(PreviewDisplay, SrgbCurveAndFiles) {
     EXPECT_NEAR(e[0], 2.f, 1e-3f);  // EXR stays linear, above 1 kept
     EXPECT_NEAR(p[0], 1.f, 1e-3f);  // PNG is display-encoded and clipped
     png.getpixel(1, 0, p, 3);
-    EXPECT_NEAR(p[0], linear_to_srgb(2.f / 7.f), 2.f / 255.f);
+    EXPECT_NEAR(p[0], srgb_encode(2.f / 7.f), 2.f / 255.f);
 }

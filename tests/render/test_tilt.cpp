@@ -1,4 +1,4 @@
-// The tilt curve and its LUT (SPEC section 6).
+// The tilt LUT (SPEC section 6).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,22 +7,7 @@
 
 using namespace matgraph::render;
 
-TEST(Tilt, CurveInterpolatesPointsAndStaysMonotone) {
-    const std::vector<std::pair<float, float>> pts{{0, 0}, {0.2f, 0.6f}, {0.3f, 0.62f}, {1, 1}};
-    for (bool linear : {false, true}) {
-        for (const auto& [x, y] : pts) EXPECT_NEAR(eval_curve(pts, linear, x), y, 1e-6f);
-        float prev = -1.f;
-        for (int i = 0; i <= 1000; ++i) {
-            const float v = eval_curve(pts, linear, i / 1000.f);
-            EXPECT_GE(v, prev - 1e-7f);
-            prev = v;
-        }
-    }
-    EXPECT_NEAR(eval_curve(pts, true, 0.1f), 0.3f, 1e-6f);
-    EXPECT_NEAR(eval_curve({{0, 0}, {1, 1}}, false, 0.37f), 0.37f, 1e-6f);
-    // Flat beyond the end points.
-    EXPECT_NEAR(eval_curve({{0.2f, 0.3f}, {0.8f, 0.9f}}, false, 0.0f), 0.3f, 1e-6f);
-}
+// The curve itself (core/curve.h) is tested in tests/core/test_curve.cpp.
 
 TEST(Tilt, LutIdentityApplyInvertDerivative) {
     TiltCurve id;

@@ -10,6 +10,7 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "core/math.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
@@ -24,7 +25,6 @@ using namespace matgraph::render::trace;
 
 namespace {
 
-constexpr float kPi = 3.14159265358979323846f;
 
 bool all_finite(const RenderResult& r) {
     for (const auto* v : {&r.beauty, &r.albedo, &r.normal, &r.depth, &r.spp, &r.variance})
