@@ -20,7 +20,8 @@ void write_plane_scene(const std::filesystem::path& dir) {
       "camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "fov": 30},
       "materials": [{"name": "grey", "diffuse": [0.5, 0.5, 0.5]}],
       "objects": [{"shape": "plane", "size": 2, "transform": {"rotate": [90, 0, 0]}, "material": "grey"}],
-      "lights": [{"type": "directional", "direction": [0, 1, 1], "irradiance": 2}]})";
+      "lights": [{"type": "directional", "direction": [0, 1, 1], "irradiance": 2}],
+      "environment": {"type": "constant", "radiance": [0.2, 0.2, 0.2]}})";
 }
 
 }  // namespace
