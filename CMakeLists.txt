@@ -14,12 +14,18 @@ option(MATGRAPH_BUILD_TESTS "Build the GoogleTest suite and the test plug-in" ON
 option(MATGRAPH_BUILD_PYTHON "Build the pybind11 module" ON)
 option(MATGRAPH_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(MATGRAPH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MATGRAPH_BUILD_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang; scripts/fuzz.sh)" OFF)
 # Debian's own interpreter: the one python3-numpy / python3-pytest install into.
 set(MATGRAPH_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter for the module and its tests")
 
 if(MATGRAPH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(MATGRAPH_BUILD_FUZZ)
+  # Coverage for libFuzzer in every library the parsers run through; the targets add the driver.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=fuzzer-no-link)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
@@ -58,4 +64,7 @@ if(MATGRAPH_BUILD_TESTS)
 endif()
 if(MATGRAPH_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(MATGRAPH_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
 #include "apps/graph_runner.h"
 
 namespace matgraph::cli {
@@ -33,6 +34,8 @@ int run_create(const std::vector<std::string>& args) {
     if (photo.empty()) return fail("create", "needs a photo (see matgraph create --help)", 2);
     if (out.empty()) return fail("create", "needs -o OUT.material", 2);
     if (!std::filesystem::exists(photo)) return fail("create", photo + ": no such file");
+    if (!check_outputs({{"-o", out, PlannedOutput::Kind::folder}}, {photo, graph_file}, error))
+        return fail("create", error, 2);
     GraphDocument doc;
     if (!graph_file.empty()) {
         if (!read_graph(graph_file, doc, error)) return fail("create", error);

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
 #include "render/material.h"
 #include "render/preview/display.h"
 #include "render/preview/preview.h"
@@ -133,6 +134,12 @@ int preview_cmd(const std::vector<std::string>& args) {
     }
     if (material_dir.empty()) return fail(cmd, "needs a material folder (see matgraph preview --help)", 2);
     if (sheet_file.empty() && object_file.empty()) return fail(cmd, "needs -o SHEET.png and/or --object FILE", 2);
+    {
+        std::vector<PlannedOutput> outs;
+        if (!sheet_file.empty()) outs.push_back({"-o", sheet_file, PlannedOutput::Kind::image});
+        if (!object_file.empty()) outs.push_back({"--object", object_file, PlannedOutput::Kind::image});
+        if (!check_outputs(outs, {material_dir, layout_file}, error)) return fail(cmd, error, 2);
+    }
     if (watch && ((!sheet_file.empty() && inside(sheet_file, material_dir)) ||
                   (!object_file.empty() && inside(object_file, material_dir))))
         return fail(cmd, "--watch: write the previews outside the material folder, or every render triggers another",

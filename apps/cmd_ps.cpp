@@ -8,7 +8,9 @@
 #include <OpenImageIO/imagebuf.h>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
 #include "nodes/photometric/normal_integrate.h"
+#include "render/image_file.h"
 #include "nodes/photometric/photometric_stereo.h"
 
 namespace matgraph::cli {
@@ -41,18 +43,9 @@ bool parse_number(const std::string& flag, const std::string& text, double& out,
     return true;
 }
 
+// Float EXR through the one atomic image writer: a full disk leaves the previous file as it was.
 bool write_exr(const OIIO::ImageBuf& img, const std::filesystem::path& file, std::string& error) {
-    if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
-    const std::filesystem::path tmp = file.string() + ".tmp.exr";
-    if (!img.write(tmp.string(), OIIO::TypeDesc::FLOAT, "openexr")) {
-        error = "cannot write '" + file.string() + "': " + img.geterror();
-        std::filesystem::remove(tmp);
-        return false;
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, file, ec);
-    if (ec) return error = "cannot write '" + file.string() + "': " + ec.message(), false;
-    return true;
+    return render::write_image_file(file, img, OIIO::TypeDesc::FLOAT, error);
 }
 
 int run_ps(const std::vector<std::string>& args) {
@@ -99,6 +92,18 @@ int run_ps(const std::vector<std::string>& args) {
     }
     if (lights_file.empty()) return fail("ps", "needs a lights file (see matgraph ps --help)", 2);
     if (normals.empty()) return fail("ps", "needs -o NORMALS.exr", 2);
+    {
+        std::vector<PlannedOutput> outs{{"-o", normals, PlannedOutput::Kind::image}};
+        const std::pair<const char*, const std::string*> extra[] = {
+            {"--albedo", &albedo}, {"--height", &height}, {"--valid", &valid}, {"--residual", &residual}};
+        for (const auto& [flag, path] : extra)
+            if (!path->empty()) outs.push_back({flag, *path, PlannedOutput::Kind::image});
+        // Every output is linear float EXR; another extension would name a file that is not what it says.
+        for (const PlannedOutput& o : outs)
+            if (std::filesystem::path(o.path).extension() != ".exr")
+                return fail("ps", o.flag + " '" + o.path + "': ps writes linear float EXR; use the .exr extension", 2);
+        if (!check_outputs(outs, {lights_file}, error)) return fail("ps", error, 2);
+    }
     nodes::Integrator method;
     if (!nodes::parse_integrator(integrator, method))
         return fail("ps", "--integrator: expected dct or fc, got '" + integrator + "'", 2);

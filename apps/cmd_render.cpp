@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
@@ -83,7 +84,12 @@ int run_render(const std::vector<std::string>& args) {
         };
         auto float_opt = [&](const char* flag, double lo, double hi, double& dst) {
             if (!take_value(args, i, flag, v, error)) return false;
-            if (error.empty() && !parse_float(v, lo, hi, dst)) error = std::string(flag) + ": '" + v + "' is not a valid number";
+            if (error.empty() && !parse_float(v, lo, hi, dst)) {
+                // Say the range: "-1" is a number, just not an allowed one.
+                char range[64];
+                std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
+                error = std::string(flag) + ": '" + v + "' is not a number in " + range;
+            }
             return true;
         };
         if (take_value(args, i, "-o", output, error) || take_value(args, i, "--output", output, error) ||
@@ -107,6 +113,11 @@ int run_render(const std::vector<std::string>& args) {
     }
     if (scene_path.empty()) return fail("render", "needs a scene file (see matgraph render --help)", 2);
     if (output.empty()) return fail("render", "needs -o OUT.exr", 2);
+    {
+        std::vector<PlannedOutput> outs{{"-o", output, PlannedOutput::Kind::image}};
+        if (!png.empty()) outs.push_back({"--png", png, PlannedOutput::Kind::image});
+        if (!check_outputs(outs, {scene_path}, error)) return fail("render", error, 2);
+    }
 
     trace::Scene scene;
     if (!trace::load_scene(scene_path, scene, error)) return fail("render", error);

@@ -12,3 +12,6 @@ else()
   set(_scope INTERFACE)
 endif()
 target_include_directories(matgraph_core ${_scope} $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+# json_strict.h exposes nlohmann::json (an outside library, not a project one: core/ still depends on
+# nothing of matgraph).
+target_link_libraries(matgraph_core ${_scope} nlohmann_json::nlohmann_json)

@@ -1,16 +1,15 @@
 // matgraph — render/material_io.cpp: the material folder (material.json + one image per map), written
 // atomically, and the exact sRGB curve its colour maps use.
 #include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <cmath>
 #include <fstream>
-
-#include <fcntl.h>
-#include <unistd.h>
+#include <sstream>
 
 #include <OpenImageIO/imageio.h>
 
+#include "core/atomic_file.h"
+#include "core/json_strict.h"
+#include "render/image_file.h"
 #include "render/material.h"
 #include "render/rotation.h"
 
@@ -57,47 +56,24 @@ bool in_unit_range(const std::vector<float>& v) {
     return std::all_of(v.begin(), v.end(), [](float x) { return x >= 0.0f && x <= 1.0f; });
 }
 
-void sync_path(const fs::path& p) {
-    const int fd = ::open(p.c_str(), O_RDONLY);
-    if (fd >= 0) {
-        ::fsync(fd);
-        ::close(fd);
-    }
-}
-
-// Writes p as PNG (quantised to 8 or 16 bits, values already in [0,1]) or as float EXR.
+// Writes p as PNG (quantised to 8 or 16 bits, values already in [0,1]) or as float EXR, through the one
+// atomic image writer (checked writes, fsync).
 bool write_image(const fs::path& file, const Pixels& p, bool png, bool sixteen, bool srgb_tag, std::string& error) {
-    auto out = OIIO::ImageOutput::create(file.string());
-    if (!out) {
-        error = "cannot create a writer for '" + file.string() + "': " + OIIO::geterror();
-        return false;
-    }
     const OIIO::TypeDesc type = png ? (sixteen ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8) : OIIO::TypeDesc::FLOAT;
     OIIO::ImageSpec spec(p.w, p.h, p.c, type);
     if (png && srgb_tag) spec.attribute("oiio:ColorSpace", "sRGB");
     if (!png) spec.attribute("compression", "zip");
-    if (!out->open(file.string(), spec)) {
-        error = "cannot open '" + file.string() + "' for writing: " + out->geterror();
-        return false;
-    }
-    bool ok;
     if (png && sixteen) {
         std::vector<uint16_t> q(p.px.size());
         for (size_t i = 0; i < q.size(); ++i) q[i] = uint16_t(std::lround(std::clamp(p.px[i], 0.f, 1.f) * 65535.0));
-        ok = out->write_image(OIIO::TypeDesc::UINT16, q.data());
-    } else if (png) {
+        return write_image_file(file, spec, OIIO::TypeDesc::UINT16, q.data(), error);
+    }
+    if (png) {
         std::vector<uint8_t> q(p.px.size());
         for (size_t i = 0; i < q.size(); ++i) q[i] = uint8_t(std::lround(std::clamp(p.px[i], 0.f, 1.f) * 255.0));
-        ok = out->write_image(OIIO::TypeDesc::UINT8, q.data());
-    } else {
-        ok = out->write_image(OIIO::TypeDesc::FLOAT, p.px.data());
+        return write_image_file(file, spec, OIIO::TypeDesc::UINT8, q.data(), error);
     }
-    if (!ok || !out->close()) {
-        error = "cannot write '" + file.string() + "': " + out->geterror();
-        return false;
-    }
-    sync_path(file);
-    return true;
+    return write_image_file(file, spec, OIIO::TypeDesc::FLOAT, p.px.data(), error);
 }
 
 bool read_image(const fs::path& file, Pixels& p, std::string& error) {
@@ -109,6 +85,7 @@ bool read_image(const fs::path& file, Pixels& p, std::string& error) {
         return false;
     }
     const auto& spec = in->spec();
+    if (!check_image_spec(file, spec, error)) return false;
     p.w = spec.width, p.h = spec.height, p.c = spec.nchannels;
     p.px.resize(size_t(p.w) * p.h * p.c);
     if (p.w <= 0 || p.h <= 0 || p.c <= 0 || !in->read_image(0, 0, 0, p.c, OIIO::TypeDesc::FLOAT, p.px.data())) {
@@ -217,14 +194,6 @@ struct Writer {
         return true;
     }
 };
-
-std::string unique_suffix() {
-    static std::atomic<unsigned> counter{0};
-    const auto t = std::chrono::steady_clock::now().time_since_epoch().count();
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%d-%x-%llx", int(::getpid()), counter++, (unsigned long long)t & 0xffffffull);
-    return buf;
-}
 
 json tilt_json(const TiltCurve& t) {
     json pts = json::array();
@@ -358,78 +327,44 @@ bool save_material(const Material& m, const fs::path& dir_in, std::string& error
             return false;
         }
     }
-    const fs::path parent = target.parent_path();
-    fs::create_directories(parent, ec);
-    const std::string base = target.filename().string();
-    const fs::path tmp = parent / (base + ".tmp-" + unique_suffix());
-    if (!fs::create_directory(tmp, ec)) {
-        error = "save_material: cannot create '" + tmp.string() + "': " + ec.message();
-        return false;
-    }
-    auto abandon = [&](const std::string& msg) {
-        std::error_code ec2;
-        fs::remove_all(tmp, ec2);
-        error = "save_material '" + target.string() + "': " + msg;
-        return false;
-    };
-
-    Writer w{tmp, options, 0, {}};
-    json maps = json::object();
-    json e;
-    if (!w.map(m.height, "height", Kind::data, e)) return abandon("map 'height': " + w.error);
-    maps["height"] = e;
-    if (!w.map(m.diffuse, "diffuse", Kind::colour, e)) return abandon("map 'diffuse': " + w.error);
-    maps["diffuse"] = e;
-    if (!w.map(m.specular_mask, "specular_mask", Kind::data, e)) return abandon("map 'specular_mask': " + w.error);
-    maps["specular_mask"] = e;
-    if (!w.map(m.fresnel, "fresnel", Kind::data, e)) return abandon("map 'fresnel': " + w.error);
-    maps["fresnel"] = e;
-    if (m.index.image || !m.index.constant.empty()) {
-        if (!w.index(m.index, e)) return abandon("map 'index': " + w.error);
-        maps["index"] = e;
-    }
-    if (!w.map(m.rotation, "rotation", Kind::hue, e)) return abandon("map 'rotation': " + w.error);
-    maps["rotation"] = e;
-    json spec = json::array();
-    for (size_t k = 0; k < m.specular_maps.size(); ++k) {
-        const std::string name = "specular_" + std::to_string(k);
-        if (!w.map(m.specular_maps[k], name, Kind::colour, e)) return abandon("map '" + name + "': " + w.error);
-        spec.push_back(e);
-    }
-    maps["specular"] = spec;
-
-    json doc = {{"matgraph_material", kMaterialFormatVersion},
-                {"maps", maps},
-                {"tilt", tilt_json(m.tilt)},
-                {"scalars",
-                 {{"depth", m.depth}, {"specular_scale", m.specular_scale}, {"tiling", {m.tiling_u, m.tiling_v}}}},
-                {"provenance", m.provenance}};
-    {
-        const fs::path mj = tmp / "material.json";
-        std::ofstream f(mj);
-        f << doc.dump(2) << "\n";
-        f.close();
-        if (!f) return abandon("cannot write '" + mj.string() + "'");
-        sync_path(mj);
-    }
-    sync_path(tmp);
-
-    // Swap: the old folder moves aside, the new one takes its name, then the old one goes.
-    fs::path old;
-    if (fs::exists(target, ec)) {
-        old = parent / (base + ".old-" + unique_suffix());
-        fs::rename(target, old, ec);
-        if (ec) return abandon("cannot move the old folder aside: " + ec.message());
-    }
-    fs::rename(tmp, target, ec);
-    if (ec) {
-        std::error_code ec2;
-        if (!old.empty()) fs::rename(old, target, ec2);
-        return abandon("cannot move the new folder into place: " + ec.message());
-    }
-    sync_path(parent);
-    if (!old.empty()) fs::remove_all(old, ec);
-    return true;
+    // The folder is built in a temporary sibling and swapped in whole (core::write_folder_atomic): a failed
+    // save, a full disk included, leaves the old folder as it was.
+    const bool ok = core::write_folder_atomic(target, [&](const fs::path& tmp, std::string& why) {
+        Writer w{tmp, options, 0, {}};
+        auto failed = [&](const std::string& name) { return (why = "map '" + name + "': " + w.error), false; };
+        json maps = json::object();
+        json e;
+        if (!w.map(m.height, "height", Kind::data, e)) return failed("height");
+        maps["height"] = e;
+        if (!w.map(m.diffuse, "diffuse", Kind::colour, e)) return failed("diffuse");
+        maps["diffuse"] = e;
+        if (!w.map(m.specular_mask, "specular_mask", Kind::data, e)) return failed("specular_mask");
+        maps["specular_mask"] = e;
+        if (!w.map(m.fresnel, "fresnel", Kind::data, e)) return failed("fresnel");
+        maps["fresnel"] = e;
+        if (m.index.image || !m.index.constant.empty()) {
+            if (!w.index(m.index, e)) return failed("index");
+            maps["index"] = e;
+        }
+        if (!w.map(m.rotation, "rotation", Kind::hue, e)) return failed("rotation");
+        maps["rotation"] = e;
+        json spec = json::array();
+        for (size_t k = 0; k < m.specular_maps.size(); ++k) {
+            const std::string name = "specular_" + std::to_string(k);
+            if (!w.map(m.specular_maps[k], name, Kind::colour, e)) return failed(name);
+            spec.push_back(e);
+        }
+        maps["specular"] = spec;
+        json doc = {{"matgraph_material", kMaterialFormatVersion},
+                    {"maps", maps},
+                    {"tilt", tilt_json(m.tilt)},
+                    {"scalars",
+                     {{"depth", m.depth}, {"specular_scale", m.specular_scale}, {"tiling", {m.tiling_u, m.tiling_v}}}},
+                    {"provenance", m.provenance}};
+        return core::write_file_atomic(tmp / "material.json", doc.dump(2) + "\n", why);
+    }, error);
+    if (!ok) error = "save_material: " + error;
+    return ok;
 }
 
 bool load_material(const fs::path& dir, Material& out, std::string& error) {
@@ -440,10 +375,11 @@ bool load_material(const fs::path& dir, Material& out, std::string& error) {
         return false;
     }
     json doc;
-    try {
-        doc = json::parse(f);
-    } catch (const std::exception& e) {
-        error = "load_material: '" + mj.string() + "' is not valid JSON: " + e.what();
+    std::string why;
+    std::ostringstream text;
+    text << f.rdbuf();
+    if (!core::parse_json_strict(text.str(), doc, why)) {  // duplicate keys are errors, with line and column
+        error = "load_material: '" + mj.string() + "' is not valid JSON: " + why;
         return false;
     }
     if (!doc.is_object() || !doc.contains("matgraph_material") || !doc["matgraph_material"].is_number_integer()) {

@@ -35,7 +35,7 @@ add_library(matgraph_test_plugin MODULE plugin/test_plugin.cpp)
 target_link_libraries(matgraph_test_plugin PRIVATE matgraph_graph)
 set_target_properties(matgraph_test_plugin PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test_plugins)
 
-foreach(area graph render nodes cli)
+foreach(area core graph render nodes cli)
   matgraph_test_binary(${area})
 endforeach()
 

@@ -14,6 +14,8 @@
 #include <OpenColorIO/OpenColorIO.h>
 #include <OpenImageIO/imageio.h>
 #include <tbb/parallel_for.h>
+
+#include "render/image_file.h"
 #include <limits>
 
 namespace OCIO = OCIO_NAMESPACE;
@@ -159,11 +161,6 @@ size_t count_non_finite(const std::vector<float>& px) {
     return n;
 }
 
-std::string unique_suffix() {
-    static std::atomic<unsigned> counter{0};
-    return std::to_string(::getpid()) + "-" + std::to_string(counter.fetch_add(1));
-}
-
 }  // namespace
 
 float srgb_to_linear(float v) {
@@ -200,7 +197,38 @@ bool convert_srgb(OIIO::ImageBuf& image, bool to_linear, std::string& error) {
     }
 }
 
+namespace {
+bool load_as_stored(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& options, std::string& error);
+}
+
 bool load_image(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& options, std::string& error) {
+    if (!load_as_stored(file, out, options, error)) return false;
+    // A grey photo is colour with R = G = B: every colour consumer (levels, segmentation, material_assemble)
+    // takes RGB(A), so a 1- or 2-channel colour file is widened here, once.
+    if (options.kind == ImageKind::color && out.spec().nchannels <= 2) out = grey_to_rgb(out);
+    return true;
+}
+
+OIIO::ImageBuf grey_to_rgb(const OIIO::ImageBuf& grey) {
+    const OIIO::ImageSpec& s = grey.spec();
+    if (s.nchannels != 1 && s.nchannels != 2) return grey;
+    const int nc = s.nchannels == 1 ? 3 : 4;
+    std::vector<float> in(size_t(s.width) * s.height * s.nchannels), px(size_t(s.width) * s.height * nc);
+    grey.get_pixels(grey.roi(), OIIO::TypeDesc::FLOAT, in.data());
+    for (size_t i = 0; i < size_t(s.width) * s.height; ++i) {
+        for (int c = 0; c < 3; ++c) px[i * nc + c] = in[i * s.nchannels];
+        if (nc == 4) px[i * nc + 3] = in[i * s.nchannels + 1];
+    }
+    OIIO::ImageSpec spec(s.width, s.height, nc, OIIO::TypeDesc::FLOAT);
+    spec.extra_attribs = s.extra_attribs;
+    if (nc == 4) spec.alpha_channel = 3;
+    OIIO::ImageBuf out(spec);
+    out.set_pixels(out.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    return out;
+}
+
+namespace {
+bool load_as_stored(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& options, std::string& error) {
     std::error_code ec;
     if (file.empty()) {
         error = "load_image: no file given";
@@ -233,6 +261,11 @@ bool load_image(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& op
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) {
         error = "load_image: " + quoted(file) + " has no pixels (" + std::to_string(spec.width) + " x " +
                 std::to_string(spec.height) + " x " + std::to_string(spec.nchannels) + ")";
+        return false;
+    }
+    // The header is believed only within the pixel budget, before anything is allocated.
+    if (!render::check_image_spec(file, spec, error)) {
+        error = "load_image: " + error;
         return false;
     }
     {
@@ -299,6 +332,8 @@ bool load_image(const fs::path& file, OIIO::ImageBuf& out, const LoadOptions& op
     return true;
 }
 
+}  // namespace
+
 bool save_image(const fs::path& file, const OIIO::ImageBuf& image, const SaveOptions& options,
                 std::string& error) {
     if (file.empty()) {
@@ -343,6 +378,17 @@ bool save_image(const fs::path& file, const OIIO::ImageBuf& image, const SaveOpt
         default: break;
     }
     const bool integer = bits == SaveBits::u8 || bits == SaveBits::u16;
+    // A signed data image (a normal map, rotations, height offsets) cannot be stored in 0..1 integers
+    // without an encoding the reader must know; clipping it at 0 would silently lose every negative value.
+    if (integer && options.kind == ImageKind::data) {
+        const float lowest = *std::min_element(px.begin(), px.end());
+        if (lowest < 0.f) {
+            error = "save_image: " + quoted(file) + ": the data image holds negative values (lowest " +
+                    std::to_string(lowest) + ") that an 8/16-bit file cannot store; write .exr (half/float), "
+                    "or encode it into 0..1 first (e.g. n*0.5+0.5 for a normal map)";
+            return false;
+        }
+    }
 
     OIIO::ImageSpec fspec(spec.width, spec.height, spec.nchannels, OIIO::TypeDesc::FLOAT);
     fspec.channelnames = spec.channelnames;
@@ -355,18 +401,6 @@ bool save_image(const fs::path& file, const OIIO::ImageBuf& image, const SaveOpt
         return false;
     }
 
-    // Create the writer from the real name (the extension picks the format), open it on a hidden sibling,
-    // then rename: readers never see a partial file.
-    auto out = OIIO::ImageOutput::create(file.string());
-    if (!out) {
-        error = "save_image: " + quoted(file) + ": no image format for extension '" + ext + "'";
-        OIIO::geterror();
-        return false;
-    }
-    std::error_code ec;
-    const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
-    fs::create_directories(dir, ec);
-    const fs::path tmp = dir / ("." + file.filename().string() + ".tmp-" + unique_suffix() + ext);
     OIIO::ImageSpec ospec(spec.width, spec.height, spec.nchannels, format);
     ospec.channelnames = spec.channelnames;
     ospec.alpha_channel = spec.alpha_channel;
@@ -379,17 +413,9 @@ bool save_image(const fs::path& file, const OIIO::ImageBuf& image, const SaveOpt
     buf.get_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, fpx.data());
     if (integer)  // quantisation clamps anyway; doing it here keeps rounding identical across writers
         for (float& v : fpx) v = std::min(1.f, std::max(0.f, v));
-    bool ok = out->open(tmp.string(), ospec) && out->write_image(OIIO::TypeDesc::FLOAT, fpx.data());
-    ok = out->close() && ok;
-    if (!ok) {
-        error = "save_image: cannot write " + quoted(file) + ": " + out->geterror();
-        fs::remove(tmp, ec);
-        return false;
-    }
-    fs::rename(tmp, file, ec);
-    if (ec) {
-        error = "save_image: cannot move the finished file into place as " + quoted(file) + ": " + ec.message();
-        fs::remove(tmp, ec);
+    // Encoded in memory, then written through the one atomic writer: a failed write leaves the old file.
+    if (!render::write_image_file(file, ospec, OIIO::TypeDesc::FLOAT, fpx.data(), error)) {
+        error = "save_image: " + error;
         return false;
     }
     return true;

@@ -27,11 +27,18 @@ struct LoadOptions {
 };
 
 /// Loads `file` into `out` as a float image (all channels of the first subimage, unassociated alpha).
-/// Colour images are converted to scene-linear with OpenColorIO; data images are returned as stored.
+/// Colour images are converted to scene-linear with OpenColorIO; a grey (1-channel) or grey + alpha colour
+/// file comes back as RGB / RGBA (grey_to_rgb), so grey photos work wherever colour is expected. Data images
+/// are returned as stored. The header is checked first against the pixel budget (MATGRAPH_MAX_PIXELS, see
+/// core/limits.h): nothing is allocated for a header that declares more.
 /// Returns false with `error` naming the file when it is missing, empty (0 bytes or 0 pixels), not an image
 /// OIIO can read, truncated, or holds NaN/Inf values (the message gives their count).
 bool load_image(const std::filesystem::path& file, OIIO::ImageBuf& out, const LoadOptions& options,
                 std::string& error);
+
+/// A 1-channel image as RGB (the value in every channel), a 2-channel grey + alpha as RGBA; any other image
+/// is returned unchanged.
+OIIO::ImageBuf grey_to_rgb(const OIIO::ImageBuf& grey);
 
 /// Bit depth of a saved file. `automatic`: 8-bit for PNG, 16-bit for TIFF, half for EXR.
 enum class SaveBits { automatic, u8, u16, half, f32 };
@@ -48,7 +55,9 @@ struct SaveOptions {
 /// The file is written to a temporary sibling and renamed into place, so a failed or interrupted write never
 /// leaves a half-written `file` (an older file of that name survives a failure). Missing parent folders are
 /// created. Refuses (false, `error` naming the file) an empty image, NaN/Inf pixels, a bit depth the format
-/// cannot store (half/float PNG), or an unknown extension.
+/// cannot store (half/float PNG), an unknown extension, a data image with negative values written as 8/16-bit
+/// integers (they would be clipped at 0: write EXR, or encode n*0.5+0.5 first), or a failed write (the OS's
+/// reason, e.g. "No space left on device"; the old file is left byte-identical).
 bool save_image(const std::filesystem::path& file, const OIIO::ImageBuf& image, const SaveOptions& options,
                 std::string& error);
 

@@ -16,7 +16,9 @@
 #include <tbb/parallel_for.h>
 #include <nlohmann/json.hpp>
 
+#include "core/json_strict.h"
 #include "nodes/common.h"
+#include "render/image_file.h"
 
 namespace OCIO = OCIO_NAMESPACE;
 
@@ -198,13 +200,18 @@ bool read_lights_file(const std::filesystem::path& file, std::vector<Photometric
     std::ifstream in(file);
     if (!in) return error = where + ": cannot be opened", false;
     nlohmann::json j;
-    try {
-        in >> j;
-    } catch (const std::exception& e) {
-        return error = where + ": not valid JSON (" + e.what() + ")", false;
-    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    std::string why;
+    if (!core::parse_json_strict(text.str(), j, why))  // duplicate keys are errors, with line and column
+        return error = where + ": not valid JSON (" + why + ")", false;
     if (!j.is_object() || !j.contains("images") || !j["images"].is_array())
         return error = where + ": expected an object with an array \"images\"", false;
+    // Bounded before any photo is opened: the solver takes at most kMaxLights.
+    if (j["images"].size() > size_t(kMaxLights))
+        return error = where + ": " + std::to_string(j["images"].size()) + " images, at most " +
+                       std::to_string(kMaxLights),
+               false;
     lights.clear();
     const auto base = file.parent_path();
     for (size_t i = 0; i < j["images"].size(); ++i) {
@@ -239,6 +246,7 @@ bool read_lights_file(const std::filesystem::path& file, std::vector<Photometric
 
 bool load_linear_photo(const std::filesystem::path& file, const std::string& colorspace, OIIO::ImageBuf& out,
                        std::string& error) {
+    if (!render::check_image_file(file, error)) return (error = "photo " + error), false;
     OIIO::ImageBuf in(file.string());
     if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT))
         return error =

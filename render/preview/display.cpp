@@ -9,6 +9,7 @@
 
 #include <OpenColorIO/OpenColorIO.h>
 
+#include "render/image_file.h"
 #include "render/material.h"  // the exact sRGB curve
 
 namespace OCIO = OCIO_NAMESPACE;
@@ -78,11 +79,8 @@ bool write_preview_image(const OIIO::ImageBuf& linear, const std::filesystem::pa
         img.specmod().attribute("Software", "matgraph preview");
         img.set_write_format(OIIO::TypeDesc::UINT8);
     }
-    std::error_code ec;
-    if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), ec);
-    if (!img.write(file.string()))
-        return (error = "cannot write '" + file.string() + "': " + img.geterror()), false;
-    return true;
+    const OIIO::TypeDesc format = ext == ".exr" ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8;
+    return write_image_file(file, img, format, error);
 }
 
 }  // namespace matgraph::render

@@ -6,6 +6,8 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "render/image_file.h"
+
 namespace matgraph::render::trace {
 
 namespace {
@@ -53,16 +55,7 @@ bool write_exr(const RenderResult& r, const std::filesystem::path& file, std::st
         p[10] = r.spp[k];
         p[11] = r.variance[k];
     }
-    auto out = OIIO::ImageOutput::create(file.string());
-    if (!out) {
-        error = "cannot write '" + file.string() + "': " + OIIO::geterror();
-        return false;
-    }
-    if (!out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::FLOAT, px.data()) || !out->close()) {
-        error = "cannot write '" + file.string() + "': " + out->geterror();
-        return false;
-    }
-    return true;
+    return write_image_file(file, spec, OIIO::TypeDesc::FLOAT, px.data(), error);
 }
 
 bool write_display(const RenderResult& r, const std::filesystem::path& file, std::string& error) {
@@ -76,16 +69,7 @@ bool write_display(const RenderResult& r, const std::filesystem::path& file, std
     OIIO::ImageSpec spec(r.width, r.height, 3, OIIO::TypeDesc::UINT8);
     spec.attribute("oiio:ColorSpace", "sRGB");
     add_metadata(spec, r);
-    auto out = OIIO::ImageOutput::create(file.string());
-    if (!out) {
-        error = "cannot write '" + file.string() + "': " + OIIO::geterror();
-        return false;
-    }
-    if (!out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, px.data()) || !out->close()) {
-        error = "cannot write '" + file.string() + "': " + out->geterror();
-        return false;
-    }
-    return true;
+    return write_image_file(file, spec, OIIO::TypeDesc::UINT8, px.data(), error);
 }
 
 bool write_render(const RenderResult& r, const std::filesystem::path& file, std::string& error) {

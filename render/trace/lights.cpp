@@ -7,6 +7,8 @@
 
 #include <OpenImageIO/imagebuf.h>
 
+#include "render/image_file.h"
+
 namespace matgraph::render::trace {
 
 namespace {
@@ -378,6 +380,7 @@ Environment Environment::from_pixels(std::vector<float> rgb, int width, int heig
 
 bool Environment::load_latlong(const std::filesystem::path& file, float intensity, float rotation_deg, Environment& out,
                                std::string& error) {
+    if (!check_image_file(file, error)) return (error = "environment: " + error), false;  // budget first
     OIIO::ImageBuf buf(file.string());
     if (!buf.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
         error = "environment '" + file.string() + "': " + buf.geterror();

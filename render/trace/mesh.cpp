@@ -4,14 +4,19 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <unordered_map>
 
 #include <tiny_obj_loader.h>
+
+#include "core/atomic_file.h"
+#include "core/limits.h"
 
 namespace matgraph::render::trace {
 
 namespace {
 constexpr float kPi = 3.14159265358979323846f;
+constexpr uint64_t kMaxTriangles = uint64_t(1) << 26;  // 64 M triangles: beyond that, memory runs out first
 
 glm::vec3 any_orthogonal(const glm::vec3& n) {
     const glm::vec3 a = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
@@ -108,6 +113,9 @@ bool load_obj(const std::filesystem::path& file, TriMesh& out, std::string& erro
         error = "mesh '" + file.string() + "': cannot read OBJ: " + err;
         return false;
     }
+    size_t corners = 0;
+    for (const auto& shape : shapes) corners += shape.mesh.indices.size();
+    if (!core::check_count(corners / 3, kMaxTriangles, "mesh '" + file.string() + "'", "triangles", error)) return false;
     if (attrib.texcoords.empty()) {
         error = "mesh '" + file.string() + "' has no texture coordinates (vt); the material needs UVs";
         return false;
@@ -127,6 +135,19 @@ bool load_obj(const std::filesystem::path& file, TriMesh& out, std::string& erro
                     return false;
                 }
                 if (ix.normal_index < 0) need_normals = true;
+                // Every index is checked against the arrays it reads: one past the end used to read garbage.
+                const auto bad = [&](const char* kind, int i, size_t n) {
+                    error = "mesh '" + file.string() + "': face " + std::to_string(f / 3 + 1) + " of shape '" +
+                            shape.name + "' uses " + kind + " " + std::to_string(i + 1) + " but the file has " +
+                            std::to_string(n);
+                    return false;
+                };
+                if (ix.vertex_index < 0 || size_t(ix.vertex_index) >= attrib.vertices.size() / 3)
+                    return bad("vertex", ix.vertex_index, attrib.vertices.size() / 3);
+                if (size_t(ix.texcoord_index) >= attrib.texcoords.size() / 2)
+                    return bad("texture coordinate", ix.texcoord_index, attrib.texcoords.size() / 2);
+                if (ix.normal_index >= 0 && size_t(ix.normal_index) >= attrib.normals.size() / 3)
+                    return bad("normal", ix.normal_index, attrib.normals.size() / 3);
                 const auto key = std::make_tuple(ix.vertex_index, ix.texcoord_index, ix.normal_index);
                 auto it = remap.find(key);
                 if (it == remap.end()) {
@@ -167,11 +188,7 @@ bool load_obj(const std::filesystem::path& file, TriMesh& out, std::string& erro
 }
 
 bool save_obj(const TriMesh& mesh, const std::filesystem::path& file, std::string& error) {
-    std::ofstream f(file);
-    if (!f) {
-        error = "cannot write '" + file.string() + "'";
-        return false;
-    }
+    std::ostringstream f;  // written whole through the one atomic writer below
     f.precision(7);
     f << "# matgraph mesh\n";
     for (const auto& p : mesh.positions) f << "v " << p.x << ' ' << p.y << ' ' << p.z << '\n';
@@ -185,11 +202,7 @@ bool save_obj(const TriMesh& mesh, const std::filesystem::path& file, std::strin
         }
         f << '\n';
     }
-    if (!f) {
-        error = "cannot write '" + file.string() + "'";
-        return false;
-    }
-    return true;
+    return core::write_file_atomic(file, f.str(), error);
 }
 
 namespace {

@@ -4,14 +4,18 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <sstream>
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "core/json_strict.h"
+#include "core/limits.h"
 #include "render/shading.h"
 
 namespace matgraph::render::trace {
 
 namespace {
+constexpr size_t kMaxSceneEntries = 100000;  // objects, lights or materials in one scene file
 
 using json = nlohmann::json;
 
@@ -106,6 +110,11 @@ std::vector<std::string> Scene::validate() const {
         e.push_back("image size " + std::to_string(settings.width) + "x" + std::to_string(settings.height) +
                     " is empty (width and height must be at least 1)");
     if (settings.width > 65536 || settings.height > 65536) e.push_back("image size is larger than 65536");
+    else if (settings.width > 0 && settings.height > 0 &&
+             uint64_t(settings.width) * uint64_t(settings.height) > core::max_pixels())
+        e.push_back("image size " + std::to_string(settings.width) + "x" + std::to_string(settings.height) +
+                    " is more than the pixel budget of " + std::to_string(core::max_pixels()) +
+                    " (set MATGRAPH_MAX_PIXELS to allow more)");
     if (settings.spp < 1) e.push_back("spp must be at least 1");
     if (settings.max_depth < 1) e.push_back("max_depth must be at least 1");
     if (objects.empty()) e.push_back("no objects");
@@ -155,6 +164,13 @@ bool parse_scene(const json& j, const std::filesystem::path& base_dir, const std
                          std::to_string(kSceneFormatVersion) + ")");
     }
     out = Scene();
+    // Bounded before any mesh or texture is loaded.
+    for (const char* list : {"objects", "lights", "materials"})
+        if (j.contains(list) && j[list].is_array() && j[list].size() > kMaxSceneEntries) {
+            errors.push_back(std::string(list) + ": " + std::to_string(j[list].size()) + " entries (at most " +
+                             std::to_string(kMaxSceneEntries) + ")");
+            return finish();
+        }
     auto resolve = [&](const std::string& p) {
         std::filesystem::path fp(p);
         return fp.is_absolute() ? fp : base_dir / fp;
@@ -363,10 +379,12 @@ bool load_scene(const std::filesystem::path& file, Scene& out, std::string& erro
         return false;
     }
     json j;
-    try {
-        j = json::parse(f);
-    } catch (const json::exception& e) {
-        error = "scene '" + file.string() + "': invalid JSON: " + e.what();
+    std::string why;
+    std::ostringstream text;
+    text << f.rdbuf();
+    // Strict: a duplicated key is an error with its line and column, not silently the last value.
+    if (!core::parse_json_strict(text.str(), j, why)) {
+        error = "scene '" + file.string() + "': invalid JSON: " + why;
         return false;
     }
     if (!parse_scene(j, file.parent_path(), file.string(), out, error)) return false;

@@ -1,0 +1,72 @@
+#!/bin/bash
+# Builds the libFuzzer targets of tests/fuzz (Clang 16, ASan + UBSan, into build-fuzz/) and runs each for
+# SECONDS (default 30). Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
+# Seeds: tests/fuzz/seeds/<target>/ plus files from samples/ (graphs, scenes, the lights file) and small
+# images made from the sample photo. The growing corpus stays in build-fuzz/corpus/<target>/; crashes land
+# in build-fuzz/crashes/<target>/. Prints one line per target (executions, coverage, corpus) and writes them
+# to build-fuzz/fuzz_summary.csv. Exits non-zero when any target crashes, leaks or times out.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+secs=${1:-30}
+shift || true
+dir=${MATGRAPH_FUZZ_DIR:-build-fuzz}
+all=(fuzz_graph_file fuzz_scene fuzz_material_json fuzz_lights fuzz_obj fuzz_image)
+targets=("$@")
+(( ${#targets[@]} )) || targets=("${all[@]}")
+jobs=$(nproc 2>/dev/null || echo 2)
+
+extra=()
+if command -v ccache >/dev/null 2>&1; then
+  export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
+  extra+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+fi
+cmake -S . -B "$dir" -G Ninja -DCMAKE_CXX_COMPILER=clang++-16 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DMATGRAPH_SANITIZE=ON -DMATGRAPH_BUILD_FUZZ=ON -DMATGRAPH_BUILD_TESTS=OFF -DMATGRAPH_BUILD_PYTHON=OFF \
+  -DMATGRAPH_BUILD_BENCH=OFF "${extra[@]}" >/dev/null
+cmake --build "$dir" -j "$jobs" --target "${targets[@]}"
+
+# Seeds from the repository.
+seeds="$dir/seeds"
+rm -rf "$seeds"
+for t in "${all[@]}"; do mkdir -p "$seeds/$t"; [[ -d tests/fuzz/seeds/$t ]] && cp tests/fuzz/seeds/$t/* "$seeds/$t/"; done
+cp samples/graphs/*.json samples/effects/*.json samples/multi_photo/multi_photo.json "$seeds/fuzz_graph_file/"
+cp samples/scenes/*.json "$seeds/fuzz_scene/"
+cp samples/multi_photo/lights.json "$seeds/fuzz_lights/"
+# fuzz_image: the first byte picks the extension (0 png, 1 exr, 2 jpg, 3 tif, 4 hdr, 5 bmp, 6 tga, 7 ppm).
+if command -v oiiotool >/dev/null 2>&1; then
+  i=0
+  for ext in png exr jpg tif hdr bmp tga ppm; do
+    tmp="$seeds/small.$ext"
+    oiiotool samples/photos/rusty_metal.png --resize 12x9 -o "$tmp" 2>/dev/null && {
+      printf "\\x$(printf %02x $i)" | cat - "$tmp" > "$seeds/fuzz_image/rusty_12x9_$ext"; }
+    rm -f "$tmp"
+    i=$((i + 1))
+  done
+fi
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:allocator_may_return_null=1}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+summary="$dir/fuzz_summary.csv"
+echo "target,seconds,executions,exec_per_s,coverage,features,corpus,result" > "$summary"
+failed=0
+for t in "${targets[@]}"; do
+  corpus="$dir/corpus/$t"
+  crashes="$dir/crashes/$t"
+  mkdir -p "$corpus" "$crashes"
+  log="$dir/$t.log"
+  rc=0
+  "$dir/bin/$t" -max_total_time="$secs" -timeout=20 -rss_limit_mb=3072 -max_len=65536 -print_final_stats=1 \
+    -artifact_prefix="$crashes/" "$corpus" "$seeds/$t" >"$log" 2>&1 || rc=$?
+  execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | awk '{print $2}' | tail -1)
+  last=$(grep -E '^#[0-9]+' "$log" | tail -1)
+  cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
+  ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
+  files=$(find "$corpus" -type f | wc -l)
+  result=ok
+  if (( rc != 0 )); then result="FAILED (rc $rc, see $log)"; failed=1; fi
+  rate=$(( ${execs:-0} / (secs > 0 ? secs : 1) ))
+  echo "$t,$secs,${execs:-0},$rate,${cov:-0},${ft:-0},$files,$result" >> "$summary"
+  printf '%-20s %3ss  %9s execs  %6s/s  cov %5s  ft %6s  corpus %5s  %s\n' "$t" "$secs" "${execs:-0}" "$rate" \
+    "${cov:-0}" "${ft:-0}" "$files" "$result"
+done
+exit $failed
