@@ -2,11 +2,13 @@
 // data-driven test. Each case writes its input files into a fresh folder, runs one matgraph command and
 // checks the exit code and the words the message must hold (the culprit's name, the reason). The table in
 // docs/reliability.md is generated from the same file (scripts/reliability_table.py).
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -102,8 +104,9 @@ void make_input(const fs::path& dir, const std::string& name, const json& spec, 
         json doc = json::parse(test::read_text(mj));
         doc.merge_patch(spec["material"]);
         write_file(mj, doc.dump(2));
-        for (const auto& f : spec.value("remove", json::array())) fs::remove(p / f.get<std::string>());
-        for (const auto& [f, text] : spec.value("replace", json::object()).items()) write_file(p / f, text.get<std::string>());
+        const json remove = spec.value("remove", json::array()), replace = spec.value("replace", json::object());
+        for (const auto& f : remove) fs::remove(p / f.get<std::string>());
+        for (const auto& [f, text] : replace.items()) write_file(p / f, text.get<std::string>());
         return;
     }
     FAIL() << name << ": unknown input generator " << spec.dump();
@@ -118,12 +121,55 @@ std::string expand(std::string s, const fs::path& dir, const Shared& shared) {
     return s;
 }
 
+
+json table() {
+    return json::parse(test::read_text(fs::path(MATGRAPH_SOURCE_DIR) / "tests/cli/bad_inputs.json"));
+}
+
+// Writes one case's files, runs its command and checks the exit code, the words and the absent files.
+void run_case(const json& c, const Shared& shared) {
+    const std::string id = c.at("id");
+    SCOPED_TRACE(id);
+    test::TempDir dir("bad-case");
+    const json files = c.value("files", json::object()), words = c.value("words", json::array()),
+               absent = c.value("absent", json::array());
+    for (const auto& [name, spec] : files.items()) make_input(dir.path(), name, spec, shared);
+    const std::string args = expand(c.at("command"), dir.path(), shared);
+    const std::string env = expand(c.value("env", ""), dir.path(), shared);
+    const auto r = test::run_cli(args, env);
+    const std::string said = r.err + r.out;
+    EXPECT_EQ(r.code, c.at("code").get<int>()) << "matgraph " << args << "\n" << said;
+    for (const auto& w : words)
+        EXPECT_NE(said.find(expand(w.get<std::string>(), dir.path(), shared)), std::string::npos)
+            << "missing '" << w.get<std::string>() << "' in: " << said;
+    EXPECT_EQ(said.find("internal error"), std::string::npos) << said;
+    EXPECT_EQ(said.find("bad_alloc"), std::string::npos) << said;
+    for (const auto& f : absent) EXPECT_FALSE(fs::exists(dir / f.get<std::string>())) << f << " was written";
+}
+
 }  // namespace
 
-TEST(BadInputTable, EveryCaseGivesItsExitCodeAndMessage) {
-    const fs::path table = fs::path(MATGRAPH_SOURCE_DIR) / "tests/cli/bad_inputs.json";
-    const json cases = json::parse(test::read_text(table));
-    ASSERT_GE(cases.size(), 150u) << "the table must hold at least 150 cases";
+TEST(BadInputTable, HoldsAtLeast150CasesInKnownAreas) {
+    const json cases = table();
+    EXPECT_GE(cases.size(), 150u);
+    const std::set<std::string> areas = {"cli",   "outputs",  "options", "scene", "obj",
+                                         "image", "material", "lights",  "graph", "plugin"};
+    std::set<std::string> ids;
+    for (const json& c : cases) {
+        EXPECT_TRUE(areas.count(c.at("area").get<std::string>())) << c.at("id");
+        EXPECT_TRUE(ids.insert(c.at("id").get<std::string>()).second) << "duplicate case id " << c.at("id");
+        EXPECT_TRUE(c.contains("command") && c.contains("code") && c.contains("words")) << c.at("id");
+    }
+}
+
+// One test per area, so that ctest runs them side by side.
+class BadInputArea : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(BadInputArea, EveryCaseGivesItsExitCodeAndMessage) {
+    json cases = json::array();
+    for (const json& c : table())
+        if (c.at("area") == GetParam()) cases.push_back(c);
+    ASSERT_FALSE(cases.empty());
 
     test::TempDir shared_dir("bad-shared");
     Shared shared{shared_dir / "ok.material", shared_dir / "photo.png"};
@@ -131,24 +177,17 @@ TEST(BadInputTable, EveryCaseGivesItsExitCodeAndMessage) {
     const auto made = test::run_cli("create '" + shared.photo.string() + "' -o '" + shared.material.string() + "' --quiet");
     ASSERT_EQ(made.code, 0) << made.err;
 
-    std::set<std::string> ids;
-    for (const json& c : cases) {
-        const std::string id = c.at("id");
-        SCOPED_TRACE(id);
-        EXPECT_TRUE(ids.insert(id).second) << "duplicate case id";
-        test::TempDir dir("bad-case");
-        for (const auto& [name, spec] : c.value("files", json::object()).items()) make_input(dir.path(), name, spec, shared);
-        const std::string args = expand(c.at("command"), dir.path(), shared);
-        const std::string env = expand(c.value("env", ""), dir.path(), shared);
-        const auto r = test::run_cli(args, env);
-        const std::string said = r.err + r.out;
-        EXPECT_EQ(r.code, c.at("code").get<int>()) << "matgraph " << args << "\n" << said;
-        for (const auto& w : c.value("words", json::array()))
-            EXPECT_NE(said.find(expand(w.get<std::string>(), dir.path(), shared)), std::string::npos)
-                << "missing '" << w.get<std::string>() << "' in: " << said;
-        EXPECT_EQ(said.find("internal error"), std::string::npos) << said;
-        EXPECT_EQ(said.find("bad_alloc"), std::string::npos) << said;
-        for (const auto& f : c.value("absent", json::array()))
-            EXPECT_FALSE(fs::exists(dir / f.get<std::string>())) << f << " was written";
-    }
+    // The cases are independent processes: run a few at a time (gtest's assertions are thread-safe).
+    std::atomic<size_t> next{0};
+    auto worker = [&] {
+        for (size_t k = next++; k < cases.size(); k = next++) run_case(cases[k], shared);
+    };
+    std::vector<std::thread> pool;
+    for (int t = 0; t < 4; ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
 }
+
+INSTANTIATE_TEST_SUITE_P(Table, BadInputArea,
+                         ::testing::Values("cli", "outputs", "options", "scene", "obj", "image", "material", "lights",
+                                           "graph", "plugin"),
+                         [](const auto& info) { return info.param; });
