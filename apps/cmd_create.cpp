@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
 #include "apps/graph_runner.h"
 
 namespace matgraph::cli {
@@ -66,6 +67,8 @@ int run_create(const std::vector<std::string>& args) {
     if (photo.empty()) return fail("create", "needs a photo (see matgraph create --help)", 2);
     if (out.empty()) return fail("create", "needs -o OUT.material", 2);
     if (!std::filesystem::exists(photo)) return fail("create", photo + ": no such file");
+    if (!check_outputs({{"-o", out, PlannedOutput::Kind::folder}}, {photo, graph_file}, error))
+        return fail("create", error, 2);
     GraphDocument doc;
     BuiltinFlow builtin;
     if (!graph_file.empty()) {
