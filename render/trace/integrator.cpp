@@ -11,15 +11,15 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "core/math.h"
 #include "render/shading.h"
+#include "render/trace/bsdf.h"
 #include "render/trace/sampler.h"
 
 namespace matgraph::render::trace {
 
 namespace {
 
-constexpr float kPi = 3.14159265358979323846f;
-constexpr float kInvPi = 1.0f / kPi;
 constexpr int kCachedLights = 16;  // up to this many lights (environment included) keep their weights per vertex
 
 float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
@@ -163,61 +163,6 @@ private:
     glm::vec3 lo_{0.f}, hi_{0.f};
 };
 
-// ---------------------------------------------------------------------------------------------------------
-// The BSDF at one shading point: Eq. 3 for the paper's materials, Lambert for plain colours, in the local
-// frame (x = T', y = B', z = N').
-struct Bsdf {
-    glm::vec3 t{1, 0, 0}, b{0, 1, 0}, n{0, 0, 1};
-    bool eq3 = false;
-    Eq3Brdf brdf;
-    glm::vec3 diffuse{0.f};
-
-    glm::vec3 to_local(const glm::vec3& w) const { return glm::vec3(glm::dot(w, t), glm::dot(w, b), glm::dot(w, n)); }
-    glm::vec3 to_world(const glm::vec3& w) const { return t * w.x + b * w.y + n * w.z; }
-
-    glm::vec3 eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
-        if (wo.z <= 0.f || wi.z <= 0.f) return glm::vec3(0.f);
-        if (eq3) return brdf.eval_cos(wo, wi);
-        return diffuse * (wi.z * kInvPi);
-    }
-    float pdf(const glm::vec3& wo, const glm::vec3& wi) const {
-        if (wo.z <= 0.f || wi.z <= 0.f) return 0.f;
-        if (eq3) return brdf.pdf(wo, wi);
-        return wi.z * kInvPi;
-    }
-    bool sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, glm::vec3& wi, glm::vec3& f_cos, float& pdf) const {
-        if (wo.z <= 0.f) return false;
-        if (eq3) {
-            const auto s = brdf.sample(wo, u, u_lobe);
-            if (!s || !(s->pdf > 0.f) || s->wi.z <= 0.f) return false;
-            wi = s->wi;
-            f_cos = s->f_cos;
-            pdf = s->pdf;
-            return true;
-        }
-        // Cosine-weighted hemisphere (concentric disc mapping).
-        const float a = 2.f * u.x - 1.f, c = 2.f * u.y - 1.f;
-        float r, phi;
-        if (a == 0.f && c == 0.f) {
-            r = 0.f;
-            phi = 0.f;
-        } else if (std::abs(a) > std::abs(c)) {
-            r = a;
-            phi = (kPi / 4.f) * (c / a);
-        } else {
-            r = c;
-            phi = kPi / 2.f - (kPi / 4.f) * (a / c);
-        }
-        const float x = r * std::cos(phi), y = r * std::sin(phi);
-        const float z = std::sqrt(std::max(0.f, 1.f - x * x - y * y));
-        if (z <= 0.f) return false;
-        wi = glm::vec3(x, y, z);
-        pdf = z * kInvPi;
-        f_cos = diffuse * (z * kInvPi);
-        return true;
-    }
-};
-
 struct SurfacePoint {
     glm::vec3 p, ng;  // ng faces the incoming ray
     glm::vec2 uv;
@@ -259,7 +204,7 @@ public:
         camera_ray(px, py, rng, o, d);
         glm::vec3 L(0.f), beta(1.f);
         float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
-        glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its shading normal
+        glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its geometric normal
         bool prev_lambert = false;                       // and whether its BSDF was Lambert
         // The light-choice weights next-event estimation computed at that vertex (when few enough lights),
         // for the MIS weights of what its BSDF ray hits.
@@ -316,9 +261,9 @@ public:
 
             SurfacePoint sp;
             shade(hit, o, d, sp);
-            const glm::vec3 wo = sp.bsdf.to_local(-d);
+            const glm::vec3 wo = -d;
             if (bounce == 0) {
-                albedo = sp.bsdf.eq3 ? sp.bsdf.brdf.diffuse : sp.bsdf.diffuse;
+                albedo = sp.bsdf.albedo();
                 normal = sp.bsdf.n;
                 depth = hit.t;
             }
@@ -338,7 +283,7 @@ public:
             if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
             rng.skip_pairs(4);
             float sel = 0.f, ux = 0.f;
-            const int li = light_count_ > 0 ? choose_light(sp.p, sp.bsdf.n, !sp.bsdf.eq3, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
+            const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, !sp.bsdf.eq3, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
             if (li >= 0) {
                 const glm::vec2 ul2(ux, u2.y);
                 LightSample ls;
@@ -346,13 +291,12 @@ public:
                 if (li < int(scene_.lights.size())) {
                     ok = scene_.lights[li].sample(sp.p, ul2, ls);
                 } else {
-                    ok = scene_.environment.sample_at(sp.bsdf.n, ul2, ls.wi, ls.radiance, ls.pdf);
+                    ok = scene_.environment.sample_at(sp.ng, ul2, ls.wi, ls.radiance, ls.pdf);
                     ls.dist = INFINITY;
                     ls.delta = false;
                 }
                 if (ok && ls.pdf > 0.f && (use_nee || ls.delta) && glm::dot(ls.wi, sp.ng) > 0.f) {
-                    const glm::vec3 wi = sp.bsdf.to_local(ls.wi);
-                    const glm::vec3 f = sp.bsdf.eval_cos(wo, wi);
+                    const glm::vec3 f = sp.bsdf.eval_cos(wo, ls.wi);
                     if (f.x > 0.f || f.y > 0.f || f.z > 0.f) {
                         const glm::vec3 orig = sp.p + sp.ng * sp.offset;
                         const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
@@ -360,7 +304,7 @@ public:
                         if (tfar > 0.f && !lights_block(orig, ls.wi, tfar) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
                             const float pl = ls.pdf * sel;
                             float w = 1.f;
-                            if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, wi));
+                            if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, ls.wi));
                             L += beta * f * ls.radiance * (w / pl);
                         }
                     }
@@ -368,24 +312,22 @@ public:
             }
 
             // Continue the path by sampling the BSDF.
-            glm::vec3 wi, f_cos;
-            float pdf;
-            if (!sp.bsdf.sample(wo, ub, ulobe, wi, f_cos, pdf)) break;
-            const glm::vec3 wi_world = glm::normalize(sp.bsdf.to_world(wi));
-            if (glm::dot(wi_world, sp.ng) <= 0.f) break;  // into the surface: the shading normal lied
-            beta *= f_cos / pdf;
+            // Directions the shading frame sends below the geometric surface come back folded (bsdf.h).
+            BsdfSample bs;
+            if (!sp.bsdf.sample(wo, ub, ulobe, bs)) break;
+            beta *= bs.f_cos / bs.pdf;
             if (!finite3(beta)) break;
             if (bounce + 1 >= opt_.rr_depth) {
                 const float q = std::min(0.95f, std::max({beta.x, beta.y, beta.z}));
                 if (urr >= q) break;
                 beta /= q;
             }
-            prev_pdf = pdf;
+            prev_pdf = bs.pdf;
             prev_p = sp.p;
-            prev_n = sp.bsdf.n;
+            prev_n = sp.ng;
             prev_lambert = !sp.bsdf.eq3;
             o = sp.p + sp.ng * sp.offset;
-            d = wi_world;
+            d = bs.wi;
             tnear = 0.f;
         }
         return L;
@@ -530,36 +472,24 @@ private:
         if (glm::dot(ns, ng) < 0.f) ns = -ns;
         sp.ng = ng;
         Bsdf& bs = sp.bsdf;
+        glm::vec3 n = ns;
         if (slot.shading) {
             bs.eq3 = true;
             bs.brdf = slot.shading->brdf_at(sp.uv);
-            glm::vec3 n = ns;
             if (opt_.meso == MesoMode::normal_map) {
                 const glm::vec3 nt = slot.shading->normal_at(sp.uv);
                 const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
                 const float lp = glm::length(np);
-                // Keep the perturbed normal only where the viewer is above its horizon.
-                if (lp > 0.f && std::isfinite(lp) && glm::dot(np / lp, wo) > 1e-4f) n = np / lp;
+                // A mapped normal the viewer sees from behind is bent like any other (set_frame).
+                if (lp > 0.f && std::isfinite(lp) && glm::dot(np, ng) > 0.f) n = np / lp;
             }
-            glm::vec3 tp = t - n * glm::dot(n, t);
-            const float ltp = glm::length(tp);
-            if (ltp > 1e-6f) tp /= ltp;
-            else {
-                glm::vec3 dummy;
-                make_frame(n, tp, dummy);
-            }
-            glm::vec3 bp = glm::cross(n, tp);
-            if (glm::dot(bp, b) < 0.f) bp = -bp;  // phi grows from +u towards +v, whatever the handedness
-            bs.t = tp;
-            bs.b = bp;
-            bs.n = n;
         } else {
             bs.eq3 = false;
             bs.diffuse = slot.diffuse;
-            bs.t = t;
-            bs.b = glm::cross(ns, t);
-            bs.n = ns;
         }
+        // The one treatment of shading normals for every BSDF (bsdf.h): bent towards the viewer where it
+        // sees the shading normal from behind; directions folded above ng.
+        bs.set_frame(n, t, b, ng, wo);
         (void)ro;
     }
 

@@ -13,43 +13,13 @@
 
 using namespace matgraph;
 using namespace matgraph::render;
+using matgraph::test::gamma_q;
 using matgraph::test::gaussian_lobe;
 using matgraph::test::spherical;
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// Regularised upper incomplete gamma Q(a, x): series below a + 1, continued fraction (Lentz) above.
-double gamma_q(double a, double x) {
-    if (x <= 0) return 1.0;
-    const double gln = std::lgamma(a);
-    if (x < a + 1) {
-        double sum = 1.0 / a, term = sum, ap = a;
-        for (int n = 0; n < 100000; ++n) {
-            ap += 1;
-            term *= x / ap;
-            sum += term;
-            if (std::fabs(term) < std::fabs(sum) * 1e-15) break;
-        }
-        return 1.0 - sum * std::exp(-x + a * std::log(x) - gln);
-    }
-    const double tiny = 1e-300;
-    double b = x + 1 - a, c = 1 / tiny, d = 1 / b, h = d;
-    for (int i = 1; i < 100000; ++i) {
-        const double an = -i * (i - a);
-        b += 2;
-        d = an * d + b;
-        if (std::fabs(d) < tiny) d = tiny;
-        c = b + an / c;
-        if (std::fabs(c) < tiny) c = tiny;
-        d = 1 / d;
-        const double del = d * c;
-        h *= del;
-        if (std::fabs(del - 1) < 1e-15) break;
-    }
-    return std::exp(-x + a * std::log(x) - gln) * h;
-}
 
 struct Case {
     std::string name;

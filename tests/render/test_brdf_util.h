@@ -14,6 +14,38 @@
 
 namespace matgraph::test {
 
+/// Regularised upper incomplete gamma Q(a, x) (the p-value of a chi-square statistic 2x with 2a degrees of
+/// freedom): series below a + 1, continued fraction (Lentz) above.
+inline double gamma_q(double a, double x) {
+    if (x <= 0) return 1.0;
+    const double gln = std::lgamma(a);
+    if (x < a + 1) {
+        double sum = 1.0 / a, term = sum, ap = a;
+        for (int n = 0; n < 100000; ++n) {
+            ap += 1;
+            term *= x / ap;
+            sum += term;
+            if (std::fabs(term) < std::fabs(sum) * 1e-15) break;
+        }
+        return 1.0 - sum * std::exp(-x + a * std::log(x) - gln);
+    }
+    const double tiny = 1e-300;
+    double b = x + 1 - a, c = 1 / tiny, d = 1 / b, h = d;
+    for (int i = 1; i < 100000; ++i) {
+        const double an = -i * (i - a);
+        b += 2;
+        d = an * d + b;
+        if (std::fabs(d) < tiny) d = tiny;
+        c = b + an / c;
+        if (std::fabs(c) < tiny) c = tiny;
+        d = 1 / d;
+        const double del = d * c;
+        h *= del;
+        if (std::fabs(del - 1) < 1e-15) break;
+    }
+    return std::exp(-x + a * std::log(x) - gln) * h;
+}
+
 /// A parabolic map n x n with an RGB gaussian dot at disc point (cs, ct) of width sigma (in disc units),
 /// anisotropic when sx != sy.
 inline render::ImagePtr gaussian_lobe(int n, float cs, float ct, float sx, float sy,

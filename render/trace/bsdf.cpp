@@ -1,0 +1,115 @@
+// matgraph — render/trace/bsdf.cpp
+#include "render/trace/bsdf.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/math.h"
+#include "render/trace/lights.h"
+
+namespace matgraph::render::trace {
+
+glm::vec3 sample_cosine_hemisphere(const glm::vec2& u) {
+    const float a = 2.f * u.x - 1.f, c = 2.f * u.y - 1.f;
+    float r = 0.f, phi = 0.f;
+    if (a == 0.f && c == 0.f) {
+        r = 0.f;
+    } else if (std::abs(a) > std::abs(c)) {
+        r = a;
+        phi = (kPi / 4.f) * (c / a);
+    } else {
+        r = c;
+        phi = kPi / 2.f - (kPi / 4.f) * (a / c);
+    }
+    const float x = r * std::cos(phi), y = r * std::sin(phi);
+    return {x, y, std::sqrt(std::max(0.f, 1.f - x * x - y * y))};
+}
+
+void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::vec3& b_hint,
+                     const glm::vec3& ng_, const glm::vec3& wo) {
+    ng = ng_;
+    n = ns;
+    bent = false;
+    const float c = glm::dot(wo, n);
+    if (c < kMinViewCos) {
+        // The normal nearest ns with wo . n = kMinViewCos lies in the plane of wo and ns.
+        glm::vec3 u = n - c * wo;
+        const float lu = glm::length(u);
+        glm::vec3 nb = ng;
+        if (lu > 1e-6f) {
+            u /= lu;
+            nb = glm::normalize(kMinViewCos * wo + std::sqrt(1.f - kMinViewCos * kMinViewCos) * u);
+        }
+        // Only a normal on the geometric surface's side is a frame of that surface.
+        n = glm::dot(nb, ng) > 0.f ? nb : ng;
+        bent = true;
+    }
+    glm::vec3 tp = t_hint - n * glm::dot(n, t_hint);
+    const float lt = glm::length(tp);
+    if (lt > 1e-6f) {
+        tp /= lt;
+    } else {
+        glm::vec3 unused;
+        make_frame(n, tp, unused);
+    }
+    glm::vec3 bp = glm::cross(n, tp);
+    if (glm::dot(bp, b_hint) < 0.f) bp = -bp;
+    t = tp;
+    b = bp;
+}
+
+glm::vec3 Bsdf::local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (wo.z <= 0.f || wi.z <= 0.f) return glm::vec3(0.f);
+    if (eq3) return brdf.eval_cos(wo, wi);
+    return diffuse * (std::min(wi.z, 1.f) * kInvPi);
+}
+
+float Bsdf::local_pdf(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (wo.z <= 0.f || wi.z <= 0.f) return 0.f;
+    if (eq3) return brdf.pdf(wo, wi);
+    return std::min(wi.z, 1.f) * kInvPi;
+}
+
+glm::vec3 Bsdf::eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (glm::dot(wi, ng) <= 0.f) return glm::vec3(0.f);
+    const glm::vec3 lo = to_local(wo);
+    glm::vec3 f = local_eval_cos(lo, to_local(wi));
+    // The mirrored term is non-zero only in the wedge above ns and below ng.
+    const glm::vec3 m = mirror(wi);
+    if (glm::dot(m, n) > 0.f) f += local_eval_cos(lo, to_local(m));
+    return f;
+}
+
+float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (glm::dot(wi, ng) <= 0.f) return 0.f;
+    const glm::vec3 lo = to_local(wo);
+    float p = local_pdf(lo, to_local(wi));
+    const glm::vec3 m = mirror(wi);
+    if (glm::dot(m, n) > 0.f) p += local_pdf(lo, to_local(m));
+    return p;
+}
+
+bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSample& out) const {
+    const glm::vec3 lo = to_local(wo);
+    if (lo.z <= 0.f) return false;
+    glm::vec3 wl;
+    if (eq3) {
+        const auto s = brdf.sample(lo, u, u_lobe);
+        if (!s || !(s->pdf > 0.f) || s->wi.z <= 0.f) return false;
+        wl = s->wi;
+    } else {
+        wl = sample_cosine_hemisphere(u);
+        if (wl.z <= 0.f) return false;
+    }
+    glm::vec3 wi = glm::normalize(to_world(wl));
+    const float cg = glm::dot(wi, ng);
+    if (cg < 0.f) wi = glm::normalize(mirror(wi));
+    if (!(std::abs(cg) > 1e-7f)) return false;  // on the geometric horizon: no light arrives there
+    // Both terms of the folded BSDF for the final direction (whichever of the two was sampled).
+    out.wi = wi;
+    out.pdf = pdf(wo, wi);
+    out.f_cos = eq3 ? eval_cos(wo, wi) : diffuse * out.pdf;  // Lambert: f_cos' = albedo * pdf'
+    return out.pdf > 0.f && std::isfinite(out.pdf);
+}
+
+}  // namespace matgraph::render::trace
