@@ -68,7 +68,7 @@ struct Bsdf {
     /// The first-hit albedo AOV.
     glm::vec3 albedo() const { return eq3 ? brdf.diffuse : diffuse; }
 
-  private:
+private:
     // The shading-frame BRDF times max(0, cos) and its sampling pdf (local directions; 0 below either
     // shading horizon).
     glm::vec3 local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const;

@@ -1,0 +1,356 @@
+// matgraph — render/trace/tracer.cpp
+#include "render/trace/tracer.h"
+
+#include <algorithm>
+
+#include "core/math.h"
+#include "render/shading.h"
+
+namespace matgraph::render::trace {
+
+namespace {
+
+float power_heuristic(float a, float b) {
+    const float a2 = a * a, b2 = b * b;
+    return a2 + b2 > 0.f ? a2 / (a2 + b2) : 0.f;
+}
+
+}  // namespace
+
+bool Tracer::build(std::string& error) {
+    std::vector<std::shared_ptr<const TriMesh>> meshes;
+    for (const auto& o : scene_.objects) {
+        const MaterialSlot& slot = scene_.materials[o.material];
+        if (opt_.meso == MesoMode::displacement && slot.shading && !slot.shading->material().height.is_constant()) {
+            meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading)));
+        } else {
+            meshes.push_back(o.mesh);
+        }
+    }
+    if (!embree_.build(meshes, error)) return false;
+    const glm::vec3 ext = embree_.upper() - embree_.lower();
+    eps_ = 1e-5f * std::max({1.f, std::abs(ext.x), std::abs(ext.y), std::abs(ext.z), glm::length(embree_.lower()),
+                             glm::length(embree_.upper())});
+    light_count_ = int(scene_.lights.size()) + (scene_.environment.active() ? 1 : 0);
+    setup_camera();
+    return true;
+}
+
+// One camera path; returns radiance and writes first-hit AOVs.
+glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
+                             float& depth, uint64_t& rays) const {
+    PixelSampler rng(pixel, sample, opt_.seed);
+    albedo = normal = glm::vec3(0.f);
+    depth = 0.f;
+    glm::vec3 o, d;
+    camera_ray(px, py, rng, o, d);
+    glm::vec3 L(0.f), beta(1.f);
+    float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
+    glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its geometric normal
+    bool prev_lambert = false;                       // and whether its BSDF was Lambert
+    // The light-choice weights next-event estimation computed at that vertex (when few enough lights),
+    // for the MIS weights of what its BSDF ray hits.
+    float wcache[kCachedLights];
+    float wtotal = 0.f;
+    const bool cache = light_count_ <= kCachedLights;
+    auto hit_probability = [&](int i) {
+        if (!cache) return light_probability(prev_p, prev_n, prev_lambert, i);
+        return wtotal > 0.f ? wcache[i] / wtotal : 0.f;
+    };
+    const bool use_nee = opt_.strategy != Strategy::bsdf;
+    const bool count_hits = opt_.strategy != Strategy::light;
+    float tnear = 0.f;
+    for (int bounce = 0;; ++bounce) {
+        const auto hit = embree_.intersect(o, d, tnear);
+        ++rays;
+        // Area lights closer than the surface.
+        int light_hit = -1;
+        float t_light = hit.t;
+        for (size_t i = 0; i < scene_.lights.size(); ++i) {
+            float t;
+            if (scene_.lights[i].intersect(o, d, t_light, t)) {
+                t_light = t;
+                light_hit = int(i);
+            }
+        }
+        if (light_hit >= 0) {
+            float pdf_l;
+            const glm::vec3 Le = scene_.lights[light_hit].emitted(o, d, t_light, pdf_l);
+            if (bounce > 0) pdf_l *= hit_probability(light_hit);
+            L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
+            break;
+        }
+        if (!hit.found()) {
+            if (scene_.environment.active()) {
+                const glm::vec3 Le = scene_.environment.eval(d);
+                const float pdf_e = bounce > 0 ? scene_.environment.pdf_at(prev_n, d) *
+                                                     hit_probability(int(scene_.lights.size()))
+                                               : 0.f;
+                L += beta * Le * emission_weight(bounce, prev_pdf, pdf_e, count_hits, use_nee);
+            }
+            for (size_t i = 0; i < scene_.lights.size(); ++i) {
+                const Light& l = scene_.lights[i];
+                if (l.type != Light::Type::directional || l.is_delta()) continue;
+                float pdf_l;
+                const glm::vec3 Le = l.emitted(o, d, INFINITY, pdf_l);
+                if (bounce > 0) pdf_l *= hit_probability(int(i));
+                if (Le.x > 0.f || Le.y > 0.f || Le.z > 0.f)
+                    L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
+            }
+            break;
+        }
+        if (bounce >= opt_.max_depth) break;
+
+        SurfacePoint sp;
+        shade(hit, o, d, sp);
+        const glm::vec3 wo = -d;
+        if (bounce == 0) {
+            albedo = sp.bsdf.albedo();
+            normal = sp.bsdf.n;
+            depth = hit.t;
+        }
+
+        // Next-event estimation: one light, chosen in proportion to its estimated unoccluded
+        // contribution here (selection_weight), by the first number of the light pair, which is then
+        // rescaled to sample the chosen light: each light's samples stay a stratified set.
+        // Each bounce draws four 2-D pairs: (light choice + position, position), BSDF direction,
+        // (unused, lobe), (roulette, unused).
+        // The last two pairs are computed only where they are used (lobe: Eq. 3; roulette: from rr_depth).
+        const uint32_t first = rng.dimension() >> 1;
+        glm::vec2 u2, ub;
+        rng.pair(first, u2.x, u2.y);
+        rng.pair(first + 1, ub.x, ub.y);
+        float unused, ulobe = 0.f, urr = 0.f;
+        if (sp.bsdf.eq3) rng.pair(first + 2, unused, ulobe);
+        if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
+        rng.skip_pairs(4);
+        float sel = 0.f, ux = 0.f;
+        const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, !sp.bsdf.eq3, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
+        if (li >= 0) {
+            const glm::vec2 ul2(ux, u2.y);
+            LightSample ls;
+            bool ok = false;
+            if (li < int(scene_.lights.size())) {
+                ok = scene_.lights[li].sample(sp.p, ul2, ls);
+            } else {
+                ok = scene_.environment.sample_at(sp.ng, ul2, ls.wi, ls.radiance, ls.pdf);
+                ls.dist = INFINITY;
+                ls.delta = false;
+            }
+            if (ok && ls.pdf > 0.f && (use_nee || ls.delta) && glm::dot(ls.wi, sp.ng) > 0.f) {
+                const glm::vec3 f = sp.bsdf.eval_cos(wo, ls.wi);
+                if (f.x > 0.f || f.y > 0.f || f.z > 0.f) {
+                    const glm::vec3 orig = sp.p + sp.ng * sp.offset;
+                    const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
+                    ++rays;
+                    if (tfar > 0.f && !lights_block(orig, ls.wi, tfar) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
+                        const float pl = ls.pdf * sel;
+                        float w = 1.f;
+                        if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, ls.wi));
+                        L += beta * f * ls.radiance * (w / pl);
+                    }
+                }
+            }
+        }
+
+        // Continue the path by sampling the BSDF.
+        // Directions the shading frame sends below the geometric surface come back folded (bsdf.h).
+        BsdfSample bs;
+        if (!sp.bsdf.sample(wo, ub, ulobe, bs)) break;
+        beta *= bs.f_cos / bs.pdf;
+        if (!finite3(beta)) break;
+        if (bounce + 1 >= opt_.rr_depth) {
+            const float q = std::min(0.95f, std::max({beta.x, beta.y, beta.z}));
+            if (urr >= q) break;
+            beta /= q;
+        }
+        prev_pdf = bs.pdf;
+        prev_p = sp.p;
+        prev_n = sp.ng;
+        prev_lambert = !sp.bsdf.eq3;
+        o = sp.p + sp.ng * sp.offset;
+        d = bs.wi;
+        tnear = 0.f;
+    }
+    return L;
+}
+
+// `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have
+// produced this direction, light choice included.
+float Tracer::emission_weight(int bounce, float prev_pdf, float pdf_light, bool count_hits, bool use_nee) const {
+    if (bounce == 0) return 1.f;  // seen by the camera
+    if (!count_hits) return 0.f;
+    if (!use_nee) return 1.f;
+    return power_heuristic(prev_pdf, pdf_light);
+}
+
+// Area lights are surfaces: a shadow ray through one (from its emitting side, as camera and BSDF rays
+// see it) is blocked, as a BSDF ray there stops on the light. Without this, the sky behind a quad
+// leaked through it into next-event estimation.
+bool Tracer::lights_block(const glm::vec3& o, const glm::vec3& d, float tfar) const {
+    for (const Light& l : scene_.lights) {
+        if (l.type == Light::Type::directional) continue;
+        float t;
+        if (l.intersect(o, d, tfar, t)) return true;
+    }
+    return false;
+}
+
+// Selection weight of light i at (p, n); i == lights.size() is the environment.
+// A constant environment over a Lambertian surface is not sampled as a light under MIS: cosine-weighted
+// BSDF sampling is exactly its ideal strategy, and a second identical strategy only split the sky
+// between them, the light-choice part carrying the choice's variance. Its weight is 0 there, so the
+// BSDF rays that escape take MIS weight 1.
+float Tracer::light_weight(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const {
+    if (i < int(scene_.lights.size())) return scene_.lights[i].selection_weight(p, n);
+    if (lambert && scene_.environment.is_constant() && opt_.strategy == Strategy::mis) return 0.f;
+    return scene_.environment.selection_weight();
+}
+
+// Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
+// chosen light's interval. -1 when no light can reach p's upper hemisphere.
+// With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
+int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
+                         float* w_out, float& total) const {
+    total = 0.f;
+    for (int i = 0; i < light_count_; ++i) {
+        const float w = light_weight(p, n, lambert, i);
+        if (w_out) w_out[i] = w;
+        total += w;
+    }
+    if (!(total > 0.f) || !std::isfinite(total)) {
+        total = 0.f;
+        return -1;
+    }
+    const float target = u * total;
+    float acc = 0.f;
+    int last = -1;
+    for (int i = 0; i < light_count_; ++i) {
+        const float w = w_out ? w_out[i] : light_weight(p, n, lambert, i);
+        if (w <= 0.f) continue;
+        last = i;
+        if (target < acc + w || i == light_count_ - 1) {
+            prob = w / total;
+            u_rest = std::clamp((target - acc) / w, 0.f, 0.99999994f);
+            return i;
+        }
+        acc += w;
+    }
+    // Rounding left the target past the last interval: the last light with a weight takes it.
+    if (last >= 0) {
+        const float w = w_out ? w_out[last] : light_weight(p, n, lambert, last);
+        prob = w / total;
+        u_rest = 0.99999994f;
+    }
+    return last;
+}
+
+// The probability choose_light() picks light i at (p, n).
+float Tracer::light_probability(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const {
+    float total = 0.f;
+    for (int k = 0; k < light_count_; ++k) total += light_weight(p, n, lambert, k);
+    return total > 0.f && std::isfinite(total) ? light_weight(p, n, lambert, i) / total : 0.f;
+}
+
+void Tracer::setup_camera() {
+    const Camera& c = scene_.camera;
+    fwd_ = glm::normalize(c.look_at - c.position);
+    right_ = glm::normalize(glm::cross(fwd_, c.up));
+    up_ = glm::cross(right_, fwd_);
+    tan_half_ = std::tan(0.5f * c.fov_y_deg * kPi / 180.f);
+    aspect_ = float(opt_.width) / float(opt_.height);
+    focus_ = c.focus_distance > 0.f ? c.focus_distance : glm::length(c.look_at - c.position);
+}
+
+void Tracer::camera_ray(int px, int py, PixelSampler& rng, glm::vec3& o, glm::vec3& d) const {
+    float jx, jy, lx = 0.f, ly = 0.f;
+    rng.pair(0, jx, jy);
+    if (scene_.camera.aperture_radius > 0.f) rng.pair(1, lx, ly);
+    rng.skip_pairs(2);
+    const float x = (2.f * (px + jx) / opt_.width - 1.f) * tan_half_ * aspect_;
+    const float y = (1.f - 2.f * (py + jy) / opt_.height) * tan_half_;
+    d = glm::normalize(fwd_ + right_ * x + up_ * y);
+    o = scene_.camera.position;
+    if (scene_.camera.aperture_radius > 0.f) {
+        const glm::vec3 focus_point = o + d * (focus_ / glm::dot(d, fwd_));
+        const float r = scene_.camera.aperture_radius * std::sqrt(lx), phi = 2.f * kPi * ly;
+        o += right_ * (r * std::cos(phi)) + up_ * (r * std::sin(phi));
+        d = glm::normalize(focus_point - o);
+    }
+}
+
+void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::vec3& rd, SurfacePoint& sp) const {
+    const TriMesh& m = embree_.mesh(hit.geom);
+    const SceneObject& obj = scene_.objects[hit.geom];
+    const MaterialSlot& slot = scene_.materials[obj.material];
+    const uint32_t i0 = m.indices[3 * hit.prim], i1 = m.indices[3 * hit.prim + 1], i2 = m.indices[3 * hit.prim + 2];
+    const float b1 = hit.u, b2 = hit.v, b0 = 1.f - b1 - b2;
+    sp.p = b0 * m.positions[i0] + b1 * m.positions[i1] + b2 * m.positions[i2];
+    sp.offset = eps_;
+    glm::vec3 ng = glm::cross(m.positions[i1] - m.positions[i0], m.positions[i2] - m.positions[i0]);
+    const float lng = glm::length(ng);
+    ng = lng > 0.f ? ng / lng : -rd;
+    glm::vec3 ns = b0 * m.normals[i0] + b1 * m.normals[i1] + b2 * m.normals[i2];
+    const float lns = glm::length(ns);
+    ns = lns > 0.f ? ns / lns : ng;
+    sp.uv = b0 * m.uvs[i0] + b1 * m.uvs[i1] + b2 * m.uvs[i2];
+    const glm::vec4 t4 = b0 * m.tangents[i0] + b1 * m.tangents[i1] + b2 * m.tangents[i2];
+    const float hand = m.tangents[i0].w < 0.f ? -1.f : 1.f;
+    glm::vec3 t = glm::vec3(t4) - ns * glm::dot(ns, glm::vec3(t4));
+    const float lt = glm::length(t);
+    if (lt > 1e-8f) {
+        t /= lt;
+    } else {
+        glm::vec3 unused;
+        make_frame(ns, t, unused);
+    }
+    glm::vec3 b = hand * glm::cross(ns, t);  // +v
+    // Two-sided: face the incoming ray.
+    const glm::vec3 wo = -rd;
+    if (glm::dot(ng, wo) < 0.f) ng = -ng;
+    if (glm::dot(ns, ng) < 0.f) ns = -ns;
+    sp.ng = ng;
+    Bsdf& bs = sp.bsdf;
+    glm::vec3 n = ns;
+    if (slot.shading) {
+        bs.eq3 = true;
+        bs.brdf = slot.shading->brdf_at(sp.uv);
+        if (opt_.meso == MesoMode::normal_map) {
+            const glm::vec3 nt = slot.shading->normal_at(sp.uv);
+            const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
+            const float lp = glm::length(np);
+            // A mapped normal the viewer sees from behind is bent like any other (set_frame).
+            if (lp > 0.f && std::isfinite(lp) && glm::dot(np, ng) > 0.f) n = np / lp;
+        }
+    } else {
+        bs.eq3 = false;
+        bs.diffuse = slot.diffuse;
+    }
+    // The one treatment of shading normals for every BSDF (bsdf.h): bent towards the viewer where it
+    // sees the shading normal from behind; directions folded above ng.
+    bs.set_frame(n, t, b, ng, wo);
+    (void)ro;
+}
+
+TriMesh Tracer::displaced(const TriMesh& mesh, const ShadingMaterial& sm) const {
+    const Material& mat = sm.material();
+    const double width = mesh.uv_scale() / std::max(1e-6f, mat.tiling_u);  // texture width in object units
+    const float amount = float(mat.depth * width);
+    int level = opt_.displacement_level;
+    if (level <= 0) {
+        // About one vertex per height texel along each triangle edge, capped at ~4M triangles.
+        const int tex_w = mat.height.image ? mat.height.image->spec().width : 1;
+        double max_edge_uv = 0.0;
+        for (size_t k = 0; k + 2 < mesh.indices.size(); k += 3)
+            for (int e = 0; e < 3; ++e) {
+                const glm::vec2 d = mesh.uvs[mesh.indices[k + e]] - mesh.uvs[mesh.indices[k + (e + 1) % 3]];
+                max_edge_uv = std::max(max_edge_uv, double(glm::length(d)) * std::max(mat.tiling_u, mat.tiling_v));
+            }
+        level = int(std::ceil(max_edge_uv * tex_w));
+        const double cap = std::sqrt(4.0e6 / std::max<size_t>(1, mesh.triangle_count()));
+        level = std::clamp(level, 1, std::max(1, int(cap)));
+    }
+    return tessellate_displace(mesh, level, [&](glm::vec2 uv) { return amount * (sm.height_at(uv) - 0.5f); });
+}
+
+}  // namespace matgraph::render::trace

@@ -1,0 +1,100 @@
+// matgraph — render/trace/tracer.h
+// The path tracer's per-path work (internal to render/trace): camera rays, surface shading, light choice,
+// next-event estimation with MIS, BSDF sampling and Russian roulette. render() in integrator.cpp runs it.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include <glm/glm.hpp>
+
+#include "render/trace/bsdf.h"
+#include "render/trace/embree_scene.h"
+#include "render/trace/integrator.h"
+#include "render/trace/sampler.h"
+#include "render/trace/scene.h"
+
+namespace matgraph::render {
+class ShadingMaterial;
+}
+
+namespace matgraph::render::trace {
+
+/// Up to this many lights (environment included) keep their choice weights per path vertex.
+inline constexpr int kCachedLights = 16;
+
+inline bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+/// A shaded hit: position, geometric normal facing the incoming ray, texture coordinate, BSDF, and the
+/// offset along ng that new rays start at.
+struct SurfacePoint {
+    glm::vec3 p, ng;  // ng faces the incoming ray
+    glm::vec2 uv;
+    Bsdf bsdf;
+    float offset;
+};
+
+/// One scene prepared for tracing (displacement applied, Embree built, camera set up): camera paths with
+/// next-event estimation and MIS. Read-only after build(), so any number of threads trace at once.
+class Tracer {
+public:
+    Tracer(const Scene& scene, const RenderOptions& opt) : scene_(scene), opt_(opt) {}
+
+    /// Tessellates displaced objects, builds Embree, sets up lights and camera. False with a message.
+    bool build(std::string& error);
+
+    /// One camera path through pixel (px, py), sample `sample` (pixel = its index, for the sampler); returns
+    /// radiance, writes the first-hit AOVs and adds the rays traced to `rays`.
+    glm::vec3 trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
+                         float& depth, uint64_t& rays) const;
+
+    const EmbreeScene& embree() const { return embree_; }
+
+private:
+    /// `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have
+    /// produced this direction, light choice included.
+    float emission_weight(int bounce, float prev_pdf, float pdf_light, bool count_hits, bool use_nee) const;
+
+    /// Area lights are surfaces: a shadow ray through one (from its emitting side, as camera and BSDF rays
+    /// see it) is blocked, as a BSDF ray there stops on the light. Without this, the sky behind a quad
+    /// leaked through it into next-event estimation.
+    bool lights_block(const glm::vec3& o, const glm::vec3& d, float tfar) const;
+
+    /// Selection weight of light i at (p, n); i == lights.size() is the environment.
+    /// A constant environment over a Lambertian surface is not sampled as a light under MIS: cosine-weighted
+    /// BSDF sampling is exactly its ideal strategy, and a second identical strategy only split the sky
+    /// between them, the light-choice part carrying the choice's variance. Its weight is 0 there, so the
+    /// BSDF rays that escape take MIS weight 1.
+    float light_weight(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const;
+
+    /// Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
+    /// chosen light's interval. -1 when no light can reach p's upper hemisphere.
+    /// With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
+    int choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
+                     float* w_out, float& total) const;
+
+    /// The probability choose_light() picks light i at (p, n).
+    float light_probability(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const;
+
+    void setup_camera();
+    /// The camera ray of a pixel sample (box filter jitter, thin lens).
+
+    void camera_ray(int px, int py, PixelSampler& rng, glm::vec3& o, glm::vec3& d) const;
+
+    /// The surface point and BSDF of a hit of the ray (ro, rd).
+    void shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::vec3& rd, SurfacePoint& sp) const;
+
+    /// The displaced copy of a mesh (tessellation level from the options or about one vertex per texel).
+    TriMesh displaced(const TriMesh& mesh, const ShadingMaterial& sm) const;
+
+    const Scene& scene_;
+    const RenderOptions& opt_;
+    EmbreeScene embree_;
+    float eps_ = 1e-4f;
+    int light_count_ = 0;
+    glm::vec3 fwd_, right_, up_;
+    float tan_half_ = 1.f, aspect_ = 1.f, focus_ = 1.f;
+};
+
+}  // namespace matgraph::render::trace
