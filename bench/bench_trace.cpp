@@ -12,6 +12,9 @@
 // 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
+// --scenes: the Cornell box and a smooth low-poly mesh on a floor under a quad and a sky, by both renderers:
+// agreement of the references (mean, 4x4 tiles, silhouettes) and the time matgraph needs to reach Cycles'
+// 64-spp error, into OUT_DIR/trace_scenes.csv and trace_equal_error.csv.
 // Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png. Timings of the matched
 // scene are the best of 3 runs (the machine may be shared).
 #include <algorithm>
@@ -248,11 +251,273 @@ Environment synthetic_sky() {
     return Environment::from_pixels(px, w, h, 1.f, 0.f);
 }
 
+// ---- --scenes: benchmark scenes the tracer was not tuned on, by both renderers ----------------------------
+
+// A box [lo, hi] turned by `yaw` radians about +y, six faces with their own vertices (flat).
+TriMesh box_mesh(glm::vec3 lo, glm::vec3 hi, float yaw) {
+    TriMesh m;
+    const glm::vec3 c = 0.5f * (lo + hi);
+    auto put = [&](glm::vec3 p) {
+        p -= c;
+        const float x = std::cos(yaw) * p.x + std::sin(yaw) * p.z, z = -std::sin(yaw) * p.x + std::cos(yaw) * p.z;
+        return glm::vec3(x, p.y, z) + c;
+    };
+    for (int axis = 0; axis < 3; ++axis)
+        for (int side = 0; side < 2; ++side) {
+            const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+            glm::vec3 q[4];
+            for (int k = 0; k < 4; ++k) {
+                glm::vec3 p;
+                p[axis] = side ? hi[axis] : lo[axis];
+                p[a1] = (k == 1 || k == 2) ? hi[a1] : lo[a1];
+                p[a2] = (k >= 2) ? hi[a2] : lo[a2];
+                q[k] = put(p);
+            }
+            const uint32_t base = uint32_t(m.positions.size());
+            for (int k = 0; k < 4; ++k) {
+                m.positions.push_back(q[k]);
+                m.uvs.push_back(glm::vec2((k == 1 || k == 2) ? 1.f : 0.f, k >= 2 ? 1.f : 0.f));
+            }
+            // Outward winding.
+            if (side) m.indices.insert(m.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+            else m.indices.insert(m.indices.end(), {base, base + 2, base + 1, base, base + 3, base + 2});
+        }
+    compute_normals(m);
+    compute_tangents(m);
+    return m;
+}
+
+// Smooth normals weighted by each face's corner angle, as Blender computes them for "shade smooth", so
+// that both renderers shade a low-poly mesh with the same normals.
+void angle_weighted_normals(TriMesh& m) {
+    std::vector<glm::vec3> n(m.positions.size(), glm::vec3(0.f));
+    for (size_t t = 0; t + 2 < m.indices.size(); t += 3)
+        for (int k = 0; k < 3; ++k) {
+            const uint32_t i = m.indices[t + k], j = m.indices[t + (k + 1) % 3], l = m.indices[t + (k + 2) % 3];
+            const glm::vec3 e1 = m.positions[j] - m.positions[i], e2 = m.positions[l] - m.positions[i];
+            const glm::vec3 f = glm::cross(e1, e2);
+            if (glm::length(f) <= 0.f) continue;
+            const float ang = std::acos(std::clamp(glm::dot(glm::normalize(e1), glm::normalize(e2)), -1.f, 1.f));
+            n[i] += glm::normalize(f) * ang;
+        }
+    for (size_t i = 0; i < n.size(); ++i) m.normals[i] = glm::length(n[i]) > 0.f ? glm::normalize(n[i]) : m.normals[i];
+    compute_tangents(m);
+}
+
+void add_object(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name, const TriMesh& mesh,
+                glm::vec3 albedo) {
+    std::string err;
+    const fs::path obj = dir / ("trace_" + scene + "_" + name + ".obj");
+    save_obj(mesh, obj, err);
+    TriMesh back;
+    load_obj(obj, back, err);  // both renderers see exactly the file's geometry
+    Scene& s = m.scene;
+    s.materials.push_back(MaterialSlot{name, albedo, nullptr, {}});
+    s.objects.push_back(SceneObject{name, std::make_shared<const TriMesh>(std::move(back)), int(s.materials.size()) - 1});
+    m.blender["objects"].push_back({{"obj", fs::absolute(obj).string()}, {"diffuse", {albedo.x, albedo.y, albedo.z}}});
+}
+
+void set_camera_light(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, glm::vec3 corner, glm::vec3 e1, glm::vec3 e2,
+                      float radiance, float sky, int w, int h) {
+    Scene& s = m.scene;
+    s.camera.position = pos;
+    s.camera.look_at = look;
+    s.camera.fov_y_deg = fov;
+    s.settings.width = w;
+    s.settings.height = h;
+    s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
+    m.blender["camera"] = {{"position", {pos.x, pos.y, pos.z}}, {"look_at", {look.x, look.y, look.z}}, {"fov", fov}};
+    m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
+                          {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
+    m.blender["environment"] = nullptr;
+    if (sky > 0.f) {
+        s.environment = Environment::constant(glm::vec3(sky));
+        m.blender["environment"] = {sky, sky, sky};
+    }
+    m.blender["width"] = w;
+    m.blender["height"] = h;
+}
+
+// The Cornell box (after the Cornell data: white, red and green walls, two boxes, a ceiling light), 2 units.
+Matched cornell_scene(const fs::path& dir, int w, int h) {
+    Matched m;
+    m.blender["objects"] = nlohmann::json::array();
+    const glm::vec3 white(0.73f), red(0.63f, 0.065f, 0.05f), green(0.14f, 0.45f, 0.09f);
+    auto wall = [&](const char* name, glm::mat4 t, glm::vec3 c) {
+        TriMesh p = make_plane(2.f, 1);
+        transform_mesh(p, t);
+        add_object(m, dir, "cornell", name, p, c);
+    };
+    const float hp = 0.5f * kPi;
+    wall("floor", glm::mat4(1.f), white);
+    wall("ceiling", glm::mat4(1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0, 0, 2, 0, 1), white);
+    wall("back", glm::mat4(1, 0, 0, 0, 0, std::cos(hp), std::sin(hp), 0, 0, -std::sin(hp), std::cos(hp), 0, 0, 1, -1, 1), white);
+    wall("left", glm::mat4(0, -1, 0, 0, 1, 0, 0, 0, 0, 0, 1, 0, -1, 1, 0, 1), red);
+    wall("right", glm::mat4(0, 1, 0, 0, -1, 0, 0, 0, 0, 0, 1, 0, 1, 1, 0, 1), green);
+    add_object(m, dir, "cornell", "tall", box_mesh({-0.7f, 0.f, -0.6f}, {-0.1f, 1.2f, 0.f}, 0.3f), white);
+    add_object(m, dir, "cornell", "short", box_mesh({0.1f, 0.f, -0.1f}, {0.7f, 0.6f, 0.5f}, -0.3f), white);
+    set_camera_light(m, {0.f, 1.f, 3.9f}, {0.f, 1.f, 0.f}, 39.f, {-0.25f, 1.98f, -0.2f}, {0.5f, 0.f, 0.f},
+                     {0.f, 0.f, 0.4f}, 17.f, 0.f, w, h);
+    return m;
+}
+
+// A smooth-shaded low-poly head-like ellipsoid (12 x 6 faces) on a floor under a quad light and a sky.
+Matched lowpoly_scene(const fs::path& dir, int w, int h) {
+    Matched m;
+    m.blender["objects"] = nlohmann::json::array();
+    add_object(m, dir, "lowpoly", "floor", make_plane(6.f, 1), glm::vec3(0.6f));
+    TriMesh head = make_sphere(1.f, 12, 6);
+    transform_mesh(head, glm::mat4(0.55f, 0, 0, 0, 0, 0.7f, 0, 0, 0, 0, 0.6f, 0, 0.f, 0.7f, 0.f, 1));
+    angle_weighted_normals(head);
+    add_object(m, dir, "lowpoly", "head", head, glm::vec3(0.8f, 0.6f, 0.45f));
+    set_camera_light(m, {0.f, 1.5f, 3.6f}, {0.f, 0.6f, 0.f}, 38.f, {0.6f, 2.8f, -0.2f}, {0.8f, 0.f, 0.f},
+                     {0.f, 0.f, 0.8f}, 8.f, 0.3f, w, h);
+    return m;
+}
+
+// Mean of the region `px` (pixel indices) of an RGB image.
+double region_mean(const std::vector<float>& img, const std::vector<int>& px) {
+    double s = 0;
+    for (int k : px) s += img[3 * size_t(k)] + img[3 * size_t(k) + 1] + img[3 * size_t(k) + 2];
+    return px.empty() ? 0.0 : s / (3.0 * px.size());
+}
+
+// Regions compared between the references: a 4 x 4 grid of tiles and the silhouettes (pixels with a depth
+// jump of more than 5% to a neighbour, from matgraph's depth AOV).
+std::vector<std::pair<std::string, std::vector<int>>> bench_regions(const RenderResult& ref) {
+    const int W = ref.width, H = ref.height;
+    std::vector<std::pair<std::string, std::vector<int>>> out;
+    for (int ty = 0; ty < 4; ++ty)
+        for (int tx = 0; tx < 4; ++tx) {
+            std::vector<int> px;
+            for (int y = ty * H / 4; y < (ty + 1) * H / 4; ++y)
+                for (int x = tx * W / 4; x < (tx + 1) * W / 4; ++x) px.push_back(y * W + x);
+            out.push_back({"tile" + std::to_string(ty) + std::to_string(tx), px});
+        }
+    std::vector<int> sil;
+    for (int y = 1; y + 1 < H; ++y)
+        for (int x = 1; x + 1 < W; ++x) {
+            const float d = ref.depth[size_t(y) * W + x];
+            bool edge = false;
+            for (int k : {-1, 1, -W, W}) {
+                const float e = ref.depth[size_t(y) * W + x + k];
+                if (std::abs(e - d) > 0.05f * std::max(d, e)) edge = true;
+            }
+            if (edge) sil.push_back(y * W + x);
+        }
+    out.push_back({"silhouettes", sil});
+    return out;
+}
+
+// The time at which an error curve (seconds, error; error falling) reaches `target`, log-log interpolated,
+// extrapolated with error ~ 1/sqrt(time) beyond its ends.
+double time_to_error(const std::vector<std::pair<double, double>>& curve, double target) {
+    if (curve.empty()) return 0.0;
+    if (target >= curve.front().second) return curve.front().first * std::pow(curve.front().second / target, 2.0);
+    for (size_t i = 0; i + 1 < curve.size(); ++i) {
+        const auto [t0, e0] = curve[i];
+        const auto [t1, e1] = curve[i + 1];
+        if (target <= e0 && target >= e1 && e0 > e1) {
+            const double a = std::log(e0 / target) / std::log(e0 / e1);
+            return std::exp(std::log(t0) + a * std::log(t1 / t0));
+        }
+    }
+    return curve.back().first * std::pow(curve.back().second / target, 2.0);
+}
+
+int run_scenes(const fs::path& out_dir, bool cycles, bool quick) {
+    const int W = quick ? 96 : 160, H = quick ? 72 : 120, depth = 8, ref_spp = quick ? 256 : 1024;
+    const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
+    std::ofstream curves(out_dir / "trace_equal_error.csv"), summary(out_dir / "trace_scenes.csv");
+    curves << "scene,renderer,spp,seconds,rel_rmse\n";
+    summary << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,matgraph_seconds_at_err,"
+               "time_ratio\n";
+    std::string err;
+    for (const std::string name : {"cornell", "lowpoly"}) {
+        Matched m = name == "cornell" ? cornell_scene(out_dir, W, H) : lowpoly_scene(out_dir, W, H);
+        RenderOptions o = options_from_scene(m.scene);
+        o.threads = 2;
+        o.max_depth = depth;
+        o.rr_depth = 1000;  // as Cycles without light tree: to max_bounces
+        o.spp = ref_spp;
+        o.seed = 99;
+        RenderResult ref;
+        if (!trace::render(m.scene, o, ref, err)) {
+            std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
+            return 1;
+        }
+        write_exr(ref, out_dir / ("trace_" + name + "_matgraph_ref.exr"), err);
+        std::vector<float> cy_ref, cy_1, cy_img;
+        double s_ref = 0, s_1 = 0;
+        const bool have = have_blender && run_cycles(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
+                          run_cycles(m.blender, out_dir, 1, depth, name + "_1spp", cy_1, s_1, 5);
+        // Cycles 3.4 does not show area lights to camera rays; matgraph does. Pixels that see the light
+        // (radiance above 1.5, nothing else in these scenes comes near) and their neighbours are set to 0
+        // in every image before comparing.
+        std::vector<uint8_t> masked(size_t(W) * H, 0);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (ref.beauty[3 * (size_t(y) * W + x)] > 1.5f)
+                    for (int dy = -1; dy <= 1; ++dy)
+                        for (int dx = -1; dx <= 1; ++dx)
+                            if (x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H) masked[size_t(y + dy) * W + x + dx] = 1;
+        auto mask = [&](std::vector<float>& img) {
+            for (size_t k = 0; k < masked.size(); ++k)
+                if (masked[k]) img[3 * k] = img[3 * k + 1] = img[3 * k + 2] = 0.f;
+        };
+        mask(ref.beauty);
+        if (have) mask(cy_ref);
+        std::vector<float> both = ref.beauty;
+        if (have)
+            for (size_t i = 0; i < both.size(); ++i) both[i] = 0.5f * (ref.beauty[i] + cy_ref[i]);
+        std::vector<std::pair<double, double>> mg_curve;
+        for (int spp : {4, 16, 64, 256}) {
+            o.spp = spp;
+            o.seed = 1;
+            RenderResult r;
+            trace::render(m.scene, o, r, err);
+            mask(r.beauty);
+            mg_curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
+            curves << name << ",matgraph," << spp << "," << r.seconds << "," << mg_curve.back().second << "\n";
+        }
+        double e64 = 0, t64 = 0;
+        if (have) {
+            for (int spp : {16, 64}) {
+                double s = 0;
+                if (!run_cycles(m.blender, out_dir, spp, depth, name + "_run", cy_img, s, 1)) break;
+                mask(cy_img);
+                const double t = std::max(1e-3, s - s_1);  // sampling only: sync and BVH build measured at 1 spp
+                const double e = rel_rmse(cy_img, both);
+                curves << name << ",cycles," << spp << "," << t << "," << e << "\n";
+                if (spp == 64) e64 = e, t64 = t;
+            }
+        }
+        double dev = 0, sil = 0;
+        if (have) {
+            for (const auto& [rname, px] : bench_regions(ref)) {
+                const double a = region_mean(ref.beauty, px), b = region_mean(cy_ref, px);
+                if (b <= 0) continue;
+                if (rname == "silhouettes") sil = a / b;
+                else dev = std::max(dev, std::abs(a / b - 1.0));
+            }
+        }
+        const double mr = have ? mean(ref.beauty) / mean(cy_ref) : 0.0;
+        const double t_mg = have ? time_to_error(mg_curve, e64) : 0.0;
+        std::printf("%s: %dx%d, references %d spp: mean matgraph/cycles %.4f, worst tile %.4f, silhouettes %.4f\n",
+                    name.c_str(), W, H, ref_spp, mr, dev, sil);
+        std::printf("%s: cycles 64 spp rel RMSE %.4f in %.3f s (sampling); matgraph reaches it in %.3f s = %.2fx\n",
+                    name.c_str(), e64, t64, t_mg, t64 > 0 ? t_mg / t64 : 0.0);
+        summary << name << "," << mr << "," << dev << "," << sil << "," << e64 << "," << t64 << "," << t_mg << ","
+                << (t64 > 0 ? t_mg / t64 : 0.0) << "\n";
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
-    bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false;
+    bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false, scenes = false;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-cycles") cycles = false;
@@ -260,11 +525,13 @@ int main(int argc, char** argv) {
         else if (a == "--isolate") isolate = true;
         else if (a == "--matched-only") matched_only = true;
         else if (a == "--noise") isolate = noise = true;
+        else if (a == "--scenes") scenes = true;
         else out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
+    if (scenes) return run_scenes(out_dir, cycles, quick);
 
     // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
     if (isolate) {
