@@ -311,6 +311,37 @@ bool normal_convention_detect(const OIIO::ImageBuf& normal, const OIIO::ImageBuf
     return true;
 }
 
+void normalize_percentiles(std::vector<float>& px, double low_q, double high_q) {
+    if (px.empty()) return;
+    float mn = std::numeric_limits<float>::max(), mx = std::numeric_limits<float>::lowest();
+    for (float v : px) {
+        mn = std::min(mn, v);
+        mx = std::max(mx, v);
+    }
+    // Percentiles from a fine histogram (1/65536 of the range): no sorted copy needed.
+    constexpr int kBins = 65536;
+    float lo = mn, hi = mx;
+    if (mx > mn) {
+        std::vector<uint32_t> hist(kBins, 0);
+        const double scale = kBins / (double(mx) - mn);
+        for (float v : px) hist[std::min(kBins - 1, int((v - mn) * scale))]++;
+        const double n = double(px.size());
+        auto percentile = [&](double q) {
+            const double target = q * (n - 1);
+            double cum = 0;
+            for (int b = 0; b < kBins; ++b) {
+                cum += hist[b];
+                if (cum > target) return float(mn + (b + 0.5) / scale);
+            }
+            return mx;
+        };
+        lo = percentile(low_q);
+        hi = percentile(high_q);
+    }
+    const float range = hi - lo;
+    for (float& v : px) v = range > 1e-12f ? (v - lo) / range : 0.5f;
+}
+
 bool grayscale_to_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const GrayToHeightOptions& o,
                          std::string& error) {
     if (!std::isfinite(o.brightness) || !std::isfinite(o.contrast) || o.contrast < -1.f) {
@@ -338,34 +369,8 @@ bool grayscale_to_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, co
     if (o.highpass) {
         std::vector<float> low = px;
         blur_pixels(low, w, h, 1, o.highpass_sigma, o.border);
-        float mn = std::numeric_limits<float>::max(), mx = std::numeric_limits<float>::lowest();
-        for (size_t i = 0; i < px.size(); ++i) {
-            px[i] -= low[i];
-            mn = std::min(mn, px[i]);
-            mx = std::max(mx, px[i]);
-        }
-        // 0.1st and 99.9th percentiles from a fine histogram (1/65536 of the range): no sorted copy needed.
-        constexpr int kBins = 65536;
-        float lo = mn, hi = mx;
-        if (mx > mn) {
-            std::vector<uint32_t> hist(kBins, 0);
-            const double scale = kBins / (double(mx) - mn);
-            for (float v : px) hist[std::min(kBins - 1, int((v - mn) * scale))]++;
-            const double n = double(px.size());
-            auto percentile = [&](double q) {
-                const double target = q * (n - 1);
-                double cum = 0;
-                for (int b = 0; b < kBins; ++b) {
-                    cum += hist[b];
-                    if (cum > target) return float(mn + (b + 0.5) / scale);
-                }
-                return mx;
-            };
-            lo = percentile(0.001);
-            hi = percentile(0.999);
-        }
-        const float range = hi - lo;
-        for (float& v : px) v = range > 1e-12f ? (v - lo) / range : 0.5f;
+        for (size_t i = 0; i < px.size(); ++i) px[i] -= low[i];
+        normalize_percentiles(px, 0.001, 0.999);
     }
     if (o.blur_sigma > 0.f) blur_pixels(px, w, h, 1, o.blur_sigma, o.border);
     const float k = 1.f + o.contrast;

@@ -18,6 +18,10 @@ enum class NormalConvention { opengl, directx };
 /// Parses "opengl" / "directx".
 bool parse_normal_convention(const std::string& text, NormalConvention& out);
 
+/// Rescales values in place so that their `low_q` and `high_q` quantiles (e.g. 0.001, 0.999) map to 0 and 1
+/// (not clamped): min/max would let one highlight flatten everything. A constant input becomes 0.5.
+void normalize_percentiles(std::vector<float>& px, double low_q, double high_q);
+
 /// Options of grayscale_to_height.
 struct GrayToHeightOptions {
     float brightness = 0.f;       ///< added after the contrast (see brightness_contrast)

@@ -1,0 +1,86 @@
+// matgraph — nodes/height/height_from_photo.h
+// Height from one photo: the paper's grayscale (grayscale_to_height) and estimators that try harder, chosen
+// by a `method`. The node height_from_photo (height_from_photo_node.cpp) adapts them. How they compare on
+// artist-made texture sets: docs/beyond.md (bench/bench_height.cpp).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <OpenImageIO/imagebuf.h>
+
+#include "nodes/height/height_ops.h"
+
+namespace matgraph::nodes {
+
+/// Which estimator height_from_photo runs.
+enum class PhotoHeightMethod {
+    grayscale,  ///< the paper's: grayscale_to_height with `grayscale` options
+    bandpass,   ///< multi-scale band-pass of luminance with per-band weights (bandpass_height)
+    intrinsic,  ///< shading/albedo separation, then the band-pass (intrinsic_height)
+};
+/// Parses "grayscale" / "bandpass" / "intrinsic".
+bool parse_photo_height_method(const std::string& text, PhotoHeightMethod& out);
+/// The method's name as parse_photo_height_method reads it.
+const char* photo_height_method_name(PhotoHeightMethod m);
+
+/// Options of the band-pass (used by both bandpass and intrinsic).
+struct BandpassOptions {
+    /// Number of octave bands: band 0 is the image minus its blur at sigma 1 px, band k (k >= 1) the blur at
+    /// 2^(k-1) minus the blur at 2^k. What lies above the coarsest band (uneven lighting) is dropped.
+    int bands = 6;
+    /// Weight of band k is 2^(k * slope): > 0 favours the coarse bands (heights have more energy there than
+    /// the albedo noise of a photo), 0 weighs all alike (a plain high-pass).
+    float slope = 0.5f;
+    /// Explicit weights per band (overrides `slope` when it has `bands` entries).
+    std::vector<float> weights;
+    /// Luminance is compressed as log(L + log_offset) before the bands: a dark crevice and a bright ridge of
+    /// the same relief then weigh alike. 0 = linear luminance.
+    float log_offset = 0.f;
+    Border border = Border::wrap;
+};
+
+/// Options of the shading/albedo separation.
+struct IntrinsicOptions {
+    /// Regularisation of the guided filter, in rg chromaticity: chromaticity that varies less than this in a
+    /// window explains little of the luminance (its changes stay shading).
+    float chroma_tolerance = 0.02f;
+    /// Gaussian window (pixels) over which luminance is fitted to chromaticity.
+    float chroma_sigma = 8.f;
+    /// Offset of the log luminance (shading is multiplicative: log separates it from the albedo).
+    float log_offset = 0.02f;
+};
+
+/// Options of height_from_photo.
+struct PhotoHeightOptions {
+    PhotoHeightMethod method = PhotoHeightMethod::bandpass;
+    GrayToHeightOptions grayscale;  ///< method grayscale
+    BandpassOptions bandpass;       ///< methods bandpass and intrinsic
+    IntrinsicOptions intrinsic;     ///< method intrinsic
+    bool invert = false;            ///< dark = high (bandpass and intrinsic; grayscale has its own)
+};
+
+/// Height (1 channel, 0..1) as a weighted sum of octave bands of the luminance (BandpassOptions), rescaled
+/// so that its 0.1st..99.9th percentiles span 0..1, clamped. Deterministic; O(pixels) per band (blurs above
+/// sigma 8 are box passes). Needs 1..4 channels, finite values.
+bool bandpass_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const BandpassOptions& options,
+                     bool invert, std::string& error);
+
+/// Height from the shading left once the albedo is removed (intrinsic-image style). Shading changes
+/// brightness but keeps chromaticity; albedo changes usually change both. So, in log luminance, a guided
+/// filter (guide: rg chromaticity, Gaussian window chroma_sigma, regularisation chroma_tolerance^2) fits the
+/// part of each window's luminance that chromaticity explains, and that part is removed; the low-frequency
+/// albedo and lighting go with the band-pass's dropped residual. Then the band-pass of what is left. Grey
+/// inputs have no chromaticity: only the log and the band-pass act. Needs 1..4 channels, finite values.
+bool intrinsic_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const IntrinsicOptions& intrinsic,
+                      const BandpassOptions& bands, bool invert, std::string& error);
+
+/// Runs the chosen method.
+bool height_from_photo(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const PhotoHeightOptions& options,
+                       std::string& error);
+
+/// The band-pass on raw luminance (or any 1-channel signal) w x h, in place: the weighted band sum, not yet
+/// rescaled. The core of bandpass_height, for callers that already hold float vectors.
+void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions& options);
+
+}  // namespace matgraph::nodes
