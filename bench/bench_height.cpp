@@ -9,6 +9,7 @@
 // Usage: bench_height [textures_dir (default /work/shared/textures)] [out_dir (default bench/results)]
 // Prints the tables and writes height_from_photo.csv (per set) and height_from_photo_summary.csv.
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <functional>
 
@@ -61,6 +62,15 @@ Result best_depth(const std::vector<float>& h, const TextureSet& t) {
 std::vector<Config> configs() {
     std::vector<Config> out;
     char buf[160];
+    // The default flow's grayscale as it stands (samples/graphs/single_photo.json), untuned.
+    {
+        GrayToHeightOptions o;
+        o.blur_sigma = 0.7f, o.highpass = true, o.highpass_sigma = 24.f, o.contrast = 0.2f;
+        out.push_back({"flow_gray", "blur=0.7 highpass=24 contrast=0.2 (single_photo.json)",
+                       [o](const OIIO::ImageBuf& in, OIIO::ImageBuf& h, std::string& e) {
+                           return grayscale_to_height(in, h, o, e);
+                       }});
+    }
     // The paper's grayscale: the default flow's settings, then a grid of its own options.
     for (float blur : {0.f, 0.7f, 1.5f})
         for (float hp : {0.f, 16.f, 32.f, 64.f})
@@ -83,9 +93,9 @@ std::vector<Config> configs() {
                                    return bandpass_height(in, h, o, false, e);
                                }});
             }
-    for (int bands : {4, 6})
-        for (float slope : {0.25f, 0.5f, 0.75f, 1.f})
-            for (float tol : {0.01f, 0.03f, 0.1f})
+    for (int bands : {4, 7})
+        for (float slope : {-0.25f, 0.25f})
+            for (float tol : {0.03f, 0.1f})
                 for (float sigma : {1.f, 3.f}) {
                     BandpassOptions b;
                     b.bands = bands, b.slope = slope;
@@ -100,6 +110,9 @@ std::vector<Config> configs() {
                 }
     return out;
 }
+
+// CPU time of the whole process (all TBB threads): on a shared machine wall time also counts others' turns.
+double cpu_ms() { return 1e3 * double(std::clock()) / CLOCKS_PER_SEC; }
 
 double now_ms() {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -191,17 +204,22 @@ int main(int argc, char** argv) {
             return 1;
         }
     }
+    struct Time {
+        double wall, cpu;
+    };
     auto time_ms = [&](const Config& c) {
-        std::vector<double> t;
+        std::vector<double> t, u;
         for (int i = 0; i < 7; ++i) {
             OIIO::ImageBuf h;
             std::string err;
-            const double t0 = now_ms();
+            const double t0 = now_ms(), c0 = cpu_ms();
             c.run(big, h, err);
             t.push_back(now_ms() - t0);
+            u.push_back(cpu_ms() - c0);
         }
         std::sort(t.begin(), t.end());
-        return t[t.size() / 2];
+        std::sort(u.begin(), u.end());
+        return Time{t[t.size() / 2], u[u.size() / 2]};
     };
 
     fs::create_directories(out_dir);
@@ -209,7 +227,7 @@ int main(int argc, char** argv) {
     csv << "method,set,fold,tuned_on,params,best_depth,mean_deg,flat_deg,ratio,corr\n";
     std::ofstream sum(out_dir / "height_from_photo_summary.csv");
     sum << "method,heldout_mean_deg,flat_mean_deg,heldout_ratio,heldout_ratio_fold0,heldout_ratio_fold1,"
-           "insample_ratio,mean_corr,ms_1024,params_fold0,params_fold1,params_all\n";
+           "insample_ratio,mean_corr,ms_1024,cpu_ms_1024,params_fold0,params_fold1,params_all\n";
 
     double flat_mean = 0, artist_mean = 0;
     for (size_t s = 0; s < S; ++s) flat_mean += flat[s] / S, artist_mean += artist[s] / S;
@@ -218,7 +236,8 @@ int main(int argc, char** argv) {
     std::printf("\n\nheld-out mean angular error (degrees) at the best depth per set; params tuned on the other fold\n");
     std::printf("%-12s", "method");
     for (const auto& t : sets) std::printf(" %13s", t.name.c_str());
-    std::printf(" %8s %7s %7s %7s %8s %7s %9s\n", "mean", "ratio", "fold0", "fold1", "in-smpl", "corr", "ms@1024");
+    std::printf(" %8s %7s %7s %7s %8s %7s %9s %9s\n", "mean", "ratio", "fold0", "fold1", "in-smpl", "corr", "ms@1024",
+                "cpu_ms");
     std::printf("%-12s", "flat");
     for (size_t s = 0; s < S; ++s) std::printf(" %13.2f", flat[s]);
     std::printf(" %8.2f %7.2f\n", flat_mean, 1.0);
@@ -227,7 +246,7 @@ int main(int argc, char** argv) {
     std::printf(" %8.2f %7.2f   (the artist's own height.png: the floor)\n", artist_mean, artist_mean / flat_mean);
 
     std::vector<std::string> lines;
-    for (const std::string method : {"grayscale", "bandpass", "intrinsic"}) {
+    for (const std::string method : {"flow_gray", "grayscale", "bandpass", "intrinsic"}) {
         const size_t c0 = choose(method, [&](size_t s) { return fold[s] == 0; });
         const size_t c1 = choose(method, [&](size_t s) { return fold[s] == 1; });
         const size_t call = choose(method, [](size_t) { return true; });
@@ -247,20 +266,22 @@ int main(int argc, char** argv) {
                 << ra.depth << "," << ra.error << "," << flat[s] << "," << ra.error / flat[s] << "," << ra.corr
                 << "\n";
         }
-        const double ms = time_ms(cfg[c0]);
-        std::printf(" %8.2f %7.2f %7.2f %7.2f %8.2f %7.3f %9.1f\n", e, e / flat_mean, ef[0] / ff[0], ef[1] / ff[1],
-                    ein / flat_mean, corr, ms);
+        const Time ms = time_ms(cfg[c0]);
+        std::printf(" %8.2f %7.2f %7.2f %7.2f %8.2f %7.3f %9.1f %9.1f\n", e, e / flat_mean, ef[0] / ff[0],
+                    ef[1] / ff[1], ein / flat_mean, corr, ms.wall, ms.cpu);
         sum << method << "," << e << "," << flat_mean << "," << e / flat_mean << "," << ef[0] / ff[0] << ","
-            << ef[1] / ff[1] << "," << ein / flat_mean << "," << corr << "," << ms << ",\"" << cfg[c0].params
+            << ef[1] / ff[1] << "," << ein / flat_mean << "," << corr << "," << ms.wall << "," << ms.cpu << ",\""
+            << cfg[c0].params
             << "\",\"" << cfg[c1].params << "\",\"" << cfg[call].params << "\"\n";
         lines.push_back(method + ": fold0 -> " + cfg[c0].params + " | fold1 -> " + cfg[c1].params + " | all -> " +
                         cfg[call].params);
     }
-    sum << "flat," << flat_mean << "," << flat_mean << ",1,1,1,1,0,0,,,\n";
-    sum << "artist," << artist_mean << "," << flat_mean << "," << artist_mean / flat_mean << ",,,,1,0,,,\n";
+    sum << "flat," << flat_mean << "," << flat_mean << ",1,1,1,1,0,0,0,,,\n";
+    sum << "artist," << artist_mean << "," << flat_mean << "," << artist_mean / flat_mean << ",,,,1,0,0,,,\n";
     std::printf("\nratio = mean error / mean flat error over the sets (held out); fold0/fold1 = the same over the "
                 "sets of one fold, with parameters tuned on the other; in-smpl = tuned on all sets (optimistic); "
-                "corr = mean Pearson correlation with height.png; ms@1024 = median of 7 runs, fold-0 parameters\n"
+                "corr = mean Pearson correlation with height.png; ms@1024 = median wall ms of 7 runs, fold-0 parameters;\n"
+                "cpu_ms = the same runs' process CPU ms (all threads); flow_gray = single_photo.json's grayscale, untuned\n"
                 "chosen parameters:\n");
     for (const auto& l : lines) std::printf("  %s\n", l.c_str());
     std::printf("wrote %s and %s\n", (out_dir / "height_from_photo.csv").string().c_str(),

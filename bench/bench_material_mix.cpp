@@ -125,7 +125,15 @@ int main(int argc, char** argv) {
                 return decl->kernel(ctx);
             },
             runs);
-        std::printf("%-20s %10.3f %10.3f %10.3f %10.3f\n", c.name, f_ms.wall, f_ms.cpu, n_ms.wall, n_ms.cpu);
+        // What was timed: the output's specular map count and whether its diffuse is a new image.
+        render::Material check;
+        std::string e;
+        MixOptions o = c.o;
+        o.weight = 0.6f;
+        const bool ok = mix_materials(a, b, o, check, e);
+        const bool fresh = ok && check.diffuse.image != a.diffuse.image && check.diffuse.image != b.diffuse.image;
+        std::printf("%-20s %10.3f %10.3f %10.3f %10.3f   (K = %zu, %s)\n", c.name, f_ms.wall, f_ms.cpu, n_ms.wall,
+                    n_ms.cpu, check.specular_maps.size(), ok ? (fresh ? "mixed" : "an input returned") : e.c_str());
         csv << n << "," << c.name << ",function," << f_ms.wall << "," << f_ms.cpu << "," << runs << "\n";
         csv << n << "," << c.name << ",node," << n_ms.wall << "," << n_ms.cpu << "," << runs << "\n";
     }

@@ -24,29 +24,30 @@ bool parse_photo_height_method(const std::string& text, PhotoHeightMethod& out);
 /// The method's name as parse_photo_height_method reads it.
 const char* photo_height_method_name(PhotoHeightMethod m);
 
-/// Options of the band-pass (used by both bandpass and intrinsic).
+/// Options of the band-pass (used by both bandpass and intrinsic). The defaults are bench_height's choice on
+/// artist-made texture sets (docs/beyond.md): 7 bands, slope -0.25, log offset 0.05.
 struct BandpassOptions {
     /// Number of octave bands: band 0 is the image minus its blur at sigma 1 px, band k (k >= 1) the blur at
     /// 2^(k-1) minus the blur at 2^k. What lies above the coarsest band (uneven lighting) is dropped.
-    int bands = 6;
+    int bands = 7;
     /// Weight of band k is 2^(k * slope): > 0 favours the coarse bands (heights have more energy there than
     /// the albedo noise of a photo), 0 weighs all alike (a plain high-pass).
-    float slope = 0.5f;
+    float slope = -0.25f;
     /// Explicit weights per band (overrides `slope` when it has `bands` entries).
     std::vector<float> weights;
     /// Luminance is compressed as log(L + log_offset) before the bands: a dark crevice and a bright ridge of
     /// the same relief then weigh alike. 0 = linear luminance.
-    float log_offset = 0.f;
+    float log_offset = 0.05f;
     Border border = Border::wrap;
 };
 
-/// Options of the shading/albedo separation.
+/// Options of the shading/albedo separation (defaults: bench_height's choice, docs/beyond.md).
 struct IntrinsicOptions {
     /// Regularisation of the guided filter, in rg chromaticity: chromaticity that varies less than this in a
     /// window explains little of the luminance (its changes stay shading).
-    float chroma_tolerance = 0.02f;
+    float chroma_tolerance = 0.1f;
     /// Gaussian window (pixels) over which luminance is fitted to chromaticity.
-    float chroma_sigma = 8.f;
+    float chroma_sigma = 3.f;
     /// Offset of the log luminance (shading is multiplicative: log separates it from the albedo).
     float log_offset = 0.02f;
 };

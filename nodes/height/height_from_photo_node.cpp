@@ -13,11 +13,11 @@ const NodeRegistrar reg_height_from_photo([] {
         .param_enum("method", "bandpass", {"grayscale", "bandpass", "intrinsic"},
                     "grayscale: the paper's (grayscale_to_height); bandpass: weighted octave bands of luminance; "
                     "intrinsic: albedo explained by chromaticity removed, then the bands")
-        .param_int("bands", 6, 1, 14, "bandpass/intrinsic: octave bands (coarsest blur 2^(bands-1) px)")
-        .param_float("slope", 0.5, -4.0, 4.0, "bandpass/intrinsic: band k weighs 2^(k slope) (> 0: coarse)")
-        .param_float("log_offset", 0.0, 0.0, 10.0, "bandpass: log(L + offset) before the bands (0 = linear)")
-        .param_float("chroma_tolerance", 0.02, 1e-4, 1.0, "intrinsic: guided-filter regularisation (rg units)")
-        .param_float("chroma_sigma", 8.0, 0.5, 256.0, "intrinsic: window of the luminance-chroma fit, pixels")
+        .param_int("bands", 7, 1, 14, "bandpass/intrinsic: octave bands (coarsest blur 2^(bands-1) px)")
+        .param_float("slope", -0.25, -4.0, 4.0, "bandpass/intrinsic: band k weighs 2^(k slope) (> 0: coarse)")
+        .param_float("log_offset", 0.05, 0.0, 10.0, "bandpass: log(L + offset) before the bands (0 = linear)")
+        .param_float("chroma_tolerance", 0.1, 1e-4, 1.0, "intrinsic: guided-filter regularisation (rg units)")
+        .param_float("chroma_sigma", 3.0, 0.5, 256.0, "intrinsic: window of the luminance-chroma fit, pixels")
         .param_bool("invert", false, "dark = high")
         .param_float("brightness", 0.0, -1.0, 1.0, "grayscale: added after the contrast")
         .param_float("contrast", 0.0, -1.0, 10.0, "grayscale: slope around 0.5 is 1 + contrast")

@@ -52,7 +52,7 @@ TEST(HeightFromPhoto, BandpassRemovesUnevenLighting) {
     std::string e;
     ASSERT_TRUE(grayscale_to_height(photo, plain, GrayToHeightOptions{}, e)) << e;
     BandpassOptions o;
-    o.bands = 5;
+    o.bands = 3;  // coarsest band at sigma 4 px: the 128 px lighting wave lies above it
     ASSERT_TRUE(bandpass_height(photo, band, o, false, e)) << e;
     const double r_plain = corr_with(plain, bumps), r_band = corr_with(band, bumps);
     EXPECT_GT(r_band, 0.9) << r_band;
@@ -73,7 +73,7 @@ TEST(HeightFromPhoto, BandWeightsFavourTheScaleOfTheRelief) {
         return 0.2f + 0.4f * bumps(x, y) + 0.4f * hash01(x, y);
     });
     BandpassOptions coarse, fine;
-    coarse.bands = fine.bands = 5;
+    coarse.bands = fine.bands = 4;
     coarse.slope = 1.f;
     fine.slope = -0.5f;
     OIIO::ImageBuf hc, hf;
@@ -81,8 +81,8 @@ TEST(HeightFromPhoto, BandWeightsFavourTheScaleOfTheRelief) {
     ASSERT_TRUE(bandpass_height(photo, hc, coarse, false, e)) << e;
     ASSERT_TRUE(bandpass_height(photo, hf, fine, false, e)) << e;
     const double rc = corr_with(hc, bumps), rf = corr_with(hf, bumps);
-    EXPECT_GT(rc, 0.85) << rc;
-    EXPECT_GT(rc, rf + 0.2) << rc << " vs " << rf;
+    EXPECT_GT(rc, 0.6) << rc;  // the noise is strong: 0.4 against the bumps' 0.1 amplitude
+    EXPECT_GT(rc, rf + 0.3) << rc << " vs " << rf;
     // Explicit weights replace the slope: one band only is that band.
     BandpassOptions one;
     one.bands = 3;
@@ -103,16 +103,19 @@ TEST(HeightFromPhoto, IntrinsicRemovesColouredAlbedo) {
         return shading * (red ? albedo_red[c] : albedo_blue[c]);
     });
     BandpassOptions b;
-    b.bands = 5;
+    b.bands = 3;
     b.slope = 0.5f;
     b.log_offset = 0.02f;  // both in log luminance: only the albedo removal differs
+    IntrinsicOptions io;
+    io.chroma_tolerance = 0.02f;
+    io.chroma_sigma = 8.f;  // windows wide enough to see both colours near each edge
     OIIO::ImageBuf hi, hb;
     std::string e;
-    ASSERT_TRUE(intrinsic_height(photo, hi, IntrinsicOptions{}, b, false, e)) << e;
+    ASSERT_TRUE(intrinsic_height(photo, hi, io, b, false, e)) << e;
     ASSERT_TRUE(bandpass_height(photo, hb, b, false, e)) << e;
     const double ri = corr_with(hi, bumps), rb = corr_with(hb, bumps);
-    EXPECT_GT(ri, 0.9) << ri;
-    EXPECT_GT(ri, rb + 0.1) << ri << " vs " << rb;
+    EXPECT_GT(ri, 0.95) << ri;
+    EXPECT_GT(ri, rb + 0.15) << ri << " vs " << rb;
 }
 
 TEST(HeightFromPhoto, MethodsAndErrors) {

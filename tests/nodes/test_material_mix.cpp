@@ -129,11 +129,13 @@ TEST(MaterialMix, RotationsBlendOnTheCircle) {
     EXPECT_LT(circular_distance_deg(out.rotation.constant[0], 0.f), 1e-3f);  // not 180
     EXPECT_GE(out.rotation.constant[0], 0.f);
     EXPECT_LT(out.rotation.constant[0], kTwoPi);
-    // A quarter of the way: 355 degrees.
+    // A quarter of the way: the direction of 0.75 (cos, sin)(-10) + 0.25 (cos, sin)(10), about 355 degrees.
     MixOptions q;
     q.weight = 0.25f;
     ASSERT_TRUE(mix_materials(a, b, q, out, e)) << e;
-    EXPECT_LT(circular_distance_deg(out.rotation.constant[0], 355.f * kPi / 180.f), 0.01f);
+    const float ten = 10.f * kPi / 180.f, expected = std::atan2(-0.5f * std::sin(ten), std::cos(ten));
+    EXPECT_LT(circular_distance_deg(out.rotation.constant[0], expected), 1e-3f);
+    EXPECT_LT(circular_distance_deg(out.rotation.constant[0], 355.f * kPi / 180.f), 0.05f);
 }
 
 TEST(MaterialMix, MaskImageWeighsEachTexel) {
