@@ -27,7 +27,8 @@ namespace {
 
 ImagePtr image(int n, int c, float seed) {
     std::vector<float> px(size_t(n) * n * c);
-    for (size_t i = 0; i < px.size(); ++i) px[i] = 0.5f + 0.45f * std::sin(seed + 0.37f * float(i % 977));
+    // A frequency per seed: maps of one phase relation would make the height-aware case degenerate.
+    for (size_t i = 0; i < px.size(); ++i) px[i] = 0.5f + 0.45f * std::sin(seed + (0.37f + 0.013f * seed) * float(i % 977));
     return std::make_shared<const OIIO::ImageBuf>(image_from_pixels(n, n, c, px));
 }
 

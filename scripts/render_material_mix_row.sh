@@ -12,5 +12,5 @@ for w in 000 025 050 075 100; do
     --object "docs/effects/material_mix_${w}_object.png" --size 256
   sheets+=("docs/effects/material_mix_${w}_sheet.png")
 done
-oiiotool "${sheets[@]}" --mosaic 5x1 -o docs/effects/material_mix_row.png
+oiiotool "${sheets[@]}" --mosaic 5x1 --resize 1600x0 -o docs/effects/material_mix_row.png
 echo "wrote docs/effects/material_mix_row.png"
