@@ -36,7 +36,7 @@ def main():
         ax.text(1, a + 0.01, "the artist's own height map", color="tab:green", fontsize=8)
     ax.axvline(100, color="grey", lw=0.8, ls=":")
     ax.set_xscale("log")
-    ax.set_xlim(1, 1000)
+    ax.set_xlim(1, max([3000.0] + [3 * float(r["ms_1024"]) for r in rows.values()]))
     ax.set_ylim(0, 1.1)
     ax.set_xlabel("ms for a 1024x1024 photo (median of 7)")
     ax.set_ylabel("mean angular error / flat normal's (held-out sets)")
