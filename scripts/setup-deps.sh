@@ -10,6 +10,7 @@ PACKAGES=(
   libglm-dev libembree-dev libtbb-dev libtinyobjloader-dev
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
   python3 python3-dev python3-numpy python3-pytest python3-matplotlib
+  nodejs npm
 )
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -19,5 +20,10 @@ if (( ${#missing[@]} )); then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -q
   $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+# Khronos' glTF-Validator for the export tests, pinned by tests/interchange/package-lock.json.
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+if [[ ! -d "$repo/tests/interchange/node_modules/gltf-validator" ]]; then
+  (cd "$repo/tests/interchange" && npm ci --no-audit --no-fund)
 fi
 echo "matgraph dependencies: all installed"
