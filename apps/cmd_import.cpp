@@ -104,6 +104,9 @@ int run_import(const std::vector<std::string>& args) {
     std::vector<std::string> missing;
     for (const auto& role : texture_roles()) {
         auto it = roles.files.find(role);
+        // Roughness and gloss are one map read two ways: either one found, the other is not missing.
+        const char* twin = role == "gloss" ? "roughness" : role == "roughness" ? "gloss" : nullptr;
+        if (it == roles.files.end() && twin && roles.files.count(twin)) continue;
         if (it == roles.files.end()) {
             missing.push_back(role);
             std::cout << "  " << role << ": not found\n";

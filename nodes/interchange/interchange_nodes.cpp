@@ -35,7 +35,7 @@ const NodeRegistrar reg_detect([] {
                     "A normal-map file's Y convention (opengl/directx, or unknown when unsure) from curl "
                     "energy and, when given, its height map; undoes premultiplied alpha.")
         .input("normal", types::image, "normal map file, encoded 0..1 (loaded as data), 3+ channels")
-        .input("height", types::image, "its height map, 1 channel, same size (optional)", true)
+        .input("height", types::image, "its height map, 1 channel, same size", true)
         .param_float("min_confidence", 0.15, 0.0, 1.0, "curl scores of smaller magnitude abstain")
         .param_enum("premultiplied", "auto", {"auto", "yes", "no"},
                     "undo rgb = alpha * (n/2 + 1/2): auto detects it from the decoded length")
