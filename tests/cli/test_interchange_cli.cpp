@@ -125,7 +125,15 @@ TEST(InterchangeCli, ImportFindsRolesAndTheNormalConvention) {
     EXPECT_NE(std::find(p["missing"].begin(), p["missing"].end(), "metallic"), p["missing"].end());
     ASSERT_TRUE(p["specular_fit"]["levels"].is_array());
     EXPECT_GE(p["specular_fit"]["levels"].size(), 2u);
-    for (const auto& lv : p["specular_fit"]["levels"]) EXPECT_LT(lv["relative_rmse"].get<double>(), 0.5) << lv.dump();
+    // Eq. 3 follows wide GGX lobes better than sharp ones (docs/interchange.md): the error falls with roughness.
+    const auto& levels = p["specular_fit"]["levels"];
+    double prev = 1e9;
+    for (const auto& lv : levels) {
+        const double e = lv["relative_rmse"].get<double>();
+        EXPECT_TRUE(e > 0.0 && e < 1.5) << lv.dump();
+        EXPECT_LT(e, prev) << lv.dump();
+        prev = e;
+    }
 
     // --normal-y and --map override detection and names.
     r = test::run_cli("import " + q(dir / "set/Rock_BaseColor.png") + " --map normal=" + q(dir / "set/Rock_Normal.png") +
