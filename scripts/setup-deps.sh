@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
   python3 python3-dev python3-numpy python3-pytest python3-matplotlib
   clang-16 libclang-rt-16-dev libfuzzer-16-dev
+  nodejs npm
 )
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -20,5 +21,10 @@ if (( ${#missing[@]} )); then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -q
   $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+# Khronos' glTF-Validator for the export tests, pinned by tests/interchange/package-lock.json.
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+if [[ ! -d "$repo/tests/interchange/node_modules/gltf-validator" ]]; then
+  (cd "$repo/tests/interchange" && npm ci --no-audit --no-fund)
 fi
 echo "matgraph dependencies: all installed"
