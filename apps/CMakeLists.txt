@@ -8,4 +8,4 @@ file(READ ${_flow} MATGRAPH_FLOW_JSON)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/default_flow.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_flow.cpp @ONLY)
 
 add_executable(matgraph ${APP_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/default_flow.cpp)
-target_link_libraries(matgraph PRIVATE matgraph_nodes TBB::tbb OpenImageIO::OpenImageIO)
+target_link_libraries(matgraph PRIVATE matgraph_nodes matgraph_studio TBB::tbb OpenImageIO::OpenImageIO)

@@ -4,10 +4,10 @@
 #include <sstream>
 
 #include "apps/cli.h"
+#include "core/watch.h"
 #include "render/material.h"
 #include "render/preview/display.h"
 #include "render/preview/preview.h"
-#include "render/preview/watch.h"
 #include "render/shading.h"
 
 namespace matgraph::cli {
@@ -25,7 +25,7 @@ constexpr const char* kUsage =
     "Meso-geometry: parallax occlusion mapping with soft self-shadowing (pom, the default), normal mapping\n"
     "(normal, the cheap mode) or none (flat). PNG/JPEG/TIFF go through the OCIO display view ($OCIO; the\n"
     "sRGB curve without a config); EXR is written linear.\n"
-    "--watch re-renders whenever a file of the material folder changes (mtime polling), printing one\n"
+    "--watch re-renders whenever a file of the material folder changes (inotify), printing one\n"
     "'rendered N' line per render; it stops after --max-renders renders (the first included) or --timeout\n"
     "seconds, whichever comes first (default: never).\n";
 
@@ -70,7 +70,7 @@ int preview_cmd(const std::vector<std::string>& args) {
     render::ObjectPreviewOptions object;
     render::DisplayOptions display;
     bool watch = false;
-    render::WatchOptions wopt;
+    WatchOptions wopt;
     for (size_t i = 0; i < args.size(); ++i) {
         std::string v;
         const std::string& a = args[i];
@@ -175,7 +175,7 @@ int preview_cmd(const std::vector<std::string>& args) {
         return true;
     };
     if (!watch) return render_once(0) ? 0 : 1;
-    const render::WatchResult res = render::watch_folder(material_dir, wopt, render_once);
+    const WatchResult res = watch_folder(material_dir, wopt, render_once);
     // A watch ends normally by its limits; it fails only when its last render failed.
     return res.failures > 0 && res.renders == res.failures ? 1 : 0;
 }

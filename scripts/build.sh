@@ -18,5 +18,17 @@ if command -v ccache >/dev/null 2>&1; then
   export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
   extra+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 fi
+# The studio's page (studio/web, served by `matgraph serve`): rebuilt when missing or older than its sources.
+web=studio/web
+if [[ ! -f $web/dist/index.html ]] ||
+   [[ -n $(find $web/src $web/index.html $web/package.json $web/package-lock.json $web/vite.config.js \
+           -newer $web/dist/index.html 2>/dev/null | head -1) ]]; then
+  if command -v npm >/dev/null 2>&1; then
+    (cd $web && { [[ -d node_modules && node_modules/.package-lock.json -nt package-lock.json ]] || npm ci --no-audit --no-fund; } &&
+     npm run build)
+  else
+    echo "build.sh: npm not found (scripts/setup-deps.sh installs it): the studio page is not built" >&2
+  fi
+fi
 cmake -S . -B "$dir" -G Ninja -DMATGRAPH_PYTHON=/usr/bin/python3 "${extra[@]}" "$@"
 cmake --build "$dir" -j "$jobs"

@@ -10,6 +10,7 @@ PACKAGES=(
   libglm-dev libembree-dev libtbb-dev libtinyobjloader-dev
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
   python3 python3-dev python3-numpy python3-pytest python3-matplotlib
+  libcpp-httplib-dev nodejs npm chromium
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

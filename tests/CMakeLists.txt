@@ -23,8 +23,12 @@ function(matgraph_test_binary area)
     MATGRAPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MATGRAPH_CLI="$<TARGET_FILE:matgraph>")
   add_dependencies(${_name} matgraph_test_plugin)
-  if(area STREQUAL "cli")
+  if(area STREQUAL "cli" OR area STREQUAL "studio")
     add_dependencies(${_name} matgraph)
+  endif()
+  # studio/ tests drive the server in-process and over HTTP (cpp-httplib's client).
+  if(area STREQUAL "studio")
+    target_link_libraries(${_name} PRIVATE matgraph_studio PkgConfig::HTTPLIB)
   endif()
   gtest_discover_tests(${_name} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 endfunction()
@@ -35,7 +39,7 @@ add_library(matgraph_test_plugin MODULE plugin/test_plugin.cpp)
 target_link_libraries(matgraph_test_plugin PRIVATE matgraph_graph)
 set_target_properties(matgraph_test_plugin PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/test_plugins)
 
-foreach(area graph render nodes cli)
+foreach(area graph render nodes cli studio)
   matgraph_test_binary(${area})
 endforeach()
 
@@ -47,3 +51,11 @@ if(MATGRAPH_BUILD_PYTHON)
     ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:matgraph_python>;MATGRAPH_SOURCE_DIR=${PROJECT_SOURCE_DIR};MATGRAPH_TEST_PLUGIN_DIR=${CMAKE_BINARY_DIR}/test_plugins"
     TIMEOUT 600)
 endif()
+
+# The studio end to end in a real browser (Debian's Chromium driven by playwright-core from studio/web's
+# node_modules, which scripts/build.sh installs); it also writes the screenshot and the light-drag rate.
+find_program(MATGRAPH_NODE NAMES node nodejs)
+add_test(NAME studio_e2e
+         COMMAND ${MATGRAPH_NODE} ${PROJECT_SOURCE_DIR}/studio/web/e2e/studio.e2e.mjs $<TARGET_FILE:matgraph>
+                 ${CMAKE_BINARY_DIR}/studio_e2e.png ${CMAKE_BINARY_DIR}/studio_e2e.csv)
+set_tests_properties(studio_e2e PROPERTIES TIMEOUT 300)

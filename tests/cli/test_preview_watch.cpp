@@ -8,7 +8,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "render/material.h"
-#include "render/preview/watch.h"
+#include "core/watch.h"
 #include "support/test_support.h"
 
 using namespace matgraph;
@@ -36,12 +36,12 @@ TEST(PreviewWatch, OneChangeTriggersExactlyOneRerender) {
     test::TempDir dir("preview-watch");
     write_text(dir / "a.txt", "one");
     write_text(dir / "b.txt", "two");
-    render::WatchOptions o;
+    WatchOptions o;
     o.poll_ms = 20;
     o.settle_ms = 40;
     o.timeout_s = 1.5;  // long enough for many polls after the change
     int calls = 0;
-    const auto res = render::watch_folder(dir.path(), o, [&](int index) {
+    const auto res = watch_folder(dir.path(), o, [&](int index) {
         EXPECT_EQ(index, calls);
         if (calls++ == 0) write_text(dir / "b.txt", "changed, and longer");
         return true;
@@ -54,16 +54,16 @@ TEST(PreviewWatch, OneChangeTriggersExactlyOneRerender) {
 TEST(PreviewWatch, NoChangeMeansNoRerenderAndLimitsStopTheLoop) {
     test::TempDir dir("preview-watch");
     write_text(dir / "a.txt", "one");
-    render::WatchOptions o;
+    WatchOptions o;
     o.poll_ms = 20;
     o.timeout_s = 0.3;
-    EXPECT_EQ(render::watch_folder(dir.path(), o, [](int) { return true; }).renders, 1);
+    EXPECT_EQ(watch_folder(dir.path(), o, [](int) { return true; }).renders, 1);
     // max_renders stops before the timeout: every render edits a file, so each poll finds a change.
     o.timeout_s = 20;
     o.max_renders = 3;
     int n = 0;
     const auto t0 = std::chrono::steady_clock::now();
-    const auto res = render::watch_folder(dir.path(), o, [&](int) {
+    const auto res = watch_folder(dir.path(), o, [&](int) {
         write_text(dir / "a.txt", std::string(size_t(++n), 'x'));
         return n != 2;  // a failing render does not end the watch
     });

@@ -1,0 +1,111 @@
+// matgraph serve MATERIAL_DIR [--port N] [--host H] [--open]: the live studio in the browser.
+#include <pthread.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <iostream>
+#include <thread>
+
+#include "apps/cli.h"
+#include "studio/server/http_server.h"
+#include "studio/server/session.h"
+
+extern char** environ;
+
+namespace matgraph::cli {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: matgraph serve MATERIAL_DIR [--port N] [--host 127.0.0.1] [--open]\n\n"
+    "Starts the live studio: a local web page showing the specular design sheet and the object preview of\n"
+    "the material folder, re-rendered as its map files change on disk (inotify), with a draggable light,\n"
+    "sliders for material.json's scalars and a brush for the specular maps. Prints one line\n"
+    "'studio: http://HOST:PORT/?token=TOKEN'; every request needs that token. --port 0 (the default) takes\n"
+    "a free port; --host other than loopback exposes the studio to the network (a warning is printed).\n"
+    "--open starts the desktop's browser (xdg-open). Ctrl-C or SIGTERM stops it.\n";
+
+bool parse_port(const std::string& text, int& out) {
+    try {
+        size_t pos = 0;
+        out = std::stoi(text, &pos);
+        return pos == text.size() && out >= 0 && out <= 65535;
+    } catch (...) {
+        return false;
+    }
+}
+
+void open_browser(const std::string& url) {
+    pid_t pid = 0;
+    const char* argv[] = {"xdg-open", url.c_str(), nullptr};
+    if (posix_spawnp(&pid, "xdg-open", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0)
+        std::cerr << "matgraph serve: --open: cannot run xdg-open; open the URL above by hand\n";
+}
+
+int serve_cmd(const std::vector<std::string>& args) {
+    const char* cmd = "serve";
+    std::string source, error;
+    studio::ServerOptions so;
+    bool open = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        std::string v;
+        const std::string& a = args[i];
+        if (take_value(args, i, "--port", v, error)) {
+            if (error.empty() && !parse_port(v, so.port))
+                return fail(cmd, "--port: expected an integer in [0, 65535], got '" + v + "'", 2);
+        } else if (take_value(args, i, "--host", v, error)) {
+            so.host = v;
+        } else if (a == "--open") {
+            open = true;
+        } else if (!a.empty() && a[0] == '-') {
+            return fail(cmd, "unknown option '" + a + "' (see matgraph serve --help)", 2);
+        } else if (source.empty()) {
+            source = a;
+        } else {
+            return fail(cmd, "unexpected argument '" + a + "'", 2);
+        }
+        if (!error.empty()) return fail(cmd, error, 2);
+    }
+    if (source.empty()) return fail(cmd, "needs a material folder (see matgraph serve --help)", 2);
+    if (std::filesystem::path(source).extension() == ".json")
+        return fail(cmd, source + ": graph files are not served yet; serve the material folder the graph writes", 2);
+
+    // The signals are taken by one waiting thread, never delivered into a worker mid-write.
+    sigset_t sigs;
+    sigemptyset(&sigs);
+    sigaddset(&sigs, SIGINT);
+    sigaddset(&sigs, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+    studio::Session session;
+    studio::SessionOptions o;
+    o.material_dir = source;
+    if (!session.start(o, error)) return fail(cmd, error);
+    so.web_dir = studio::default_web_dir();
+    studio::StudioServer server(session);
+    if (!server.bind(so, error)) return fail(cmd, error);
+    if (!studio::is_loopback_host(so.host))
+        std::cerr << "matgraph serve: warning: --host " << so.host
+                  << " is not loopback: anyone who can reach this machine and learns the token can edit the material\n";
+    std::error_code ec;
+    if (!std::filesystem::exists(so.web_dir / "index.html", ec))
+        std::cerr << "matgraph serve: warning: the page is not built (" << so.web_dir.string()
+                  << "); the API works. Build it: cd studio/web && npm ci && npm run build\n";
+    std::cout << "studio: " << server.url() << std::endl;
+    if (open) open_browser(server.url());
+
+    std::thread http([&] { server.run(); });
+    int sig = 0;
+    sigwait(&sigs, &sig);
+    server.stop();
+    session.stop();
+    http.join();
+    std::cerr << "matgraph serve: stopped (" << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ")\n";
+    return 0;
+}
+
+const SubcommandRegistrar reg({"serve", "the live studio: design sheet, object preview, light, brush, in the browser",
+                               kUsage, serve_cmd});
+
+}  // namespace
+}  // namespace matgraph::cli

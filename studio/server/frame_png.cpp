@@ -1,0 +1,84 @@
+// matgraph — studio/server/frame_png.cpp
+#include "studio/server/frame_png.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdlib>
+#include <vector>
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+#include <tbb/parallel_for.h>
+
+#include "render/material.h"
+#include "render/preview/display.h"
+
+namespace matgraph::studio {
+
+namespace {
+
+// The sRGB curve to 8 bits through a table: exact codes except where the curve's slope puts two table
+// steps in one code (off by at most one code near black). A pow() per value took most of the encode.
+constexpr int kLutSize = 1 << 14;
+const std::array<unsigned char, kLutSize + 1>& srgb8_lut() {
+    static const auto lut = [] {
+        std::array<unsigned char, kLutSize + 1> t{};
+        for (int i = 0; i <= kLutSize; ++i)
+            t[size_t(i)] = (unsigned char)std::lround(render::linear_to_srgb(float(i) / kLutSize) * 255.f);
+        return t;
+    }();
+    return lut;
+}
+
+// Linear float RGB(A) -> display 8-bit: the table when no OCIO config is set, else the OCIO view.
+bool to_display8(const OIIO::ImageBuf& linear, std::vector<unsigned char>& out, std::string& error) {
+    const OIIO::ImageSpec& s = linear.spec();
+    const size_t n = size_t(s.width) * s.height * s.nchannels;
+    out.resize(n);
+    if (std::getenv("OCIO")) {
+        OIIO::ImageBuf shown;
+        std::string how;
+        if (!render::encode_for_display(linear, shown, {}, how, error)) return false;
+        return shown.get_pixels(shown.roi(), OIIO::TypeDesc::UINT8, out.data());
+    }
+    std::vector<float> px;
+    const float* src = static_cast<const float*>(linear.localpixels());
+    if (!src || linear.spec().format != OIIO::TypeDesc::FLOAT) {
+        px.resize(n);
+        linear.get_pixels(linear.roi(), OIIO::TypeDesc::FLOAT, px.data());
+        src = px.data();
+    }
+    const auto& lut = srgb8_lut();
+    const int nc = s.nchannels;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 15), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) {
+            float v = src[i];
+            v = std::isfinite(v) ? std::clamp(v, 0.f, 1.f) : 0.f;
+            out[i] = int(i % size_t(nc)) == 3 ? (unsigned char)std::lround(v * 255.f)  // alpha is coverage
+                                              : lut[size_t(v * kLutSize + 0.5f)];
+        }
+    });
+    return true;
+}
+
+}  // namespace
+
+bool encode_frame_png(const OIIO::ImageBuf& linear, std::string& out, std::string& error, int zlib_level) {
+    const OIIO::ImageSpec& s = linear.spec();
+    if (s.width <= 0 || s.height <= 0) return (error = "PNG encode: the frame is empty"), false;
+    std::vector<unsigned char> px;
+    if (!to_display8(linear, px, error)) return false;
+    OIIO::ImageSpec spec(s.width, s.height, s.nchannels, OIIO::TypeDesc::UINT8);
+    spec.attribute("png:compressionLevel", std::clamp(zlib_level, 0, 9));
+    std::vector<unsigned char> bytes;
+    OIIO::Filesystem::IOVecOutput proxy(bytes);
+    auto png = OIIO::ImageOutput::create("png");
+    if (!png || !png->set_ioproxy(&proxy) || !png->open("frame.png", spec) ||
+        !png->write_image(OIIO::TypeDesc::UINT8, px.data()) || !png->close())
+        return (error = "PNG encode failed: " + (png ? png->geterror() : OIIO::geterror())), false;
+    out.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    return true;
+}
+
+}  // namespace matgraph::studio

@@ -1,0 +1,434 @@
+// matgraph — studio/server/session.cpp
+#include "studio/server/session.h"
+
+#include <time.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+
+#include "core/watch.h"
+#include "graph/registry.h"
+#include "render/shading.h"
+#include "studio/server/frame_png.h"
+
+namespace matgraph::studio {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+int64_t now_ns() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+json FrameStages::to_json() const {
+    return {{"event_ns", event}, {"decoded_ns", decoded}, {"rebuilt_ns", rebuilt}, {"rendered_ns", rendered},
+            {"encoded_ns", encoded}};
+}
+
+namespace {
+
+// material.json's scalars are the studio's "material" node; material_assemble owns their declarations.
+const char* const kMaterialParams[] = {"depth", "specular_scale", "tiling_u", "tiling_v"};
+
+NodeDecl make_material_decl() {
+    NodeDecl d("material", "studio", "the material folder's scalars (material.json)");
+    if (const NodeDecl* a = Registry::global().find("material_assemble"))
+        for (const char* name : kMaterialParams)
+            if (const ParamDecl* p = a->find_param(name)) d.params.push_back(*p);
+    return d;
+}
+
+NodeDecl make_preview_decl() {
+    NodeDecl d("preview", "studio", "how the object preview is drawn");
+    d.param_enum("shape", "sphere", {"sphere", "plane"}, "object under the light")
+        .param_enum("meso", "pom", {"pom", "normal", "flat"},
+                    "meso-geometry: parallax occlusion + shadow, normal mapping, or none")
+        .param_float("intensity", 3.14159265, 0.0, 100.0, "light intensity (pi shows white Lambertian as 1)")
+        .param_bool("self_shadow", true, "POM soft self-shadowing");
+    return d;
+}
+
+json defaults_of(const NodeDecl& d) {
+    json j = json::object();
+    for (const auto& p : d.params) j[p.name] = p.default_value;
+    return j;
+}
+
+bool read_json_file(const fs::path& f, json& out, std::string& error) {
+    std::ifstream in(f);
+    if (!in) return (error = "cannot read '" + f.string() + "'"), false;
+    out = json::parse(in, nullptr, false);
+    if (out.is_discarded()) return (error = "'" + f.string() + "' is not valid JSON"), false;
+    return true;
+}
+
+// Applies the studio's parameters to a copy of the material on disk and to the preview settings.
+void apply_params(const json& params, render::Material& m, render::PreviewOptions& shading,
+                  render::ObjectPreviewOptions& object) {
+    const json& mp = params["material"];
+    m.depth = mp.value("depth", double(m.depth));
+    m.specular_scale = mp.value("specular_scale", double(m.specular_scale));
+    m.tiling_u = mp.value("tiling_u", double(m.tiling_u));
+    m.tiling_v = mp.value("tiling_v", double(m.tiling_v));
+    const json& pp = params["preview"];
+    render::parse_preview_shape(pp.value("shape", std::string("sphere")), object.shape);
+    render::parse_meso_mode(pp.value("meso", std::string("pom")), shading.meso.mode);
+    shading.light_intensity = pp.value("intensity", 3.14159265);
+    shading.meso.self_shadow = pp.value("self_shadow", true);
+}
+
+}  // namespace
+
+const std::vector<NodeDecl>& studio_node_decls() {
+    static const std::vector<NodeDecl> decls{make_material_decl(), make_preview_decl()};
+    return decls;
+}
+
+json decl_to_json(const NodeDecl& d) {
+    json params = json::array();
+    for (const auto& p : d.params) {
+        json e = {{"name", p.name}, {"type", p.type}, {"default", p.default_value}, {"doc", p.doc}};
+        if (p.min) e["min"] = *p.min;
+        if (p.max) e["max"] = *p.max;
+        if (!p.choices.empty()) e["choices"] = p.choices;
+        params.push_back(e);
+    }
+    return {{"type", d.type_name}, {"category", d.category}, {"doc", d.doc}, {"params", params}};
+}
+
+Session::~Session() { stop(); }
+
+bool Session::start(const SessionOptions& o, std::string& error) {
+    opt_ = o;
+    std::error_code ec;
+    if (!fs::is_directory(o.material_dir, ec))
+        return (error = "'" + o.material_dir.string() + "' is not a material folder"), false;
+    params_ = json::object();
+    for (const auto& d : studio_node_decls()) params_[d.type_name] = defaults_of(d);
+    if (!load_from_disk(now_ns(), error)) return false;
+    // The folder's own scalars are the starting values of the "material" node.
+    params_["material"] = {{"depth", material_->depth}, {"specular_scale", material_->specular_scale},
+                           {"tiling_u", material_->tiling_u}, {"tiling_v", material_->tiling_v}};
+    stop_ = false;
+    render_thread_ = std::thread([this] { render_loop(); });
+    watch_thread_ = std::thread([this] { watch_loop(); });
+    return true;
+}
+
+void Session::stop() {
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        stop_ = true;
+    }
+    work_cv_.notify_all();
+    frame_cv_.notify_all();
+    if (render_thread_.joinable()) render_thread_.join();
+    if (watch_thread_.joinable()) watch_thread_.join();
+}
+
+bool Session::load_from_disk(int64_t event_ns, std::string& error) {
+    auto m = std::make_shared<render::Material>();
+    if (!render::load_material(opt_.material_dir, *m, error)) return false;
+    std::shared_ptr<const render::Material> previous;
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        previous = material_;
+    }
+    // A save caught between two files can pair maps of different sizes: that is a torn state too.
+    const auto problems = m->validate(previous.get());
+    if (!problems.empty()) return (error = opt_.material_dir.string() + ": " + problems.front()), false;
+    const int64_t decoded = now_ns();
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        material_ = std::move(m);
+        ++material_version_;
+        load_error_.clear();
+    }
+    request(true, true, event_ns, decoded);
+    return true;
+}
+
+void Session::request(bool sheet, bool object, int64_t event_ns, int64_t decoded_ns) {
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        // Merged into the frame not yet started: the earliest cause is the one whose latency counts.
+        if (!want_sheet_ && !want_object_) pending_ = {};
+        if (pending_.event == 0 || (event_ns && event_ns < pending_.event)) pending_.event = event_ns;
+        if (decoded_ns) pending_.decoded = decoded_ns;
+        want_sheet_ |= sheet;
+        want_object_ |= object;
+    }
+    work_cv_.notify_one();
+}
+
+void Session::render_loop() {
+    std::shared_ptr<const render::ShadingMaterial> sm;
+    uint64_t built_material = 0, built_params = 0;
+    OIIO::ImageBuf sheet_img, object_img;
+    std::shared_ptr<const std::string> sheet_png, object_png;
+    uint64_t number = 0;
+    for (;;) {
+        std::shared_ptr<const render::Material> mat;
+        json params;
+        bool do_sheet, do_object;
+        uint64_t mver, pver;
+        float az, el;
+        FrameStages st;
+        {
+            std::unique_lock<std::mutex> lk(mu_);
+            work_cv_.wait(lk, [&] { return stop_ || want_sheet_ || want_object_; });
+            if (stop_) return;
+            mat = material_, params = params_, mver = material_version_, pver = params_version_;
+            az = azimuth_, el = elevation_;
+            do_sheet = want_sheet_ || !sheet_png, do_object = want_object_ || !object_png;
+            want_sheet_ = want_object_ = false;
+            st = pending_;
+            pending_ = {};
+        }
+        render::Material m = *mat;
+        render::PreviewOptions shading;
+        render::ObjectPreviewOptions object;
+        apply_params(params, m, shading, object);
+        object.size = opt_.object_size;
+        object.light_azimuth_deg = az;
+        object.light_elevation_deg = el;
+        object.shading = shading;
+        std::string err;
+        if (!sm || mver != built_material || pver != built_params) {
+            auto next = render::ShadingMaterial::rebuild(sm.get(), m, err);
+            if (!next) {
+                std::lock_guard<std::mutex> lk(mu_);
+                load_error_ = err;
+                continue;
+            }
+            sm = std::move(next);
+            built_material = mver, built_params = pver;
+            st.rebuilt = now_ns();
+        }
+        const int64_t t0 = now_ns();
+        bool ok = true;
+        if (do_sheet) ok = render::render_design_sheet(*sm, opt_.layout, sheet_img, err, shading);
+        if (ok && do_object) ok = render::render_object_preview(*sm, object, object_img, err);
+        st.rendered = now_ns();
+        auto s_png = sheet_png, o_png = object_png;
+        if (ok && do_sheet) {
+            auto bytes = std::make_shared<std::string>();
+            ok = encode_frame_png(sheet_img, *bytes, err, opt_.png_level);
+            s_png = bytes;
+        }
+        if (ok && do_object) {
+            auto bytes = std::make_shared<std::string>();
+            ok = encode_frame_png(object_img, *bytes, err, opt_.png_level);
+            o_png = bytes;
+        }
+        st.encoded = now_ns();
+        if (!ok) {
+            std::lock_guard<std::mutex> lk(mu_);
+            load_error_ = err;
+            continue;
+        }
+        sheet_png = s_png, object_png = o_png;
+        auto f = std::make_shared<Frame>();
+        f->number = ++number;
+        f->sheet_png = sheet_png, f->object_png = object_png;
+        f->stages = st;
+        f->render_ms = double(st.rendered - t0) * 1e-6;
+        f->encode_ms = double(st.encoded - st.rendered) * 1e-6;
+        {
+            std::lock_guard<std::mutex> lk(mu_);
+            frame_ = std::move(f);
+        }
+        frame_cv_.notify_all();
+    }
+}
+
+void Session::watch_loop() {
+    FolderWatcher w;
+    std::string error;
+    if (!w.open(opt_.material_dir, error)) {
+        std::lock_guard<std::mutex> lk(mu_);
+        load_error_ = error;
+        return;
+    }
+    std::vector<FolderEvent> events;
+    std::set<fs::path> writing;  // modified or created, not yet closed
+    int64_t burst_start = 0;     // first event of changes not yet loaded (0 = none)
+    int64_t retry_at = 0;
+    int failures = 0;  // in a row: a folder left broken is read once a second, not twenty times
+    while (!stop_) {
+        const int64_t now = now_ns();
+        int timeout = 200;
+        if (retry_at) timeout = int(std::max<int64_t>(0, (retry_at - now) / 1000000));
+        events.clear();
+        if (!w.wait(timeout, events)) {
+            std::lock_guard<std::mutex> lk(mu_);
+            load_error_ = "the watch of '" + opt_.material_dir.string() + "' failed";
+            return;
+        }
+        for (const auto& e : events) {
+            if (!burst_start) burst_start = now_ns();
+            if (e.complete) writing.erase(e.path);
+            else writing.insert(e.path);
+        }
+        if (!burst_start) continue;
+        const int64_t t = now_ns();
+        const bool still_writing = !writing.empty() && t - burst_start < int64_t(opt_.write_wait_ms) * 1000000;
+        if (still_writing) {
+            if (retry_at <= t) retry_at = t + int64_t(opt_.retry_ms) * 1000000;
+            continue;
+        }
+        if (!events.empty() || t >= retry_at) {
+            if (load_from_disk(burst_start, error)) {
+                burst_start = 0, retry_at = 0, failures = 0;
+                writing.clear();
+            } else {
+                // Half-written: keep the last good material, say why, and read again shortly.
+                std::lock_guard<std::mutex> lk(mu_);
+                load_error_ = error;
+                const int delay = ++failures > 20 ? 1000 : opt_.retry_ms;
+                retry_at = now_ns() + int64_t(delay) * 1000000;
+            }
+        }
+    }
+}
+
+bool Session::set_light(double az, double el, std::string& error) {
+    if (!std::isfinite(az) || az < -360 || az > 360)
+        return (error = "light: azimuth must be in [-360, 360] degrees, got " + json(az).dump()), false;
+    if (!std::isfinite(el) || el < -90 || el > 90)
+        return (error = "light: elevation must be in [-90, 90] degrees, got " + json(el).dump()), false;
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        azimuth_ = float(az), elevation_ = float(el);
+    }
+    request(false, true, now_ns(), 0);
+    return true;
+}
+
+bool Session::set_param(const std::string& node, const std::string& param, const json& value, std::string& error) {
+    const NodeDecl* decl = nullptr;
+    for (const auto& d : studio_node_decls())
+        if (d.type_name == node) decl = &d;
+    if (!decl) return (error = "unknown node '" + node + "' (this studio has 'material' and 'preview')"), false;
+    const ParamDecl* p = decl->find_param(param);
+    if (!p) return (error = "node '" + node + "' has no parameter '" + param + "'"), false;
+    const std::string why = check_param_value(*p, value);
+    if (!why.empty()) return (error = node + "." + param + ": " + why), false;
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        params_[node][param] = value;
+        ++params_version_;
+    }
+    // The sheet ignores the object's shape; everything else shows on both.
+    request(!(node == "preview" && param == "shape"), true, now_ns(), 0);
+    return true;
+}
+
+bool Session::paint(const PaintStroke& s, std::string& error) {
+    std::lock_guard<std::mutex> paint_lock(paint_mu_);
+    std::shared_ptr<const render::Material> mat;
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        mat = material_;
+    }
+    if (s.map >= int(mat->specular_maps.size()))
+        return (error = "paint: the material has " + std::to_string(mat->specular_maps.size()) +
+                        " specular map(s); there is no map " + std::to_string(s.map)),
+               false;
+    json doc;
+    const fs::path mj = opt_.material_dir / "material.json";
+    if (!read_json_file(mj, doc, error)) return false;
+    const json specs = doc.value("/maps/specular"_json_pointer, json::array());
+    const json entry = specs.is_array() && size_t(s.map) < specs.size() ? specs[size_t(s.map)] : json();
+    const auto& map = mat->specular_maps[size_t(s.map)];
+    if (map.is_constant() || !entry.is_object() || !entry.contains("file"))
+        return (error = "paint: specular_" + std::to_string(s.map) + " is a constant, not an image file"), false;
+    OIIO::ImageBuf img;
+    img.copy(*map.image, OIIO::TypeDesc::FLOAT);
+    paint_stroke(img, s);
+    const fs::path file = opt_.material_dir / entry["file"].get<std::string>();
+    if (!write_map_atomically(img, file, entry.value("encoding", std::string("srgb")), error)) return false;
+    auto next = std::make_shared<render::Material>(*mat);
+    next->specular_maps[size_t(s.map)] = render::Map(std::make_shared<const OIIO::ImageBuf>(std::move(img)));
+    const int64_t t = now_ns();
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        material_ = std::move(next);
+        ++material_version_;
+    }
+    request(true, true, t, t);
+    return true;
+}
+
+bool Session::save(std::string& error) {
+    json doc;
+    const fs::path mj = opt_.material_dir / "material.json";
+    if (!read_json_file(mj, doc, error)) return false;
+    json mp;
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        mp = params_["material"];
+    }
+    doc["scalars"]["depth"] = mp["depth"];
+    doc["scalars"]["specular_scale"] = mp["specular_scale"];
+    doc["scalars"]["tiling"] = {mp["tiling_u"], mp["tiling_v"]};
+    const fs::path tmp = opt_.material_dir / (".material.json.studio-" + std::to_string(::getpid()));
+    {
+        std::ofstream out(tmp);
+        out << doc.dump(2) << "\n";
+        out.close();
+        if (!out) return (error = "cannot write '" + tmp.string() + "'"), false;
+    }
+    std::error_code ec;
+    fs::rename(tmp, mj, ec);
+    if (ec) {
+        fs::remove(tmp, ec);
+        return (error = "cannot replace '" + mj.string() + "': " + ec.message()), false;
+    }
+    return true;
+}
+
+json Session::state_json() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    json decls = json::array();
+    for (const auto& d : studio_node_decls()) decls.push_back(decl_to_json(d));
+    const int maps = material_ ? int(material_->specular_maps.size()) : 0;
+    const glm::ivec2 size = render::sheet_size(opt_.layout, maps);
+    json discs = json::array();
+    for (int k = 0; k < maps; ++k) {
+        const glm::ivec2 o = render::sheet_disc_origin(opt_.layout, k);
+        discs.push_back({{"x", o.x}, {"y", o.y}, {"size", opt_.layout.disc_size}});
+    }
+    json j = {{"source", {{"kind", "material"}, {"path", opt_.material_dir.string()}}},
+              {"light", {{"azimuth", azimuth_}, {"elevation", elevation_}}},
+              {"frame", frame_ ? frame_->number : 0},
+              {"params", params_},
+              {"nodes", decls},
+              {"sheet", {{"width", size.x}, {"height", size.y}, {"discs", discs}}},
+              {"specular_maps", maps},
+              {"graph", nullptr},
+              {"error", load_error_.empty() ? json(nullptr) : json(load_error_)}};
+    if (frame_) {
+        j["stages"] = frame_->stages.to_json();
+        j["render_ms"] = frame_->render_ms;
+        j["encode_ms"] = frame_->encode_ms;
+    }
+    return j;
+}
+
+std::shared_ptr<const Frame> Session::newest_frame() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return frame_;
+}
+
+std::shared_ptr<const Frame> Session::wait_frame(uint64_t after, int timeout_ms) const {
+    std::unique_lock<std::mutex> lk(mu_);
+    frame_cv_.wait_for(lk, std::chrono::milliseconds(timeout_ms),
+                       [&] { return stop_ || (frame_ && frame_->number > after); });
+    return frame_;
+}
+
+}  // namespace matgraph::studio

@@ -1,0 +1,113 @@
+// matgraph — studio/server/session.h
+// The studio's state and its two worker threads: the folder watch (inotify; reloads the material, keeping
+// the last good one while a save is half-written) and the render thread (always renders the newest state:
+// edits arriving during a frame are merged into the next one, never queued).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "graph/node.h"
+#include "render/material.h"
+#include "render/preview/preview.h"
+#include "studio/server/paint.h"
+
+namespace matgraph::studio {
+
+/// Monotonic clock in nanoseconds (CLOCK_MONOTONIC: the same clock in every process on the machine, so a
+/// benchmark can put its own timestamps next to the server's).
+int64_t now_ns();
+
+/// When each stage of a frame finished (now_ns; 0 = the stage did not run for this frame). `event` is when
+/// the change reached the server (inotify event read, HTTP request parsed).
+struct FrameStages {
+    int64_t event = 0, decoded = 0, rebuilt = 0, rendered = 0, encoded = 0;
+    nlohmann::json to_json() const;
+};
+
+/// One rendered frame: both previews as PNG bytes. Immutable once published.
+struct Frame {
+    uint64_t number = 0;
+    std::shared_ptr<const std::string> sheet_png, object_png;
+    FrameStages stages;
+    double render_ms = 0, encode_ms = 0;
+};
+
+struct SessionOptions {
+    std::filesystem::path material_dir;
+    render::SheetLayout layout = render::default_sheet_layout();
+    int object_size = 512;
+    int png_level = 1;        ///< zlib level of the frames
+    int retry_ms = 50;        ///< a material that failed to load (mid-save) is read again after this long
+    int write_wait_ms = 500;  ///< longest wait for a file still being written (modified, not yet closed)
+};
+
+/// The parameters the studio offers for a material folder: node "material" (material.json's scalars, as
+/// material_assemble declares them) and node "preview" (object shape, meso mode, light intensity).
+const std::vector<NodeDecl>& studio_node_decls();
+/// A declaration as the page reads it: type, doc, params (name, type, default, min, max, choices, doc).
+nlohmann::json decl_to_json(const NodeDecl& d);
+
+class Session {
+public:
+    Session() = default;
+    ~Session();
+    Session(const Session&) = delete;
+    Session& operator=(const Session&) = delete;
+
+    /// Loads the material, renders the first frame and starts watching. False with the message the CLI
+    /// prints (naming the folder or file) when the material cannot be read.
+    bool start(const SessionOptions& o, std::string& error);
+    /// Stops both threads (returns within a frame's time).
+    void stop();
+
+    /// Each edit validates first and returns false with a message (the state untouched), else schedules a
+    /// frame. Light: azimuth in [-360, 360], elevation in [-90, 90] degrees.
+    bool set_light(double azimuth_deg, double elevation_deg, std::string& error);
+    bool set_param(const std::string& node, const std::string& param, const nlohmann::json& value,
+                   std::string& error);
+    /// Paints into specular map `s.map` and writes the map file (write_map_atomically).
+    bool paint(const PaintStroke& s, std::string& error);
+    /// Writes the "material" parameters into material.json (temporary file + rename).
+    bool save(std::string& error);
+
+    /// source, light, frame, params, declarations, sheet layout, last load error.
+    nlohmann::json state_json() const;
+    std::shared_ptr<const Frame> newest_frame() const;
+    /// Waits until a frame newer than `after` exists, stop() is called or `timeout_ms` passes.
+    std::shared_ptr<const Frame> wait_frame(uint64_t after, int timeout_ms) const;
+    bool stopping() const { return stop_; }
+
+private:
+    void render_loop();
+    void watch_loop();
+    bool load_from_disk(int64_t event_ns, std::string& error);
+    void request(bool sheet, bool object, int64_t event_ns, int64_t decoded_ns);
+
+    SessionOptions opt_;
+    mutable std::mutex mu_;
+    mutable std::condition_variable work_cv_, frame_cv_;
+    std::shared_ptr<const render::Material> material_;  // last good material from disk (or the brush)
+    uint64_t material_version_ = 0;
+    nlohmann::json params_;  // {"material": {...}, "preview": {...}}
+    uint64_t params_version_ = 0;
+    float azimuth_ = -35.f, elevation_ = 35.f;
+    bool want_sheet_ = false, want_object_ = false;
+    FrameStages pending_;
+    std::string load_error_;
+    std::shared_ptr<const Frame> frame_;
+    std::mutex paint_mu_;
+    std::atomic<bool> stop_{false};
+    std::thread render_thread_, watch_thread_;
+};
+
+}  // namespace matgraph::studio

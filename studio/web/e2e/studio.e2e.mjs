@@ -1,0 +1,191 @@
+// End-to-end test of `matgraph serve` in a real browser: Debian's Chromium, headless, driven by
+// playwright-core. Usage: node e2e/studio.e2e.mjs MATGRAPH_BINARY [SCREENSHOT.png] [RESULTS.csv]
+// Makes its own material (`matgraph create` on the bundled photo), starts the server, and checks: a
+// non-blank sheet, the light drag changing the object (and the frames per second it delivers), a slider
+// changing the sheet, a map file rewritten on disk showing up, a brush stroke landing in the saved map.
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const repo = path.resolve(here, '../../..');
+const [bin, screenshot, resultsCsv] = process.argv.slice(2);
+if (!bin) throw new Error('usage: node e2e/studio.e2e.mjs MATGRAPH_BINARY [SCREENSHOT.png] [RESULTS.csv]');
+
+let failures = 0;
+function check(ok, what) {
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
+  if (!ok) failures += 1;
+}
+
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'matgraph-e2e-'));
+const mat = path.join(tmp, 'mat');
+execFileSync(bin, ['create', path.join(repo, 'samples/photos/rusty_metal.png'), '-o', mat], { stdio: 'inherit' });
+
+const server = spawn(bin, ['serve', mat, '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
+const url = await new Promise((resolve, reject) => {
+  let out = '';
+  server.stdout.on('data', (d) => {
+    out += d;
+    const m = out.match(/studio: (http:\S+)/);
+    if (m) resolve(m[1]);
+  });
+  server.on('exit', (code) => reject(new Error(`matgraph serve exited (${code})`)));
+  setTimeout(() => reject(new Error('no URL from matgraph serve')), 30000);
+});
+const origin = new URL(url).origin;
+const token = new URL(url).searchParams.get('token');
+
+const results = [];
+let context = null;
+try {
+  // A new, empty profile each run (Playwright's persistent context is how it takes a --user-data-dir).
+  context = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(tmp, 'chromium-')), {
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    viewport: { width: 1400, height: 1000 },
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+  const page = await context.newPage();
+  page.on('pageerror', (e) => check(false, `page error: ${e.message}`));
+  await page.goto(url);
+  const shown = () => page.evaluate(() => window.__studio.lastFrame);
+  const waitNewFrame = async (after, ms = 10000) => {
+    await page.waitForFunction((n) => window.__studio.lastFrame > n, after, { timeout: ms });
+  };
+  await page.waitForSelector('[data-testid=sheet]', { timeout: 20000 });
+  await page.waitForSelector('[data-testid=object]');
+
+  // A non-blank sheet: many distinct pixel values in the image the page shows.
+  const distinct = await page.evaluate(() => {
+    const img = document.querySelector('[data-testid=sheet]');
+    const c = document.createElement('canvas');
+    c.width = img.naturalWidth;
+    c.height = img.naturalHeight;
+    const g = c.getContext('2d');
+    g.drawImage(img, 0, 0);
+    const d = g.getImageData(0, 0, c.width, c.height).data;
+    const seen = new Set();
+    for (let i = 0; i < d.length; i += 4 * 7) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    return { n: seen.size, w: c.width, h: c.height };
+  });
+  check(distinct.n > 200 && distinct.w > 500, `sheet is not blank (${distinct.n} colours, ${distinct.w}x${distinct.h})`);
+
+  // Drag the light across the object for three seconds: pointer events at the display's frame rate,
+  // dispatched in the page (as a hand would make them); count the frames the page shows meanwhile.
+  const objectPixels = () => page.locator('[data-testid=object]').screenshot();
+  const before = await objectPixels();
+  const drag = await page.evaluate(async (ms) => {
+    const el = document.querySelector('[data-testid=object-view]');
+    const r = el.getBoundingClientRect();
+    const at = (a) => ({ clientX: r.left + r.width * (0.5 + 0.35 * Math.cos(a)), clientY: r.top + r.height * (0.5 - 0.35 * Math.sin(a)),
+      bubbles: true, pointerId: 1, pointerType: 'mouse', buttons: 1 });
+    const f0 = window.__studio.framesShown;
+    const t0 = performance.now();
+    el.dispatchEvent(new PointerEvent('pointerdown', at(0)));
+    let moves = 0;
+    await new Promise((done) => {
+      const step = () => {
+        const t = performance.now() - t0;
+        el.dispatchEvent(new PointerEvent('pointermove', at((t / ms) * Math.PI * 2)));
+        moves += 1;
+        if (t < ms) requestAnimationFrame(step);
+        else done();
+      };
+      requestAnimationFrame(step);
+    });
+    el.dispatchEvent(new PointerEvent('pointerup', at(Math.PI * 2)));
+    return { frames: window.__studio.framesShown - f0, seconds: (performance.now() - t0) / 1000, moves };
+  }, 3000);
+  const fps = drag.frames / drag.seconds;
+  results.push(['light_drag_fps', fps.toFixed(1)], ['light_drag_frames', drag.frames],
+    ['light_drag_seconds', drag.seconds.toFixed(2)], ['light_drag_pointer_moves', drag.moves]);
+  console.log(`light drag: ${drag.frames} frames shown in ${drag.seconds.toFixed(2)} s (${drag.moves} pointer moves) = ${fps.toFixed(1)} frames/s`);
+  const dragFrames = drag.frames;
+  await page.waitForTimeout(300);
+  const after = await objectPixels();
+  check(!before.equals(after), 'dragging the light changes the object');
+  check(dragFrames > 5, `the drag delivered frames (${dragFrames})`);
+
+  // The hemisphere widget moves the light too.
+  let n = await shown();
+  const hemi = await page.locator('[data-testid=hemisphere]').boundingBox();
+  await page.mouse.click(hemi.x + hemi.width * 0.8, hemi.y + hemi.height * 0.2);
+  await waitNewFrame(n);
+  const st = await (await fetch(`${origin}/api/state`, { headers: { Authorization: `Bearer ${token}` } })).json();
+  check(st.light.azimuth > 20 && st.light.elevation > 20, `hemisphere click moved the light (az ${st.light.azimuth.toFixed(0)}, el ${st.light.elevation.toFixed(0)})`);
+
+  // A slider generated from the declarations: specular_scale changes the sheet.
+  const sheetPixels = () => page.locator('[data-testid=sheet]').screenshot();
+  let sheetBefore = await sheetPixels();
+  n = await shown();
+  await page.locator('[data-testid="material.specular_scale"]').fill('4');
+  await waitNewFrame(n);
+  await page.waitForTimeout(200);
+  check(!sheetBefore.equals(await sheetPixels()), 'moving the specular_scale slider changes the sheet');
+
+  // A map rewritten on disk (temporary file + rename, as a paint program saves) shows up.
+  const doc = JSON.parse(fs.readFileSync(path.join(mat, 'material.json'), 'utf8'));
+  const diffuse = path.join(mat, doc.maps.diffuse.file);
+  sheetBefore = await sheetPixels();
+  n = await shown();
+  // Another valid image of the same size: the height map, as a grey diffuse.
+  fs.copyFileSync(path.join(mat, doc.maps.height.file), path.join(mat, '.incoming.png'));
+  const t1 = Date.now();
+  fs.renameSync(path.join(mat, '.incoming.png'), diffuse);
+  await waitNewFrame(n);
+  results.push(['file_saved_to_frame_shown_ms', Date.now() - t1]);
+  await page.waitForTimeout(200);
+  check(!sheetBefore.equals(await sheetPixels()), 'a map file rewritten on disk shows in the sheet');
+
+  // A brush stroke on the disc lands in the saved map.
+  const specFile = path.join(mat, doc.maps.specular[0].file);
+  const mapBefore = fs.readFileSync(specFile);
+  await page.locator('[data-testid=brush-color]').evaluate((el) => {
+    const set = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
+    set.call(el, '#00ff00');
+    el.dispatchEvent(new Event('input', { bubbles: true }));
+  });
+  const disc = await page.locator('[data-testid=paint-disc]').boundingBox();
+  n = await shown();
+  await page.mouse.move(disc.x + disc.width * 0.3, disc.y + disc.height * 0.5);
+  await page.mouse.down();
+  for (let i = 0; i <= 20; i += 1) await page.mouse.move(disc.x + disc.width * (0.3 + 0.4 * i / 20), disc.y + disc.height * 0.5);
+  await page.mouse.up();
+  await waitNewFrame(n);
+  const mapAfter = fs.readFileSync(specFile);
+  check(!mapBefore.equals(mapAfter), 'the stroke was saved into the specular map file');
+  // The saved map holds green where the stroke went (decoded by the browser from the file's bytes).
+  const green = await page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.naturalWidth;
+    c.height = img.naturalHeight;
+    const g = c.getContext('2d');
+    g.drawImage(img, 0, 0);
+    return Array.from(g.getImageData(c.width >> 1, c.height >> 1, 1, 1).data.slice(0, 3));
+  }, mapAfter.toString('base64'));
+  check(green[1] > 200 && green[0] < 60 && green[2] < 60, `the map is green under the stroke (${green.join(',')})`);
+
+  if (screenshot) {
+    await page.screenshot({ path: screenshot, fullPage: true });
+    console.log(`screenshot: ${screenshot}`);
+  }
+} finally {
+  if (context) await context.close();
+  server.kill('SIGTERM');
+  await new Promise((r) => server.on('exit', r));
+  fs.rmSync(tmp, { recursive: true, force: true });
+}
+if (resultsCsv) fs.writeFileSync(resultsCsv, ['metric,value', ...results.map((r) => r.join(','))].join('\n') + '\n');
+if (failures) {
+  console.log(`${failures} check(s) failed`);
+  process.exit(1);
+}
+console.log('all checks passed');

@@ -1,0 +1,118 @@
+import React, { useCallback, useEffect, useMemo, useRef, useState } from 'react';
+import { api, eventsUrl, frameUrl, latestOnly } from './api.js';
+import HemisphereWidget, { lightToDisc, useLightDrag } from './LightWidget.jsx';
+import NodeGraph from './NodeGraph.jsx';
+import PaintPanel from './PaintPanel.jsx';
+
+// What the end-to-end test and the benchmark read: frames shown and when.
+const stats = (window.__studio = { framesShown: 0, lastFrame: 0, shownAt: [] });
+
+function loadImage(url) {
+  return new Promise((resolve, reject) => {
+    const img = new Image();
+    img.onload = () => resolve(img);
+    img.onerror = () => reject(new Error(`cannot load ${url}`));
+    img.src = url;
+  });
+}
+
+// Shows the newest frame: a frame announced while another is loading replaces any waiting one.
+function useFrames() {
+  const [frame, setFrame] = useState({ n: 0, sheet: null, object: null });
+  const wanted = useRef(0);
+  const loading = useRef(false);
+  const [connected, setConnected] = useState(false);
+  useEffect(() => {
+    const pump = async () => {
+      if (loading.current) return;
+      loading.current = true;
+      while (wanted.current > stats.lastFrame) {
+        const n = wanted.current;
+        try {
+          const [sheet, object] = await Promise.all([loadImage(frameUrl('sheet', n)), loadImage(frameUrl('object', n))]);
+          stats.lastFrame = n;
+          stats.framesShown += 1;
+          stats.shownAt.push(performance.now());
+          if (stats.shownAt.length > 600) stats.shownAt.shift();
+          setFrame({ n, sheet, object });
+        } catch {
+          break;
+        }
+      }
+      loading.current = false;
+    };
+    const es = new EventSource(eventsUrl());
+    es.addEventListener('open', () => setConnected(true));
+    es.addEventListener('error', () => setConnected(false));
+    es.addEventListener('frame', (ev) => {
+      wanted.current = Math.max(wanted.current, JSON.parse(ev.data).frame);
+      pump();
+    });
+    return () => es.close();
+  }, []);
+  return [frame, connected];
+}
+
+export default function App() {
+  const [state, setState] = useState(null);
+  const [error, setError] = useState('');
+  const [light, setLight] = useState({ azimuth: -35, elevation: 35 });
+  const [frame, connected] = useFrames();
+
+  const refresh = useCallback(() => api('/api/state').then((s) => {
+    setState(s);
+    setLight(s.light);
+  }), []);
+  useEffect(() => {
+    refresh().catch((e) => setError(e.message));
+    const onErr = (e) => setError(e.detail);
+    window.addEventListener('studio-error', onErr);
+    return () => window.removeEventListener('studio-error', onErr);
+  }, [refresh]);
+
+  const sendLight = useMemo(() => latestOnly((l) => api('/api/light', l)), []);
+  const sendParam = useMemo(() => latestOnly((p) => api('/api/param', p).then(() => setError(''))), []);
+  const moveLight = useCallback((l) => {
+    setLight(l);
+    sendLight(l);
+  }, [sendLight]);
+  const onParam = useCallback((node, param, value) => {
+    setState((s) => ({ ...s, params: { ...s.params, [node]: { ...s.params[node], [param]: value } } }));
+    sendParam({ node, param, value });
+  }, [sendParam]);
+  const onStroke = useCallback((stroke) => api('/api/paint', stroke).then(() => setError('')).catch((e) => setError(e.message)), []);
+  const save = () => api('/api/save', {}).then(() => setError('saved')).catch((e) => setError(e.message));
+  const objectDrag = useLightDrag(moveLight);
+  const dot = lightToDisc(light);
+
+  if (!state) return <div className="loading">{error || 'connecting to matgraph serve…'}</div>;
+  return (
+    <div className="studio">
+      <header>
+        <b>matgraph studio</b> <span className="source">{state.source.path}</span>
+        <span className="status" data-testid="status">
+          {connected ? 'live' : 'offline'} · frame {frame.n}
+        </span>
+        <button onClick={save} data-testid="save">Save</button>
+        {error && <span className="error" data-testid="error">{error}</span>}
+        {state.error && <span className="error">{state.error}</span>}
+      </header>
+      <main>
+        <section className="sheet">
+          <h3>Design sheet</h3>
+          {frame.sheet && <img src={frame.sheet.src} data-testid="sheet" alt="design sheet" />}
+        </section>
+        <section className="object">
+          <h3>Object</h3>
+          <div className="object-view" {...objectDrag} data-testid="object-view">
+            {frame.object && <img src={frame.object.src} data-testid="object" alt="object preview" draggable={false} />}
+            <div className="light-dot" style={{ left: `${(dot.x + 1) * 50}%`, top: `${(1 - dot.y) * 50}%` }} />
+          </div>
+          <HemisphereWidget light={light} onLight={moveLight} />
+        </section>
+        <PaintPanel state={state} sheet={frame.sheet} onStroke={onStroke} />
+      </main>
+      <NodeGraph state={state} onParam={onParam} />
+    </div>
+  );
+}
