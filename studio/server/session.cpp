@@ -169,7 +169,7 @@ void Session::render_loop() {
     uint64_t built_material = 0, built_params = 0;
     OIIO::ImageBuf sheet_img, object_img;
     std::shared_ptr<const std::string> sheet_png, object_png;
-    uint64_t number = 0;
+    uint64_t number = 0, sheet_number = 0, object_number = 0;
     for (;;) {
         std::shared_ptr<const render::Material> mat;
         json params;
@@ -233,6 +233,9 @@ void Session::render_loop() {
         sheet_png = s_png, object_png = o_png;
         auto f = std::make_shared<Frame>();
         f->number = ++number;
+        if (do_sheet) sheet_number = number;
+        if (do_object) object_number = number;
+        f->sheet_number = sheet_number, f->object_number = object_number;
         f->sheet_png = sheet_png, f->object_png = object_png;
         f->stages = st;
         f->render_ms = double(st.rendered - t0) * 1e-6;

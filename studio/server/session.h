@@ -37,6 +37,8 @@ struct FrameStages {
 /// One rendered frame: both previews as PNG bytes. Immutable once published.
 struct Frame {
     uint64_t number = 0;
+    uint64_t sheet_number = 0, object_number = 0;  ///< the frames whose sheet / object these are (unchanged
+                                                   ///< images are shared, and the page need not fetch them)
     std::shared_ptr<const std::string> sheet_png, object_png;
     FrameStages stages;
     double render_ms = 0, encode_ms = 0;

@@ -48,7 +48,8 @@ try {
     headless: true,
     viewport: { width: 1400, height: 1000 },
     args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      '--disable-renderer-backgrounding', '--disable-background-timer-throttling', '--disable-backgrounding-occluded-windows'],
   });
   const page = await context.newPage();
   page.on('pageerror', (e) => check(false, `page error: ${e.message}`));
@@ -75,7 +76,7 @@ try {
   });
   check(distinct.n > 200 && distinct.w > 500, `sheet is not blank (${distinct.n} colours, ${distinct.w}x${distinct.h})`);
 
-  // Drag the light across the object for three seconds: pointer events at the display's frame rate,
+  // Drag the light across the object for three seconds: a pointer event every 16 ms (60 Hz),
   // dispatched in the page (as a hand would make them); count the frames the page shows meanwhile.
   const objectPixels = () => page.locator('[data-testid=object]').screenshot();
   const before = await objectPixels();
@@ -93,10 +94,10 @@ try {
         const t = performance.now() - t0;
         el.dispatchEvent(new PointerEvent('pointermove', at((t / ms) * Math.PI * 2)));
         moves += 1;
-        if (t < ms) requestAnimationFrame(step);
+        if (t < ms) setTimeout(step, 16);
         else done();
       };
-      requestAnimationFrame(step);
+      setTimeout(step, 16);
     });
     el.dispatchEvent(new PointerEvent('pointerup', at(Math.PI * 2)));
     return { frames: window.__studio.framesShown - f0, seconds: (performance.now() - t0) / 1000, moves };

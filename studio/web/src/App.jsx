@@ -20,6 +20,8 @@ function loadImage(url) {
 function useFrames() {
   const [frame, setFrame] = useState({ n: 0, sheet: null, object: null });
   const wanted = useRef(0);
+  const latest = useRef({ sheet: 0, object: 0 });
+  const shownImages = useRef({ sheet: null, sheetN: 0, object: null, objectN: 0 });
   const loading = useRef(false);
   const [connected, setConnected] = useState(false);
   useEffect(() => {
@@ -28,8 +30,15 @@ function useFrames() {
       loading.current = true;
       while (wanted.current > stats.lastFrame) {
         const n = wanted.current;
+        const { sheet: sn, object: on } = latest.current;
+        const have = shownImages.current;
         try {
-          const [sheet, object] = await Promise.all([loadImage(frameUrl('sheet', n)), loadImage(frameUrl('object', n))]);
+          // An image that did not change in this frame (the sheet while the light moves) is not fetched.
+          const [sheet, object] = await Promise.all([
+            sn && sn === have.sheetN ? have.sheet : loadImage(frameUrl('sheet', n)),
+            on && on === have.objectN ? have.object : loadImage(frameUrl('object', n)),
+          ]);
+          shownImages.current = { sheet, sheetN: sn, object, objectN: on };
           stats.lastFrame = n;
           stats.framesShown += 1;
           stats.shownAt.push(performance.now());
@@ -45,7 +54,11 @@ function useFrames() {
     es.addEventListener('open', () => setConnected(true));
     es.addEventListener('error', () => setConnected(false));
     es.addEventListener('frame', (ev) => {
-      wanted.current = Math.max(wanted.current, JSON.parse(ev.data).frame);
+      const d = JSON.parse(ev.data);
+      if (d.frame > wanted.current) {
+        wanted.current = d.frame;
+        latest.current = { sheet: d.sheet, object: d.object };
+      }
       pump();
     });
     return () => es.close();
