@@ -1,6 +1,7 @@
 // The studio's HTTP API: token, Host/Origin, the page and traversal, every route, bad input, the push channel.
 #include <atomic>
 
+#include "graph/registry.h"
 #include "studio_fixture.h"
 
 using namespace studio_test;
