@@ -11,7 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
   python3 python3-dev python3-numpy python3-pytest python3-matplotlib
   clang-16 libclang-rt-16-dev libfuzzer-16-dev
-  nodejs npm
+  libcpp-httplib-dev nodejs npm chromium
 )
 missing=()
 for p in "${PACKAGES[@]}"; do
