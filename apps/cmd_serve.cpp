@@ -4,6 +4,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -97,11 +98,14 @@ int serve_cmd(const std::vector<std::string>& args) {
     std::thread http([&] { server.run(); });
     int sig = 0;
     sigwait(&sigs, &sig);
+    // The HTTP handlers (the only writers: brush and save, each temp + rename) finish before run() returns.
     server.stop();
-    session.stop();
     http.join();
-    std::cerr << "matgraph serve: stopped (" << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ")\n";
-    return 0;
+    std::cerr << "matgraph serve: stopped (" << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ")" << std::endl;
+    // A frame still rendering writes nothing to disk: leave without waiting for it (within the 1 s promise
+    // even when one frame takes longer on a loaded machine).
+    std::cout.flush();
+    std::_Exit(0);
 }
 
 const SubcommandRegistrar reg({"serve", "the live studio: design sheet, object preview, light, brush, in the browser",

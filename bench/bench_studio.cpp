@@ -94,8 +94,9 @@ struct Events {
         if (msg.rfind("event: frame", 0) != 0 || d == std::string::npos) return;
         json j = json::parse(msg.substr(d + 6));
         std::lock_guard<std::mutex> lk(mu);
-        newest = std::max<uint64_t>(newest, j["frame"].get<uint64_t>());
-        frames[j["frame"].get<uint64_t>()] = std::move(j);
+        const uint64_t n = j["frame"].get<uint64_t>();
+        newest = std::max(newest, n);
+        frames[n] = std::move(j);
         cv.notify_all();
     }
     json wait_after(uint64_t n) {

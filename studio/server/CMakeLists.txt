@@ -4,6 +4,9 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 matgraph_sources(STUDIO_SOURCES ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(matgraph_studio SHARED ${STUDIO_SOURCES})
 target_include_directories(matgraph_studio PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
-target_link_libraries(matgraph_studio PUBLIC matgraph_nodes PRIVATE PkgConfig::HTTPLIB Threads::Threads)
+# No symbol of matgraph_nodes is called by name, but its node declarations (material_assemble's) are read
+# from the registry its static initialisers fill: keep it linked even under --as-needed.
+target_link_libraries(matgraph_studio PUBLIC "-Wl,--no-as-needed" matgraph_nodes "-Wl,--as-needed"
+                      PRIVATE PkgConfig::HTTPLIB Threads::Threads)
 # The built page; a binary moved elsewhere finds it beside itself (../share/matgraph/studio) instead.
 target_compile_definitions(matgraph_studio PRIVATE MATGRAPH_STUDIO_WEB_DIR="${PROJECT_SOURCE_DIR}/studio/web/dist")
