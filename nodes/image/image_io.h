@@ -5,6 +5,8 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <OpenImageIO/imagebuf.h>
 
@@ -13,6 +15,9 @@ namespace matgraph::nodes {
 /// What an image file holds: painted colour (converted to/from scene-linear) or raw data (never converted:
 /// height, masks, Fresnel, index, rotation, encoded normals).
 enum class ImageKind { color, data };
+/// The spellings of ImageKind in graph files (node declarations take them from here).
+inline const std::vector<std::pair<std::string, ImageKind>> kImageKindNames = {{"color", ImageKind::color},
+                                                                               {"data", ImageKind::data}};
 
 /// Options of load_image.
 struct LoadOptions {
@@ -35,6 +40,12 @@ bool load_image(const std::filesystem::path& file, OIIO::ImageBuf& out, const Lo
 
 /// Bit depth of a saved file. `automatic`: 8-bit for PNG, 16-bit for TIFF, half for EXR.
 enum class SaveBits { automatic, u8, u16, half, f32 };
+/// The spellings of SaveBits in graph files (node declarations take them from here).
+inline const std::vector<std::pair<std::string, SaveBits>> kSaveBitsNames = {{"auto", SaveBits::automatic},
+                                                                             {"8", SaveBits::u8},
+                                                                             {"16", SaveBits::u16},
+                                                                             {"half", SaveBits::half},
+                                                                             {"float", SaveBits::f32}};
 
 /// Options of save_image.
 struct SaveOptions {
