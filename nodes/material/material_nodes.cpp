@@ -234,38 +234,45 @@ const NodeRegistrar reg_assemble([] {
     return d;
 }());
 
+struct SaveMaterialParams : render::SaveOptions {
+    std::filesystem::path dir;
+};
+
 const NodeRegistrar reg_save([] {
+    using P = SaveMaterialParams;
     return NodeDecl("save_material", "material",
                     "Writes a material folder (material.json + one image per map), atomically.")
         .input("material", kMaterialType, "the material")
-        .param_path("dir", "", "folder to write (replaced if it is a material folder)")
-        .param_bool("sixteen_bit", true, "16-bit PNGs (else 8-bit)")
+        .param_path<P>(&P::dir, "dir", "", "folder to write (replaced if it is a material folder)")
+        .param_bool<P>(&P::sixteen_bit, "sixteen_bit", true, "16-bit PNGs (else 8-bit)")
         .output("dir", t::string, "the folder written (absolute)")
-        .set_kernel([](NodeContext& ctx) {
+        .set_kernel<P>([](NodeContext& ctx, const P& p) {
             const auto* m = ctx.input_as<render::Material>("material");
             if (!m) return ctx.fail("input 'material': not a material");
-            const auto dir = ctx.param_path("dir");
-            if (dir.empty()) return ctx.fail("parameter 'dir': empty");
-            render::SaveOptions opt;
-            opt.sixteen_bit = ctx.param_bool("sixteen_bit");
+            if (p.dir.empty()) return ctx.fail("parameter 'dir': empty");
             std::string error;
-            if (!render::save_material(*m, dir, error, opt)) return ctx.fail(error);
+            if (!render::save_material(*m, p.dir, error, p)) return ctx.fail(error);
             std::error_code ec;
-            ctx.set_output("dir", make_string(std::filesystem::absolute(dir, ec).lexically_normal().string()));
+            ctx.set_output("dir",
+                           make_string(std::filesystem::absolute(p.dir, ec).lexically_normal().string()));
             return true;
         });
 }());
 
+struct LoadMaterialParams {
+    std::filesystem::path dir;
+};
+
 const NodeRegistrar reg_load([] {
+    using P = LoadMaterialParams;
     return NodeDecl("load_material", "material", "Reads a material folder written by save_material.")
-        .param_path("dir", "", "material folder (with material.json)")
+        .param_path(&P::dir, "dir", "", "material folder (with material.json)")
         .output("material", kMaterialType, "the material")
-        .set_kernel([](NodeContext& ctx) {
-            const auto dir = ctx.param_path("dir");
-            if (dir.empty()) return ctx.fail("parameter 'dir': empty");
+        .set_kernel<P>([](NodeContext& ctx, const P& p) {
+            if (p.dir.empty()) return ctx.fail("parameter 'dir': empty");
             render::Material m;
             std::string error;
-            if (!render::load_material(dir, m, error)) return ctx.fail(error);
+            if (!render::load_material(p.dir, m, error)) return ctx.fail(error);
             ctx.set_output("material", make_material(std::move(m)));
             return true;
         });

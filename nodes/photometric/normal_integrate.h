@@ -12,6 +12,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>
@@ -23,6 +24,10 @@ enum class Integrator {
     dct,  ///< least squares on the grid with Neumann boundaries (DCT-II), keeps planes and tilts exactly
     fc,   ///< Frankot–Chellappa: spectral derivatives, periodic boundaries; drops any mean gradient
 };
+/// The spellings of Integrator in graph files (node declarations take them from here; parse_integrator
+/// also takes the long name).
+inline const std::vector<std::pair<std::string, Integrator>> kIntegratorNames = {{"dct", Integrator::dct},
+                                                                                 {"fc", Integrator::fc}};
 
 /// Parses "dct" / "fc" (also "frankot-chellappa"); false on anything else.
 bool parse_integrator(const std::string& name, Integrator& out);
