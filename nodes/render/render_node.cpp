@@ -11,8 +11,24 @@
 namespace matgraph::nodes {
 namespace {
 
-bool render_kernel(NodeContext& ctx) {
-    const std::filesystem::path scene_file = ctx.param_path("scene");
+// The spellings of render::trace::MesoMode (render/ knows no graph files, so the table lives here).
+const std::vector<std::pair<std::string, render::trace::MesoMode>> kTraceMesoNames = {
+    {"normal_map", render::trace::MesoMode::normal_map},
+    {"displacement", render::trace::MesoMode::displacement},
+    {"none", render::trace::MesoMode::none}};
+
+// Zero (or -1 for the seed) keeps the scene file's setting.
+struct RenderParams {
+    std::filesystem::path scene;
+    int spp, width, height, max_depth;
+    int64_t seed;
+    float target_error;
+    double time_limit;
+    render::trace::MesoMode meso;
+};
+
+bool render_kernel(NodeContext& ctx, const RenderParams& p) {
+    const std::filesystem::path& scene_file = p.scene;
     if (scene_file.empty()) return ctx.fail("parameter 'scene': no scene file given");
     render::trace::Scene scene;
     std::string error;
@@ -30,17 +46,14 @@ bool render_kernel(NodeContext& ctx) {
         return ctx.fail("input 'material': not a material");
     }
     render::trace::RenderOptions opt = render::trace::options_from_scene(scene);
-    if (ctx.param_int("spp") > 0) opt.spp = int(ctx.param_int("spp"));
-    if (ctx.param_int("width") > 0) opt.width = int(ctx.param_int("width"));
-    if (ctx.param_int("height") > 0) opt.height = int(ctx.param_int("height"));
-    if (ctx.param_int("max_depth") > 0) opt.max_depth = int(ctx.param_int("max_depth"));
-    if (ctx.param_int("seed") >= 0) opt.seed = uint32_t(ctx.param_int("seed"));
-    if (ctx.param_float("target_error") > 0.0) opt.target_error = float(ctx.param_float("target_error"));
-    opt.time_limit = ctx.param_float("time_limit");
-    const std::string meso = ctx.param_string("meso");
-    if (meso == "normal_map") opt.meso = render::trace::MesoMode::normal_map;
-    else if (meso == "displacement") opt.meso = render::trace::MesoMode::displacement;
-    else if (meso == "none") opt.meso = render::trace::MesoMode::none;
+    if (p.spp > 0) opt.spp = p.spp;
+    if (p.width > 0) opt.width = p.width;
+    if (p.height > 0) opt.height = p.height;
+    if (p.max_depth > 0) opt.max_depth = p.max_depth;
+    if (p.seed >= 0) opt.seed = uint32_t(p.seed);
+    if (p.target_error > 0.f) opt.target_error = p.target_error;
+    opt.time_limit = p.time_limit;
+    opt.meso = p.meso;
     // The evaluator's cancel flag is polled from the progress callback and forwarded to the integrator.
     std::atomic<bool> cancel{false};
     opt.cancel = &cancel;
@@ -55,19 +68,23 @@ bool render_kernel(NodeContext& ctx) {
 }
 
 const NodeRegistrar reg_render([] {
-    return NodeDecl("render", "render", "Path traces a scene file (Embree) with the input material; linear RGB image.")
+    using P = RenderParams;
+    return NodeDecl("render", "render",
+                    "Path traces a scene file (Embree) with the input material; linear RGB image.")
         .input("material", kMaterialType, "material replacing the scene's first material", true)
-        .param_path("scene", "", "scene file (JSON, see samples/scenes)")
-        .param_int("spp", 0, 0, 1 << 20, "samples per pixel (0 = the scene's)")
-        .param_int("width", 0, 0, 16384, "image width (0 = the scene's)")
-        .param_int("height", 0, 0, 16384, "image height (0 = the scene's)")
-        .param_int("max_depth", 0, 0, 1024, "maximum bounces (0 = the scene's)")
-        .param_int("seed", -1, -1, 2147483647, "random seed (-1 = the scene's)")
-        .param_float("target_error", 0.0, 0.0, 10.0, "adaptive sampling target relative error (0 = the scene's)")
-        .param_float("time_limit", 0.0, 0.0, 1e6, "seconds (0 = no limit)")
-        .param_enum("meso", "normal_map", {"normal_map", "displacement", "none"}, "how the height map reaches the geometry")
+        .param_path(&P::scene, "scene", "", "scene file (JSON, see samples/scenes)")
+        .param_int(&P::spp, "spp", 0, 0, 1 << 20, "samples per pixel (0 = the scene's)")
+        .param_int(&P::width, "width", 0, 0, 16384, "image width (0 = the scene's)")
+        .param_int(&P::height, "height", 0, 0, 16384, "image height (0 = the scene's)")
+        .param_int(&P::max_depth, "max_depth", 0, 0, 1024, "maximum bounces (0 = the scene's)")
+        .param_int(&P::seed, "seed", -1, -1, 2147483647, "random seed (-1 = the scene's)")
+        .param_float(&P::target_error, "target_error", 0.0, 0.0, 10.0,
+                     "adaptive sampling target relative error (0 = the scene's)")
+        .param_float(&P::time_limit, "time_limit", 0.0, 0.0, 1e6, "seconds (0 = no limit)")
+        .param_enum(&P::meso, "meso", render::trace::MesoMode::normal_map, kTraceMesoNames,
+                    "how the height map reaches the geometry")
         .output("image", types::image, "beauty, linear RGB float")
-        .set_kernel(render_kernel);
+        .set_kernel<P>(render_kernel);
 });
 
 }  // namespace
