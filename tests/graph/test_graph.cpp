@@ -44,6 +44,8 @@ const NodeRegistrar reg_add([] {
             return true;
         });
 }());
+// t_scale reads its parameters by name on purpose: every node the project ships binds them to a struct
+// (graph/node.h), so this is what keeps the string accessors that older plug-ins use tested.
 const NodeRegistrar reg_scale([] {
     return NodeDecl("t_scale", "test", "in * factor.")
         .input("in", types::float_, "value")
