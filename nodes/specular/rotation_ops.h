@@ -4,6 +4,8 @@
 #pragma once
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <OpenImageIO/imagebuf.h>
 
@@ -31,6 +33,12 @@ enum class RotationField {
     circular,   ///< tangent to circles around the centre, counter-clockwise: radial + 90 degrees
     direction,  ///< the angle of a 2- or 3-channel direction image's (x, y): atan2(y, x)
 };
+/// The spellings of RotationField in graph files (node declarations take them from here).
+inline const std::vector<std::pair<std::string, RotationField>> kRotationFieldNames = {
+    {"constant", RotationField::constant},
+    {"radial", RotationField::radial},
+    {"circular", RotationField::circular},
+    {"direction_image", RotationField::direction}};
 
 /// Parameters of rotation_angle_field.
 struct RotationFieldOptions {

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>
@@ -21,9 +22,17 @@ enum class LobeShape {
     ring,        ///< a ring (belt) at inclination theta_ring: distance = |theta - theta_ring|
     color_belt,  ///< a ring whose colour is the hue wheel of its azimuth (the paper's Fig. 13)
 };
+/// The spellings of LobeShape in graph files (node declarations take them from here).
+inline const std::vector<std::pair<std::string, LobeShape>> kLobeShapeNames = {
+    {"dot", LobeShape::dot},
+    {"ellipse", LobeShape::ellipse},
+    {"ring", LobeShape::ring},
+    {"color_belt", LobeShape::color_belt}};
 
 /// How a painted map combines with the generated lobe.
 enum class PaintMode { add, multiply };
+inline const std::vector<std::pair<std::string, PaintMode>> kPaintModeNames = {
+    {"add", PaintMode::add}, {"multiply", PaintMode::multiply}};
 
 /// Parameters of specular_lobe.
 struct LobeOptions {

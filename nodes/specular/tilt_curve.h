@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "graph/value.h"
@@ -17,6 +18,9 @@ enum class TiltPreset {
     shrink,    ///< T(x) = x + strength * x (1 - x): above the identity, the highlight shrinks
     grow,      ///< T(x) = x - strength * x (1 - x): below the identity, the highlight grows
 };
+/// The spellings of TiltPreset in graph files (node declarations take them from here).
+inline const std::vector<std::pair<std::string, TiltPreset>> kTiltPresetNames = {
+    {"identity", TiltPreset::identity}, {"shrink", TiltPreset::shrink}, {"grow", TiltPreset::grow}};
 
 /// The preset as a monotone curve through 5 control points (x = 0, 0.25, 0.5, 0.75, 1). strength in [0,1]
 /// (clamped) keeps the curve monotone and inside [0,1].
