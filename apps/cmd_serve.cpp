@@ -4,6 +4,8 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <iostream>
 #include <thread>
@@ -95,7 +97,13 @@ int serve_cmd(const std::vector<std::string>& args) {
     std::cout << "studio: " << server.url() << std::endl;
     if (open) open_browser(server.url());
 
-    std::thread http([&] { server.run(); });
+    std::atomic<bool> http_done{false};
+    std::thread http([&] {
+        server.run();
+        http_done = true;
+    });
+    // A signal taken before the server listens would stop nothing (httplib ignores stop() then).
+    while (!server.running() && !http_done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     int sig = 0;
     sigwait(&sigs, &sig);
     // The HTTP handlers (the only writers: brush and save, each temp + rename) finish before run() returns.

@@ -4,10 +4,13 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <sstream>
 
 #include <OpenImageIO/imagebufalgo.h>
 
 #include "apps/cli.h"
+#include "core/atomic_file.h"
+#include "render/image_file.h"
 #include "nodes/common.h"
 #include "render/material.h"
 
@@ -79,34 +82,19 @@ bool write_value(const Value& v, const std::filesystem::path& file, std::string&
             error = file.string() + ": unknown image extension (use .exr, .png, .tif)";
             return false;
         }
-        const auto tmp = file.parent_path() / ("." + file.filename().string() + ".tmp" + ext);
-        if (!img->write(tmp.string(), type)) {
-            error = file.string() + ": " + img->geterror();
-            return false;
-        }
-        std::error_code ec;
-        std::filesystem::rename(tmp, file, ec);
-        if (ec) {
-            error = file.string() + ": " + ec.message();
-            return false;
-        }
-        return true;
+        return render::write_image_file(file, *img, type, error);
     }
     if (const auto* m = v.get<render::Material>()) return render::save_material(*m, file, error);
-    std::ofstream out(file);
-    if (const auto* s = v.get<std::string>()) out << *s << "\n";
-    else if (const auto* f = v.get<float>()) out << *f << "\n";
-    else if (const auto* i = v.get<int64_t>()) out << *i << "\n";
-    else if (const auto* b = v.get<bool>()) out << (*b ? "true" : "false") << "\n";
+    std::ostringstream text;
+    if (const auto* s = v.get<std::string>()) text << *s << "\n";
+    else if (const auto* f = v.get<float>()) text << *f << "\n";
+    else if (const auto* i = v.get<int64_t>()) text << *i << "\n";
+    else if (const auto* b = v.get<bool>()) text << (*b ? "true" : "false") << "\n";
     else {
         error = file.string() + ": cannot write a value of type '" + v.type() + "'";
         return false;
     }
-    if (!out.good()) {
-        error = file.string() + ": cannot write";
-        return false;
-    }
-    return true;
+    return core::write_file_atomic(file, text.str(), error);
 }
 
 }  // namespace matgraph::cli

@@ -119,8 +119,8 @@ int main(int argc, char** argv) {
             runs);
         const Timing n_ms = median_ms(
             [&] {
-                std::map<std::string, Value> in{{"a", make_material(a)}, {"b", make_material(b)}};
-                if (c.o.mask) in["mask"] = make_image(c.o.mask);
+                std::map<std::string, std::vector<Value>> in{{"a", {make_material(a)}}, {"b", {make_material(b)}}};
+                if (c.o.mask) in["mask"] = {make_image(c.o.mask)};
                 nlohmann::json p{{"weight", (flip++ % 2) ? 0.4 : 0.6}, {"height_aware", c.o.height_aware}};
                 NodeContext ctx(*decl, "material_mix", std::move(in), std::move(p), std::filesystem::path{}, nullptr);
                 return decl->kernel(ctx);

@@ -20,6 +20,7 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include "core/color.h"
 #include "render/material.h"
 #include "render/shading.h"
 #include "studio/server/frame_png.h"
@@ -73,7 +74,7 @@ std::string png_bytes(const render::Map& map) {
     OIIO::ImageSpec spec(b.spec().width, b.spec().height, 3, OIIO::TypeDesc::UINT16);
     std::vector<float> px(size_t(spec.width) * spec.height * 3);
     b.get_pixels(b.roi(), OIIO::TypeDesc::FLOAT, px.data());
-    for (float& v : px) v = render::linear_to_srgb(std::clamp(v, 0.f, 1.f));
+    for (float& v : px) v = matgraph::srgb_encode(std::clamp(v, 0.f, 1.f));
     out->set_ioproxy(&proxy);
     out->open("x.png", spec);
     out->write_image(OIIO::TypeDesc::FLOAT, px.data());

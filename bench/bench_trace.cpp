@@ -31,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "render/shading.h"
+#include "core/math.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
 #include "render/trace/scene.h"
@@ -38,10 +39,10 @@
 using namespace matgraph::render;
 using namespace matgraph::render::trace;
 namespace fs = std::filesystem;
+using matgraph::kPi;
 
 namespace {
 
-constexpr float kPi = 3.14159265358979323846f;
 
 // sqrt(mean((a - b)^2)) / mean(b) over all pixels and channels.
 double rel_rmse(const std::vector<float>& a, const std::vector<float>& b) {

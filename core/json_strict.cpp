@@ -153,7 +153,8 @@ bool parse_json_strict(std::string_view text, json& out, std::string& error, con
     TrackingIterator first{text.data(), &read_to}, last{text.data() + text.size(), &read_to};
     out = json();
     StrictBuilder builder(text, &read_to, limits, out);
-    const bool ok = json::sax_parse(first, last, &builder);
+    const bool ok = json::sax_parse(first, last, &builder, nlohmann::json::input_format_t::json, true,
+                                    limits.allow_comments);
     if (!ok) error = builder.error.empty() ? "invalid JSON" : builder.error;
     return ok;
 }

@@ -16,6 +16,7 @@ namespace matgraph::core {
 struct JsonLimits {
     std::uintmax_t max_bytes = std::uintmax_t(64) << 20;  ///< larger files are refused unread
     int max_depth = 256;                                  ///< nested objects/arrays
+    bool allow_comments = false;                          ///< accept // and /* */ comments (graph files)
 };
 
 /// Parses `text` into `out`. False with `error` = "line L, column C: ..." on a syntax error, a key that

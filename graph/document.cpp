@@ -1,5 +1,8 @@
 #include "graph/document.h"
 
+#include "core/atomic_file.h"
+#include "core/json_strict.h"
+
 #include <atomic>
 #include <fstream>
 #include <functional>
@@ -230,6 +233,17 @@ void load_local_types(GraphDocument& doc, const Registry& reg, const std::vector
 bool parse_graph_impl(const std::string& text, const std::filesystem::path& base_dir, GraphDocument& out,
                       std::string& error, const std::string& source_name, const Registry& reg,
                       const std::vector<std::string>& chain) {
+    {
+        // The strict parser rejects what nlohmann's would silently resolve: a key given twice in one object.
+        json strict;
+        core::JsonLimits limits;
+        limits.allow_comments = true;
+        std::string why;
+        if (!core::parse_json_strict(text, strict, why, limits)) {
+            error = source_name + ": malformed JSON: " + why;
+            return false;
+        }
+    }
     ordered_json j;
     try {
         j = ordered_json::parse(text, nullptr, true, /*ignore_comments=*/true);
@@ -466,26 +480,7 @@ bool write_graph(const GraphDocument& doc, const std::filesystem::path& file, st
                     "' holds an in-memory image; write the image to a file and load it with load_image first";
             return false;
         }
-    const auto tmp = file.string() + ".tmp-" + std::to_string(::getpid());
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        out << graph_to_json(doc).dump(2) << "\n";
-        out.flush();
-        if (!out.good()) {
-            error = file.string() + ": cannot write graph file";
-            std::error_code ec;
-            std::filesystem::remove(tmp, ec);
-            return false;
-        }
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, file, ec);
-    if (ec) {
-        error = file.string() + ": cannot replace graph file: " + ec.message();
-        std::filesystem::remove(tmp, ec);
-        return false;
-    }
-    return true;
+    return core::write_file_atomic(file, graph_to_json(doc).dump(2) + "\n", error);
 }
 
 // ---- editing helpers -------------------------------------------------------------------------------------

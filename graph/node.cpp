@@ -197,7 +197,10 @@ bool parse_param_string(const ParamDecl& d, const std::string& text, json& out, 
             else if (text == "false" || text == "0" || text == "off" || text == "no") out = false;
             else return fail("expects true or false");
         } else if (t == params::string || t == params::path || t == params::enum_) {
-            out = text;
+            // A JSON-quoted value ("mul"), as `matgraph nodes` prints defaults, is taken without its quotes.
+            out = text.size() >= 2 && text.front() == '"' && text.back() == '"' ? json::parse(text) : json(text);
+        } else if ((t == params::color3 || t == params::vector3) && !text.empty() && text[0] == '[') {
+            out = json::parse(text);  // [1, 0.5, 0.2], as `matgraph nodes` prints it
         } else if (t == params::color3 || t == params::vector3) {
             json arr = json::array();
             std::stringstream ss(text);

@@ -67,7 +67,9 @@ bool write_image_file(const fs::path& file, const OIIO::ImageSpec& spec, OIIO::T
         return false;
     }
     std::string why;
-    if (out->supports("ioproxy")) {
+    // OIIO 2.4's TIFF writer accepts an I/O proxy but writes a file libtiff cannot read back ("missing
+    // required ImageLength"): TIFF takes the path route below.
+    if (out->supports("ioproxy") && std::string(out->format_name()) != "tiff") {
         std::vector<unsigned char> bytes;
         OIIO::Filesystem::IOVecOutput proxy(bytes);
         if (!encode(*out, file.string(), spec, pixel_type, pixels, &proxy, why))

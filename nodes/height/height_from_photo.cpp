@@ -1,5 +1,6 @@
 // matgraph — nodes/height/height_from_photo.cpp: the single-photo height estimators.
 #include "nodes/height/height_from_photo.h"
+#include "core/color.h"
 
 #include <algorithm>
 #include <cmath>
@@ -31,7 +32,7 @@ bool read_photo(const OIIO::ImageBuf& image, const char* what, std::vector<float
         const float* p = &px[i * size_t(nc)];
         if (!std::isfinite(p[0]) || (colour && (!std::isfinite(p[1]) || !std::isfinite(p[2]))))
             return error = std::string(what) + ": input 'image' holds NaN/Inf values", false;
-        lum[i] = colour ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
+        lum[i] = colour ? matgraph::luminance(p[0], p[1], p[2]) : p[0];
         if (chroma && colour) {
             const float sum = std::max(p[0] + p[1] + p[2], 1e-4f);
             (*chroma)[2 * i] = p[0] / sum;

@@ -1,4 +1,5 @@
 #include "nodes/interchange/export_maps.h"
+#include "core/color.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +11,7 @@
 namespace matgraph::nodes {
 namespace {
 
-float lum(const float* c) { return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2]; }
+float lum(const float* c) { return matgraph::luminance(c[0], c[1], c[2]); }
 
 // Mean luminance of a parabolic map per profile inclination bin, and the per-channel sums for the colour.
 struct RadialProfile {
@@ -128,7 +129,7 @@ bool fit_specular_map(const OIIO::ImageBuf& map, LobeFit& out, std::string& erro
     } else {
         out.lobe.roughness = r_iso;
     }
-    const double lsum = 0.2126 * csum[0] + 0.7152 * csum[1] + 0.0722 * csum[2];
+    const double lsum = matgraph::luminance(float(csum[0]), float(csum[1]), float(csum[2]));
     for (int k = 0; k < 3; ++k) out.color[k] = lsum > 0.0 ? float(scale * csum[k] / lsum) : 0.f;
     return true;
 }

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
 #include "nodes/common.h"
 #include "nodes/image/image_edit.h"
 #include "nodes/image/image_io.h"
@@ -208,47 +209,31 @@ bool write_gltf(const PbrExport& p, const fs::path& file, int size, const std::s
     doc["buffers"] = json::array({{{"byteLength", bin.size()}}});
     if (!glb) doc["buffers"][0]["uri"] = bin_name;
 
-    // Write next to the target, then rename: a failed export leaves no half-written file.
-    const fs::path tmp = dir / ("." + file.filename().string() + ".tmp");
-    {
-        std::ofstream out(tmp, std::ios::binary);
-        if (!out) {
-            error = "write_gltf: cannot write " + tmp.string();
-            return false;
-        }
-        if (glb) {
-            std::string js = doc.dump();
-            while (js.size() % 4) js.push_back(' ');
-            const uint32_t total = 12 + 8 + uint32_t(js.size()) + 8 + uint32_t(bin.size());
-            auto u32 = [&](uint32_t v) { out.write(reinterpret_cast<const char*>(&v), 4); };
-            u32(0x46546C67);  // "glTF"
-            u32(2);
-            u32(total);
-            u32(uint32_t(js.size()));
-            u32(0x4E4F534A);  // "JSON"
-            out.write(js.data(), std::streamsize(js.size()));
-            u32(uint32_t(bin.size()));
-            u32(0x004E4942);  // "BIN"
-            out.write(bin.data(), std::streamsize(bin.size()));
-        } else {
-            out << doc.dump(2) << "\n";
-            std::ofstream b(dir / bin_name, std::ios::binary);
-            b.write(bin.data(), std::streamsize(bin.size()));
-            if (!b) {
-                error = "write_gltf: cannot write " + (dir / bin_name).string();
-                return false;
-            }
-        }
-        if (!out) {
-            error = "write_gltf: cannot write " + tmp.string();
+    // Each file through the one atomic writer: a failed export leaves no half-written file.
+    std::string bytes;
+    if (glb) {
+        std::string js = doc.dump();
+        while (js.size() % 4) js.push_back(' ');
+        const uint32_t total = 12 + 8 + uint32_t(js.size()) + 8 + uint32_t(bin.size());
+        auto u32 = [&](uint32_t v) { bytes.append(reinterpret_cast<const char*>(&v), 4); };
+        u32(0x46546C67);  // "glTF"
+        u32(2);
+        u32(total);
+        u32(uint32_t(js.size()));
+        u32(0x4E4F534A);  // "JSON"
+        bytes += js;
+        u32(uint32_t(bin.size()));
+        u32(0x004E4942);  // "BIN"
+        bytes.append(bin.data(), bin.size());
+    } else {
+        bytes = doc.dump(2) + "\n";
+        if (!core::write_file_atomic(dir / bin_name, std::string_view(bin.data(), bin.size()), error)) {
+            error = "write_gltf: " + error;
             return false;
         }
     }
-    std::error_code ec;
-    fs::rename(tmp, file, ec);
-    if (ec) {
-        error = "write_gltf: " + file.string() + ": " + ec.message();
-        fs::remove(tmp, ec);
+    if (!core::write_file_atomic(file, bytes, error)) {
+        error = "write_gltf: " + error;
         return false;
     }
     return true;

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/atomic_file.h"
 #include "core/math.h"
 #include "nodes/common.h"
 #include "nodes/image/image_edit.h"
@@ -209,19 +210,8 @@ bool write_materialx(const render::Material& m, const PbrExport& p, const fs::pa
         error = "write_materialx: " + wr.error;
         return false;
     }
-    const fs::path tmp = wr.dir / ("." + file.filename().string() + ".tmp");
-    {
-        std::ofstream out(tmp);
-        out << d.x.str();
-        if (!out) {
-            error = "write_materialx: cannot write " + tmp.string();
-            return false;
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, file, ec);
-    if (ec) {
-        error = "write_materialx: " + file.string() + ": " + ec.message();
+    if (!core::write_file_atomic(file, d.x.str(), error)) {
+        error = "write_materialx: " + error;
         return false;
     }
     return true;

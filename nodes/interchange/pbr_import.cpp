@@ -1,4 +1,5 @@
 #include "nodes/interchange/pbr_import.h"
+#include "core/color.h"
 
 #include <algorithm>
 #include <cmath>
@@ -18,7 +19,7 @@ Map image_map(int w, int h, int c, const std::vector<float>& px) {
     return Map(std::make_shared<const OIIO::ImageBuf>(image_from_pixels(w, h, c, px)));
 }
 
-float lum(const float* c) { return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2]; }
+float lum(const float* c) { return matgraph::luminance(c[0], c[1], c[2]); }
 
 // Per-texel values of an optional map with `channels` channels, or `fallback` everywhere when absent.
 bool channel_values(const OIIO::ImageBuf& img, const char* name, int channels, int w, int h, float fallback,

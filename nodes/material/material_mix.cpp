@@ -1,6 +1,8 @@
 // matgraph — nodes/material/material_mix.cpp: mix_materials.
 #include "nodes/material/material_mix.h"
 
+#include "core/curve.h"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -137,10 +139,10 @@ render::TiltCurve blend_tilt(const render::TiltCurve& a, const render::TiltCurve
     out.linear = true;
     out.points.clear();
     constexpr int kPoints = 33;
+    const MonotoneCurve ca(a.points, a.linear), cb(b.points, b.linear);
     for (int k = 0; k < kPoints; ++k) {
         const float x = float(k) / float(kPoints - 1);
-        const float y = render::eval_curve(a.points, a.linear, x) * (1.f - t) +
-                        render::eval_curve(b.points, b.linear, x) * t;
+        const float y = ca(x) * (1.f - t) + cb(x) * t;
         out.points.emplace_back(x, std::clamp(y, 0.f, 1.f));
     }
     return out;

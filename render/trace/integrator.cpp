@@ -1,5 +1,6 @@
 // matgraph — render/trace/integrator.cpp
 #include "render/trace/integrator.h"
+#include "core/color.h"
 
 #include <algorithm>
 #include <chrono>
@@ -18,7 +19,7 @@ namespace matgraph::render::trace {
 
 namespace {
 
-float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
+float luminance(const glm::vec3& c) { return matgraph::luminance(c.x, c.y, c.z); }
 
 const char* strategy_name(Strategy s) {
     switch (s) {

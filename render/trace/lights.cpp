@@ -1,5 +1,7 @@
 // matgraph — render/trace/lights.cpp
 #include "render/trace/lights.h"
+#include "core/math.h"
+#include "core/color.h"
 
 #include <algorithm>
 #include <cmath>
@@ -12,8 +14,7 @@
 namespace matgraph::render::trace {
 
 namespace {
-constexpr float kPi = 3.14159265358979323846f;
-float luminance(const glm::vec3& c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }
+float luminance(const glm::vec3& c) { return matgraph::luminance(c.x, c.y, c.z); }
 
 // The rectangle corner + [0,1] e1 + [0,1] e2 (e1 orthogonal to e2) as seen from o, for uniform sampling of
 // the solid angle it subtends (Urena, Fajardo, King 2013, "An Area-Preserving Parametrization for

@@ -1,5 +1,6 @@
 // matgraph — render/trace/mesh.cpp
 #include "render/trace/mesh.h"
+#include "core/math.h"
 
 #include <cmath>
 #include <fstream>
@@ -15,7 +16,6 @@
 namespace matgraph::render::trace {
 
 namespace {
-constexpr float kPi = 3.14159265358979323846f;
 constexpr uint64_t kMaxTriangles = uint64_t(1) << 26;  // 64 M triangles: beyond that, memory runs out first
 
 glm::vec3 any_orthogonal(const glm::vec3& n) {

@@ -1,4 +1,5 @@
 // matgraph — studio/server/frame_png.cpp
+#include "core/color.h"
 #include "studio/server/frame_png.h"
 
 #include <algorithm>
@@ -25,7 +26,7 @@ const std::array<unsigned char, kLutSize + 1>& srgb8_lut() {
     static const auto lut = [] {
         std::array<unsigned char, kLutSize + 1> t{};
         for (int i = 0; i <= kLutSize; ++i)
-            t[size_t(i)] = (unsigned char)std::lround(render::linear_to_srgb(float(i) / kLutSize) * 255.f);
+            t[size_t(i)] = (unsigned char)std::lround(matgraph::srgb_encode(float(i) / kLutSize) * 255.f);
         return t;
     }();
     return lut;

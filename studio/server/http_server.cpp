@@ -140,6 +140,8 @@ void StudioServer::run() { http_->listen_after_bind(); }
 
 void StudioServer::stop() { http_->stop(); }
 
+bool StudioServer::running() const { return http_->is_running(); }
+
 void StudioServer::routes() {
     using HR = httplib::Server::HandlerResponse;
     // Every request: Host and Origin first (DNS rebinding, cross-site pages), then the token.

@@ -40,6 +40,8 @@ public:
     void run();
     /// Ends run(): open event streams close within their next wake-up (250 ms).
     void stop();
+    /// True once run() is accepting connections (stop() before that would be lost: httplib ignores it).
+    bool running() const;
 
     int port() const { return port_; }
     const std::string& token() const { return token_; }

@@ -1,4 +1,5 @@
 // matgraph — studio/server/paint.cpp
+#include "core/color.h"
 #include "studio/server/paint.h"
 
 #include <unistd.h>
@@ -42,7 +43,7 @@ bool read_color(const nlohmann::json& v, glm::vec3& out, std::string& error) {
     } else {
         return (error = "paint: 'color' must be \"#rrggbb\" or [r, g, b] with values in [0, 1]"), false;
     }
-    out = {render::srgb_to_linear(srgb.r), render::srgb_to_linear(srgb.g), render::srgb_to_linear(srgb.b)};
+    out = {matgraph::srgb_decode(srgb.r), matgraph::srgb_decode(srgb.g), matgraph::srgb_decode(srgb.b)};
     return true;
 }
 
@@ -122,7 +123,7 @@ bool write_map_atomically(const OIIO::ImageBuf& linear, const fs::path& file, co
     std::vector<float> px(size_t(s.width) * s.height * 3);
     linear.get_pixels(OIIO::ROI(0, s.width, 0, s.height, 0, 1, 0, 3), OIIO::TypeDesc::FLOAT, px.data());
     const bool srgb = encoding == "srgb";
-    for (float& v : px) v = std::clamp(srgb ? render::linear_to_srgb(v) : v, 0.f, 1.f);
+    for (float& v : px) v = std::clamp(srgb ? matgraph::srgb_encode(v) : v, 0.f, 1.f);
     std::string ext = file.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     // The temporary keeps the extension (the writer picks its format from it) and starts with a dot.

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <set>
 
+#include "core/atomic_file.h"
 #include "core/watch.h"
 #include "graph/registry.h"
 #include "render/shading.h"
@@ -378,19 +379,7 @@ bool Session::save(std::string& error) {
     doc["scalars"]["depth"] = mp["depth"];
     doc["scalars"]["specular_scale"] = mp["specular_scale"];
     doc["scalars"]["tiling"] = {mp["tiling_u"], mp["tiling_v"]};
-    const fs::path tmp = opt_.material_dir / (".material.json.studio-" + std::to_string(::getpid()));
-    {
-        std::ofstream out(tmp);
-        out << doc.dump(2) << "\n";
-        out.close();
-        if (!out) return (error = "cannot write '" + tmp.string() + "'"), false;
-    }
-    std::error_code ec;
-    fs::rename(tmp, mj, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        return (error = "cannot replace '" + mj.string() + "': " + ec.message()), false;
-    }
+    if (!core::write_file_atomic(mj, doc.dump(2) + "\n", error)) return false;
     return true;
 }
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/math.h"
 #include "nodes/common.h"
 #include "nodes/height/height_ops.h"
 #include "nodes/image/image_io.h"
@@ -18,7 +19,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 const fs::path kSource = MATGRAPH_SOURCE_DIR;
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -37,7 +37,7 @@ void write_pbr_set(const fs::path& dir) {
     fs::create_directories(dir);
     const auto h = test::make_image(n, n, 1, [&](int x, int y, int) {
         const double u = (x + 0.5) / n, v = 1.0 - (y + 0.5) / n;
-        return float(0.5 + 0.2 * std::sin(2 * kPi * 2 * u) * std::cos(2 * kPi * 3 * v) + 0.1 * std::sin(2 * kPi * (u + 2 * v)));
+        return float(0.5 + 0.2 * std::sin(2 * kPiD * 2 * u) * std::cos(2 * kPiD * 3 * v) + 0.1 * std::sin(2 * kPiD * (u + 2 * v)));
     });
     SobelOptions so;
     so.depth = 0.05f;

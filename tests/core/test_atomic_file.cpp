@@ -9,14 +9,36 @@
 #include <unistd.h>
 
 #include "core/atomic_file.h"
-#include "support/test_support.h"
 
 namespace fs = std::filesystem;
 using matgraph::core::WriteFault;
 namespace core = matgraph::core;
-namespace test = matgraph::test;
 
 namespace {
+
+// core/ tests link core alone: the two helpers they need, without the image helpers of tests/support.
+namespace test {
+class TempDir {
+public:
+    TempDir() {
+        char pattern[] = "/tmp/matgraph-core-XXXXXX";
+        path_ = ::mkdtemp(pattern) ? pattern : "";
+    }
+    ~TempDir() {
+        std::error_code ec;
+        fs::remove_all(path_, ec);
+    }
+    const fs::path& path() const { return path_; }
+    fs::path operator/(const std::string& name) const { return path_ / name; }
+
+private:
+    fs::path path_;
+};
+std::string read_text(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+}
+}  // namespace test
 
 // Every entry of `dir` but `keep` (temporaries left behind show up here).
 std::vector<std::string> others(const fs::path& dir, const std::string& keep) {

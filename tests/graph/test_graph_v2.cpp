@@ -525,3 +525,26 @@ TEST(Editor, HeldImagesRunButAreNotSaved) {
     EXPECT_FALSE(ed.save(dir / "g.json", error));
     EXPECT_NE(error.find("node 'px' holds an in-memory image"), std::string::npos) << error;
 }
+
+TEST(Strictness, DuplicateNodeKeyIsAnErrorWithItsPosition) {
+    GraphDocument doc;
+    std::string error;
+    EXPECT_FALSE(parse_graph(R"({"matgraph_graph": 1, "nodes": {
+        "a": {"type": "t_const"},
+        "a": {"type": "t_text"}}})", {}, doc, error, "dup.json"));
+    EXPECT_NE(error.find("dup.json: malformed JSON: line 3"), std::string::npos) << error;
+    EXPECT_NE(error.find("duplicate key \"a\""), std::string::npos) << error;
+}
+
+TEST(Strictness, ValuesAsMatgraphNodesPrintsThemAreAcceptedBack) {
+    const NodeDecl* d = Registry::global().find("t_scale");
+    nlohmann::json v;
+    std::string error;
+    ASSERT_TRUE(parse_param_string(*d->find_param("tint"), "[1, 0.5, 0.2]", v, error)) << error;
+    EXPECT_EQ(v, nlohmann::json::array({1, 0.5, 0.2}));
+    ASSERT_TRUE(parse_param_string(*d->find_param("tint"), "1,0.5,0.2", v, error)) << error;
+    ASSERT_TRUE(parse_param_string(*d->find_param("mode"), "\"div\"", v, error)) << error;
+    EXPECT_EQ(v, "div");
+    EXPECT_FALSE(parse_param_string(*d->find_param("tint"), "[1, 0.5]", v, error));
+    EXPECT_FALSE(parse_param_string(*d->find_param("mode"), "\"pow\"", v, error));
+}

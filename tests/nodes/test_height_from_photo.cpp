@@ -155,7 +155,7 @@ TEST(HeightFromPhoto, Node) {
     const auto photo = std::make_shared<const OIIO::ImageBuf>(
         test::make_image(kSize, kSize, 3, [](int x, int y, int) { return 0.2f + 0.6f * bumps(x, y); }));
     for (const char* method : {"grayscale", "bandpass", "intrinsic"}) {
-        NodeContext ctx(*d, "height_from_photo", {{"image", make_image(photo)}}, {{"method", method}},
+        NodeContext ctx(*d, "height_from_photo", {{"image", {make_image(photo)}}}, {{"method", method}},
                         std::filesystem::path{}, nullptr);
         ASSERT_TRUE(d->kernel(ctx)) << method << ": " << ctx.error();
         const OIIO::ImageBuf* h = ctx.outputs()["height"].get<OIIO::ImageBuf>();

@@ -97,8 +97,8 @@ TEST(ImageIo, ColourRoundTripsThroughSrgbFiles) {
         const fs::path f = dir / name;
         ASSERT_TRUE(save(f, img, ImageKind::color, bits, err)) << err;
         OIIO::ImageBuf raw, back;
-        ASSERT_TRUE(load(f, raw, ImageKind::data, err));
-        ASSERT_TRUE(load(f, back, ImageKind::color, err));
+        ASSERT_TRUE(load(f, raw, ImageKind::data, err)) << err;
+        ASSERT_TRUE(load(f, back, ImageKind::color, err)) << err;
         const auto p = read_pixels(img), r = read_pixels(raw), b = read_pixels(back);
         for (size_t i = 0; i < p.size(); ++i) {
             ASSERT_NEAR(r[i], std::round(srgb_encode(p[i]) * q) / q, 1.f / q + 1e-6f) << name << " " << i;
@@ -123,10 +123,11 @@ TEST(ImageIo, SrgbDecodeOfKnownFileValues) {
     ASSERT_TRUE(save(dir / "g.png", img, ImageKind::data, SaveBits::u16, err));
     OIIO::ImageBuf back, data;
     ASSERT_TRUE(load(dir / "g.png", back, ImageKind::color, err));
-    auto p = read_pixels(back);
+    auto p = read_pixels(back);  // a grey colour image comes back as RGB: pixel k is p[3k .. 3k+2]
+    ASSERT_EQ(back.spec().nchannels, 3);
     EXPECT_NEAR(p[0], 0.2140f, 1e-4f);
-    EXPECT_NEAR(p[1], 0.f, 1e-7f);
-    EXPECT_NEAR(p[2], 1.f, 1e-5f);
+    EXPECT_NEAR(p[3], 0.f, 1e-7f);
+    EXPECT_NEAR(p[6], 1.f, 1e-5f);
     // Data maps are untouched; an explicit "linear" colour space also leaves the values.
     ASSERT_TRUE(load(dir / "g.png", data, ImageKind::data, err));
     EXPECT_NEAR(read_pixels(data)[0], 32768.f / 65535.f, 1e-7f);

@@ -247,9 +247,9 @@ TEST(MaterialMix, RejectsBadInput) {
 TEST(MaterialMix, NodeMixesTwoMaterials) {
     const NodeDecl* d = Registry::global().find("material_mix");
     ASSERT_NE(d, nullptr);
-    std::map<std::string, Value> inputs{
-        {"a", make_material(constant_material(0.2f, 0.3f, 0.4f, 0.04f, 30.f, 0.02f))},
-        {"b", make_material(constant_material(0.6f, 0.9f, 0.8f, 0.5f, 90.f, 0.06f))}};
+    std::map<std::string, std::vector<Value>> inputs{
+        {"a", {make_material(constant_material(0.2f, 0.3f, 0.4f, 0.04f, 30.f, 0.02f))}},
+        {"b", {make_material(constant_material(0.6f, 0.9f, 0.8f, 0.5f, 90.f, 0.06f))}}};
     NodeContext ctx(*d, "material_mix", std::move(inputs), {{"weight", 0.5}}, std::filesystem::path{}, nullptr);
     ASSERT_TRUE(d->kernel(ctx)) << ctx.error();
     const auto* m = ctx.outputs()["material"].get<render::Material>();

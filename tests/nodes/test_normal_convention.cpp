@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/math.h"
 #include "graph/evaluator.h"
 #include "nodes/common.h"
 #include "nodes/height/height_ops.h"
@@ -16,14 +17,13 @@ using namespace matgraph::nodes;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // A height with a mixed derivative (h_uv != 0): bumps, as on most real surfaces.
 OIIO::ImageBuf bumps(int n) {
     return test::make_image(n, n, 1, [n](int x, int y, int) {
         const double u = (x + 0.5) / n, v = 1.0 - (y + 0.5) / n;
-        return float(0.5 + 0.25 * std::sin(2 * kPi * 3 * u) * std::cos(2 * kPi * 2 * v) +
-                     0.1 * std::sin(2 * kPi * (5 * u + 3 * v)));
+        return float(0.5 + 0.25 * std::sin(2 * kPiD * 3 * u) * std::cos(2 * kPiD * 2 * v) +
+                     0.1 * std::sin(2 * kPiD * (5 * u + 3 * v)));
     });
 }
 
@@ -82,7 +82,7 @@ TEST(NormalConvention, CurlTellsOpenGLFromDirectX) {
 TEST(NormalConvention, AbstainsWithoutMixedDerivative) {
     // h = f(u) + g(v): its curl is zero read either way, so nothing tells the sign of Y.
     const auto h = test::make_image(128, 128, 1, [](int x, int y, int) {
-        return float(0.5 + 0.2 * std::sin(2 * kPi * 3 * (x + 0.5) / 128) + 0.2 * std::cos(2 * kPi * 2 * (y + 0.5) / 128));
+        return float(0.5 + 0.2 * std::sin(2 * kPiD * 3 * (x + 0.5) / 128) + 0.2 * std::cos(2 * kPiD * 2 * (y + 0.5) / 128));
     });
     const auto r = detect(file_of(h, NormalConvention::opengl));
     EXPECT_EQ(r.convention, "unknown");
