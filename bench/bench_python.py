@@ -7,7 +7,8 @@
    graph, so nothing is cached) and alternated rep by rep; the figure is the ratio of the medians of the
    evaluation times each reports (goal: within 5%), with process wall times beside it.
 2. The per-call overhead of a trivial Python node: a chain of 64 nodes that return their input, against a
-   chain of 64 C++ `levels` nodes on the same 1x1 image; the difference per node, in microseconds.
+   chain of 64 C++ `levels` nodes on the same 1x1 image, rerun whole by a parameter change on the first; per
+   node, the kernel time the evaluator reports (GIL, conversions and the call) and the wall time.
 3. run_node on a 1024^2 RGB image: float32 (read in place) against float64 (converted first) and against a
    numpy copy of the array, to show that a float32 input costs no copy.
 """
@@ -91,18 +92,26 @@ def node_overhead(reps: int, chain: int = 64) -> Dict[str, float]:
             prev = n.image
         counter = [0]
 
-        def run() -> None:
+        def run() -> float:
             counter[0] += 1  # a new value on the first node reruns the whole chain
             if kind == "py":
                 first["k"] = counter[0]
             else:
                 first["gamma"] = 1.0 + (counter[0] % 1000) * 1e-4
+            t0 = time.perf_counter()
             g.evaluate([prev], threads=1)
+            wall = time.perf_counter() - t0
+            kernels.append(sum(n["seconds"] for n in g.report["nodes"] if n["id"] != "src") / chain)
+            return wall
+        kernels: List[float] = []
         run()
-        return run
-    py = median_time(build("py"), reps)
-    cpp = median_time(build("cpp"), reps)
-    return {"py_chain_s": py, "cpp_chain_s": cpp, "overhead_us_per_node": (py - cpp) / chain * 1e6}
+        walls = [run() for _ in range(reps)]
+        return lambda: (statistics.median(walls) / chain, statistics.median(kernels))
+    py_wall, py_kernel = build("py")()
+    cpp_wall, cpp_kernel = build("cpp")()
+    return {"py_node_wall_us": py_wall * 1e6, "cpp_node_wall_us": cpp_wall * 1e6,
+            "py_kernel_us": py_kernel * 1e6, "cpp_kernel_us": cpp_kernel * 1e6,
+            "overhead_kernel_us": (py_kernel - cpp_kernel) * 1e6, "overhead_wall_us": (py_wall - cpp_wall) * 1e6}
 
 
 def run_node_cost(reps: int) -> Dict[str, float]:
@@ -127,8 +136,9 @@ def main(argv: List[str] | None = None) -> int:
           f" {flow['cli_wall_s'] * 1e3:.1f} ms, Python load+evaluate {flow['py_wall_s'] * 1e3:.1f} ms")
     rows += [("default_flow", k, v) for k, v in flow.items()]
     ov = node_overhead(max(a.reps, 15))
-    print(f"trivial Python node: {ov['overhead_us_per_node']:.1f} us per call more than a C++ levels node "
-          f"(chains of 64: {ov['py_chain_s'] * 1e3:.2f} ms vs {ov['cpp_chain_s'] * 1e3:.2f} ms)")
+    print(f"trivial Python node: kernel {ov['py_kernel_us']:.1f} us per call vs C++ levels {ov['cpp_kernel_us']:.1f} us "
+          f"(overhead {ov['overhead_kernel_us']:.1f} us); per node in a chain of 64, wall "
+          f"{ov['py_node_wall_us']:.1f} us vs {ov['cpp_node_wall_us']:.1f} us (overhead {ov['overhead_wall_us']:.1f} us)")
     rows += [("python_node", k, v) for k, v in ov.items()]
     rn = run_node_cost(max(a.reps, 15))
     print(f"run_node invert 1024^2 RGB: float32 {rn['float32_ms']:.2f} ms, float64 {rn['float64_ms']:.2f} ms "

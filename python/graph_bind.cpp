@@ -228,8 +228,6 @@ public:
             if (!parse_port_ref(w, ref)) raise("GraphError", "evaluate: '" + w + "' is not node.port");
             node_ref(ref.node, "evaluate");
         }
-        auto problems = validate_graph(doc_);
-        if (!problems.empty()) raise_validation(problems);
         EvalResults results;
         EvalReport report;
         const bool cancelled = run_cancellable(
@@ -243,6 +241,7 @@ public:
             progress, cancel);
         last_report_ = report;
         if (cancelled || report.cancelled) raise("CancelledError", "evaluate: cancelled");
+        if (!report.ok && report.nodes.empty()) raise_validation(report.errors);  // it validates first, runs nothing
         if (!report.ok) {
             for (const auto& n : report.nodes)
                 if (!n.error.empty() && n.error.rfind("skipped", 0) != 0)

@@ -38,6 +38,9 @@ bool python_kernel(const std::shared_ptr<PythonNode>& entry, NodeContext& ctx) {
     const NodeDecl& d = ctx.decl();
     if (!Py_IsInitialized()) return ctx.fail("Python node '" + d.type_name + "': Python is not running");
     py::gil_scoped_acquire gil;
+    // Keep this worker thread's Python thread state instead of creating and deleting one per call.
+    static thread_local bool keep_thread_state = (gil.inc_ref(), true);
+    (void)keep_thread_state;
     try {
         py::object fn;
         {
