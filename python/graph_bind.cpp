@@ -1,14 +1,14 @@
-// matgraph — python/graph_bind.cpp: matgraph._matgraph.Graph, a graph document with its evaluator (and so its
-// cache) and an undo history. The node handles, attribute sugar and save-with-Python-nodes live in
-// matgraph/graph.py; this file keeps every check next to the C++ that knows the declarations.
+// matgraph — python/graph_bind.cpp: matgraph._matgraph.Graph, a GraphEditor (graph/edit.h: every edit checked
+// against the declarations, undo/redo) with an evaluator (and so its cache). The node handles and attribute
+// sugar live in matgraph/graph.py; every check is the editor's, and a refused edit raises GraphError (or
+// ParameterError for a parameter's value) with the editor's message, leaving the graph unchanged.
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
 #include <cctype>
-#include <mutex>
-#include <set>
 
 #include "graph/document.h"
+#include "graph/edit.h"
 #include "graph/evaluator.h"
 #include "graph/registry.h"
 #include "python/bind.h"
@@ -16,46 +16,22 @@
 namespace matgraph::pybind {
 namespace {
 
-// ---- arrays as graph inputs: a node type whose kernel hands out an image held by the Python graph ----------
-constexpr const char* kArrayNode = "python_array";
+void check(const EditResult& r, const char* cls = "GraphError") {
+    if (!r.ok) raise(cls, r.error);
+}
 
-std::mutex g_arrays_mutex;
-std::map<std::string, std::weak_ptr<const OIIO::ImageBuf>> g_arrays;  // key -> image owned by a PyGraph
-uint64_t g_array_serial = 0;
-
-const NodeRegistrar reg_array([] {
-    return NodeDecl(kArrayNode, "python", "A numpy array given by Graph.add_array (exists only inside Python).")
-        .param_string("key", "", "the array's handle in this Python session")
-        .output("image", types::image, "the array as an image (float32 arrays are not copied)")
-        .set_kernel([](NodeContext& ctx) {
-            ImagePtr img;
-            {
-                std::lock_guard<std::mutex> lock(g_arrays_mutex);
-                auto it = g_arrays.find(ctx.param_string("key"));
-                if (it != g_arrays.end()) img = it->second.lock();
-            }
-            if (!img)
-                return ctx.fail("parameter 'key': no array '" + ctx.param_string("key") +
-                                "' in this session (a graph with add_array inputs runs only from the Python session "
-                                "that added them)");
-            ctx.set_output("image", make_image(img));
-            return true;
-        });
-});
-
-bool valid_id(const std::string& id) {
-    if (id.empty()) return false;
-    for (char c : id)
-        if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
-    return true;
+// A parameter edit refused for its value (or an unknown parameter) is a ParameterError; one on a missing
+// node a GraphError.
+void check_param_edit(const EditResult& r) {
+    if (!r.ok) raise(r.error.rfind("no node", 0) == 0 ? "GraphError" : "ParameterError", r.error);
 }
 
 class PyGraph {
 public:
-    PyGraph() { doc_.base_dir = std::filesystem::current_path(); }
-    ~PyGraph() {
-        std::lock_guard<std::mutex> lock(g_arrays_mutex);
-        for (const auto& [key, img] : arrays_) g_arrays.erase(key);
+    PyGraph() {
+        GraphDocument doc;
+        doc.base_dir = std::filesystem::current_path();
+        editor_ = std::make_unique<GraphEditor>(std::move(doc));
     }
     PyGraph(const PyGraph&) = delete;
     PyGraph& operator=(const PyGraph&) = delete;
@@ -63,165 +39,123 @@ public:
     static std::unique_ptr<PyGraph> load(const std::filesystem::path& file) {
         auto g = std::make_unique<PyGraph>();
         std::string error;
-        if (!read_graph(file, g->doc_, error)) raise_classified("GraphError", error);
+        if (!GraphEditor::load(file, *g->editor_, error)) raise_classified("GraphError", error);
         return g;
     }
     static std::unique_ptr<PyGraph> from_json(const std::string& text, const std::filesystem::path& base_dir) {
         auto g = std::make_unique<PyGraph>();
+        GraphDocument doc;
         std::string error;
-        if (!parse_graph(text, base_dir, g->doc_, error)) raise("GraphError", error);
+        if (!parse_graph(text, std::filesystem::absolute(base_dir), doc, error)) raise("GraphError", error);
+        g->editor_ = std::make_unique<GraphEditor>(std::move(doc));
         return g;
     }
 
+    // ---- edit groups: several edits as one undo step (an add with its connections, a list assignment) ----
+    // The edits go to a scratch editor over a copy of the document, which checks each; end_group(true)
+    // commits the result to the real editor as one step, end_group(false) drops it.
+    void begin_group() {
+        if (group_depth_++ > 0) return;
+        outer_ = std::move(editor_);
+        editor_ = std::make_unique<GraphEditor>(outer_->document());
+    }
+    void end_group(bool commit) {
+        if (group_depth_ == 0) raise("GraphError", "end_group without begin_group");
+        if (--group_depth_ > 0) return;
+        std::unique_ptr<GraphEditor> scratch = std::move(editor_);
+        editor_ = std::move(outer_);
+        if (!commit || !scratch->can_undo()) return;
+        const GraphDocument& result = scratch->document();
+        check(editor_->modify([&](GraphDocument& d, std::string&) {
+            d = result;
+            return true;
+        }));
+    }
+
     std::string add(const std::string& type, std::string id, const py::dict& params) {
-        const NodeDecl* d = Registry::global().find(type);
-        if (!d) raise("GraphError", "add: unknown node type '" + type + "' (matgraph.nodes() lists them)");
         if (id.empty()) id = fresh_id(type);
-        if (!valid_id(id)) raise("GraphError", "add: node id '" + id + "' must be letters, digits, '_' or '-'");
-        if (doc_.nodes.count(id)) raise("GraphError", "add: there is already a node '" + id + "'");
-        nlohmann::json checked = nlohmann::json::object();
+        nlohmann::json j = nlohmann::json::object();
+        const NodeDecl* d = find_decl(type);
         for (auto [k, v] : params) {
             const std::string name = py::str(k);
-            checked[name] = checked_param(*d, id, name, v);
+            const ParamDecl* pd = d ? d->find_param(name) : nullptr;
+            j[name] = param_json(pd, v, name);
         }
-        checkpoint();
-        NodeInstance& n = doc_.add_node(id, type);
-        n.params = std::move(checked);
+        const EditResult r = editor_->add_node(type, id, j);
+        if (!r.ok) raise(r.error.find("parameter '") != std::string::npos ? "ParameterError" : "GraphError", r.error);
         return id;
     }
 
-    std::string add_array(std::string id, const py::handle& array) {
+    // A numpy array as a held_image node (graph/document.h): shared, not copied. Adding to an existing
+    // held_image node replaces its image and keeps the connections from it.
+    std::string add_array(const std::string& id, const py::handle& array) {
         ImagePtr img = array_to_image(array, "add_array('" + id + "')");
-        std::string key;
-        {
-            std::lock_guard<std::mutex> lock(g_arrays_mutex);
-            key = "array-" + std::to_string(++g_array_serial);
-            g_arrays[key] = img;
+        const auto& nodes = editor_->document().nodes;
+        auto it = nodes.find(id);
+        if (it != nodes.end() && it->second.type != "held_image")
+            raise("GraphError", "add_array: node '" + id + "' already exists (" + it->second.type + ")");
+        const bool exists = it != nodes.end();
+        begin_group();
+        try {
+            if (!exists) check(editor_->add_node("held_image", id));
+            check(editor_->modify([&](GraphDocument& d, std::string&) {
+                d.add_held_image(id, img);
+                return true;
+            }));
+        } catch (...) {
+            end_group(false);
+            throw;
         }
-        arrays_[key] = img;
-        py::dict p;
-        p["key"] = key;
-        if (doc_.nodes.count(id) && doc_.nodes[id].type == kArrayNode) {  // replace the array, keep connections
-            checkpoint();
-            doc_.nodes[id].params["key"] = key;
-            return id;
-        }
-        return add(kArrayNode, std::move(id), p);
+        end_group(true);
+        return id;
     }
 
     void set_param(const std::string& node, const std::string& param, const py::handle& value) {
-        NodeInstance& n = node_ref(node, "set");
-        const NodeDecl* d = Registry::global().find(n.type);
-        nlohmann::json j = checked_param(*d, node, param, value);
-        checkpoint();
-        n.params[param] = std::move(j);
+        const NodeInstance& n = node_ref(node, "set");
+        const NodeDecl* d = find_decl(n.type);
+        check_param_edit(editor_->set_param(node, param, param_json(d ? d->find_param(param) : nullptr, value, param)));
     }
-
     void reset_param(const std::string& node, const std::string& param) {
-        NodeInstance& n = node_ref(node, "reset");
-        const NodeDecl* d = Registry::global().find(n.type);
-        if (!d || !d->find_param(param))
-            raise("ParameterError", "reset: node '" + node + "' has no parameter '" + param + "'");
-        checkpoint();
-        n.params.erase(param);
+        check_param_edit(editor_->reset_param(node, param));
     }
 
     py::object get_param(const std::string& node, const std::string& param) {
-        NodeInstance& n = node_ref(node, "get");
-        const NodeDecl* d = Registry::global().find(n.type);
+        const NodeInstance& n = node_ref(node, "get");
+        const NodeDecl* d = find_decl(n.type);
         const ParamDecl* pd = d ? d->find_param(param) : nullptr;
         if (!pd) raise("ParameterError", "node '" + node + "' has no parameter '" + param + "'");
         auto it = n.params.find(param);
         return json_to_python(it != n.params.end() ? *it : pd->default_value);
     }
 
-    void connect(const std::string& from, const std::string& to_node, const std::string& to_port) {
+    void connect(const std::string& from, const std::string& to_node, const std::string& to_port, int list_index) {
+        // The editor accepts a source port its node lacks (validate reports it later); a Python edit names it
+        // at once.
         PortRef ref;
-        if (!parse_port_ref(from, ref)) raise("GraphError", "connect: '" + from + "' is not node.port");
-        NodeInstance& src = node_ref(ref.node, "connect");
-        NodeInstance& dst = node_ref(to_node, "connect");
-        const NodeDecl* sd = Registry::global().find(src.type);
-        const NodeDecl* dd = Registry::global().find(dst.type);
-        const PortDecl* out = sd ? sd->find_output(ref.port) : nullptr;
-        if (!out) raise("GraphError", "connect: node '" + ref.node + "' (" + src.type + ") has no output '" + ref.port + "'");
-        const PortDecl* in = dd ? dd->find_input(to_port) : nullptr;
-        if (!in) {
-            if (dd && dd->find_param(to_port))
-                raise("GraphError", "connect: '" + to_node + "." + to_port +
-                                        "' is a parameter; parameters take connections from graph core v2 on");
-            raise("GraphError", "connect: node '" + to_node + "' (" + dst.type + ") has no input '" + to_port + "'");
+        const auto& nodes = editor_->document().nodes;
+        if (parse_port_ref(from, ref) && !ref.is_interface()) {
+            auto it = nodes.find(ref.node);
+            if (it != nodes.end() && output_type(editor_->document(), it->second, ref.port).empty())
+                raise("GraphError", "connect: node '" + ref.node + "' (" + it->second.type + ") has no output '" +
+                                        ref.port + "'");
         }
-        if (in->type != out->type)
-            raise("GraphError", "connect: '" + from + "' is " + out->type + " but input '" + to_node + "." + to_port +
-                                    "' takes " + in->type);
-        if (ref.node == to_node || reaches(to_node, ref.node))
-            raise("GraphError", "connect: '" + from + "' -> '" + to_node + "." + to_port + "' would make a cycle");
-        checkpoint();
-        dst.inputs[to_port] = ref;
+        check(editor_->connect(from, to_node, to_port, list_index));
     }
-
-    void disconnect(const std::string& to_node, const std::string& to_port) {
-        NodeInstance& n = node_ref(to_node, "disconnect");
-        if (!n.inputs.count(to_port))
-            raise("GraphError", "disconnect: input '" + to_node + "." + to_port + "' is not connected");
-        checkpoint();
-        n.inputs.erase(to_port);
+    void disconnect(const std::string& to_node, const std::string& to_port, int list_index) {
+        check(editor_->disconnect(to_node, to_port, list_index));
     }
-
-    void remove(const std::string& id) {
-        node_ref(id, "remove");
-        checkpoint();
-        doc_.nodes.erase(id);
-        for (auto& [nid, n] : doc_.nodes)
-            std::erase_if(n.inputs, [&](const auto& kv) { return kv.second.node == id; });
-        std::erase_if(doc_.outputs, [&](const auto& kv) { return kv.second.node == id; });
-    }
-
-    void rename(const std::string& id, const std::string& new_id) {
-        node_ref(id, "rename");
-        if (!valid_id(new_id)) raise("GraphError", "rename: node id '" + new_id + "' must be letters, digits, '_' or '-'");
-        if (doc_.nodes.count(new_id)) raise("GraphError", "rename: there is already a node '" + new_id + "'");
-        checkpoint();
-        NodeInstance n = std::move(doc_.nodes[id]);
-        doc_.nodes.erase(id);
-        n.id = new_id;
-        doc_.nodes[new_id] = std::move(n);
-        for (auto& [nid, m] : doc_.nodes)
-            for (auto& [port, ref] : m.inputs)
-                if (ref.node == id) ref.node = new_id;
-        for (auto& [name, ref] : doc_.outputs)
-            if (ref.node == id) ref.node = new_id;
-    }
-
-    void set_output(const std::string& name, const std::string& from) {
-        PortRef ref;
-        if (!parse_port_ref(from, ref)) raise("GraphError", "set_output: '" + from + "' is not node.port");
-        const NodeInstance& n = node_ref(ref.node, "set_output");
-        const NodeDecl* d = Registry::global().find(n.type);
-        if (!d || !d->find_output(ref.port))
-            raise("GraphError", "set_output: node '" + ref.node + "' has no output '" + ref.port + "'");
-        checkpoint();
-        doc_.outputs[name] = ref;
-    }
-
-    void undo() {
-        if (undo_.empty()) raise("GraphError", "undo: nothing to undo");
-        redo_.push_back(doc_);
-        doc_ = std::move(undo_.back());
-        undo_.pop_back();
-    }
-    void redo() {
-        if (redo_.empty()) raise("GraphError", "redo: nothing to redo");
-        undo_.push_back(doc_);
-        doc_ = std::move(redo_.back());
-        redo_.pop_back();
-    }
+    void remove(const std::string& id) { check(editor_->remove_node(id)); }
+    void rename(const std::string& id, const std::string& new_id) { check(editor_->rename_node(id, new_id)); }
+    void set_output(const std::string& name, const std::string& from) { check(editor_->set_output(name, from)); }
+    std::vector<std::string> undo() { return checked(editor_->undo()); }
+    std::vector<std::string> redo() { return checked(editor_->redo()); }
 
     py::dict evaluate(const std::vector<std::string>& wanted_in, int threads, const py::object& progress,
                       const py::object& cancel) {
+        const GraphDocument& doc = editor_->document();
         std::vector<std::string> wanted = wanted_in;
         if (wanted.empty())
-            for (const auto& [name, ref] : doc_.outputs) wanted.push_back(ref.str());
+            for (const auto& [name, ref] : doc.outputs) wanted.push_back(ref.str());
         if (wanted.empty()) raise("GraphError", "evaluate: name the outputs to compute (the graph has no outputs)");
         for (const auto& w : wanted) {
             PortRef ref;
@@ -236,7 +170,7 @@ public:
                 opt.threads = threads;
                 opt.cancel = &flag;
                 opt.progress = [&p](const ProgressEvent& e) { p.report(e.done, e.total, e.node ? e.node->id : ""); };
-                report = evaluator_->evaluate(doc_, wanted, results, opt);
+                report = evaluator_->evaluate(doc, wanted, results, opt);
             },
             progress, cancel);
         last_report_ = report;
@@ -256,36 +190,67 @@ public:
         return out;
     }
 
-    std::vector<std::string> validate() const { return validate_graph(doc_); }
+    std::vector<std::string> validate() const { return editor_->validate(); }
     std::string to_json() const {
-        for (const auto& [id, n] : doc_.nodes)
-            if (n.type == kArrayNode)
-                raise("GraphError", "save: node '" + id + "' holds a numpy array, which a graph file cannot carry; "
-                                    "write it with save_image and load it with load_image instead");
-        return graph_to_json(doc_).dump(2);
+        check_no_held("to_json");
+        return graph_to_json(editor_->document()).dump(2);
+    }
+    void save(const std::filesystem::path& file) const {
+        check_no_held("save");
+        std::string error;
+        if (!editor_->save(file, error)) raise_classified("GraphError", error);
     }
     std::vector<std::string> node_ids() const {
         std::vector<std::string> ids;
-        for (const auto& [id, n] : doc_.nodes) ids.push_back(id);
+        for (const auto& [id, n] : editor_->document().nodes) ids.push_back(id);
         return ids;
     }
-    std::string node_type(const std::string& id) { return node_ref(id, "node").type; }
-    py::dict node_params(const std::string& id) { return json_to_python(node_ref(id, "node").params).cast<py::dict>(); }
-    std::map<std::string, std::string> node_inputs(const std::string& id) {
-        std::map<std::string, std::string> m;
-        for (const auto& [port, ref] : node_ref(id, "node").inputs) m[port] = ref.str();
+    std::string node_type(const std::string& id) const { return node_ref(id, "node").type; }
+    py::dict node_params(const std::string& id) const {
+        return json_to_python(node_ref(id, "node").params).cast<py::dict>();
+    }
+    /// port -> "node.port", or a list of them for a list input.
+    py::dict node_inputs(const std::string& id) const {
+        py::dict m;
+        for (const auto& [port, b] : node_ref(id, "node").inputs) {
+            if (b.list) {
+                py::list l;
+                for (const auto& r : b.sources) l.append(r.str());
+                m[py::str(port)] = l;
+            } else if (!b.sources.empty()) {
+                m[py::str(port)] = b.sources.front().str();
+            }
+        }
         return m;
     }
     std::map<std::string, std::string> outputs() const {
         std::map<std::string, std::string> m;
-        for (const auto& [name, ref] : doc_.outputs) m[name] = ref.str();
+        for (const auto& [name, ref] : editor_->document().outputs) m[name] = ref.str();
         return m;
     }
-    bool can_undo() const { return !undo_.empty(); }
-    bool can_redo() const { return !redo_.empty(); }
+    /// The declaration of `type` as declaration_to_json gives it: a registered type, a "graph:FILE" type this
+    /// graph uses, or a "graph:FILE" resolved against the graph's folder.
+    py::object decl(const std::string& type) const {
+        if (const NodeDecl* d = find_decl(type)) return json_to_python(declaration_to_json(*d));
+        if (type.rfind("graph:", 0) == 0) {
+            std::filesystem::path file(type.substr(6));
+            if (file.is_relative()) file = editor_->document().base_dir / file;
+            std::shared_ptr<const NodeDecl> d;
+            std::string error;
+            if (!load_subgraph_decl(file, type, d, error)) raise_classified("GraphError", error);
+            return json_to_python(declaration_to_json(*d));
+        }
+        raise("GraphError", "unknown node type '" + type + "' (matgraph.nodes() lists them)");
+    }
+    std::vector<std::string> downstream(const std::string& id) const {
+        node_ref(id, "downstream");
+        return editor_->downstream(id);
+    }
+    bool can_undo() const { return editor_->can_undo(); }
+    bool can_redo() const { return editor_->can_redo(); }
     void clear_cache() { evaluator_->clear_cache(); }
-    std::filesystem::path base_dir() const { return doc_.base_dir; }
-    void set_base_dir(const std::filesystem::path& p) { doc_.base_dir = p; }
+    std::filesystem::path base_dir() const { return editor_->document().base_dir; }
+    std::vector<std::string> warnings() const { return editor_->document().warnings; }
 
     py::dict report() const {
         py::dict r;
@@ -308,68 +273,65 @@ public:
     }
 
 private:
-    NodeInstance& node_ref(const std::string& id, const char* what) {
-        auto it = doc_.nodes.find(id);
-        if (it == doc_.nodes.end()) raise("GraphError", std::string(what) + ": no node '" + id + "'");
+    static std::vector<std::string> checked(const EditResult& r) {
+        check(r);
+        return r.invalidated;
+    }
+    const NodeInstance& node_ref(const std::string& id, const char* what) const {
+        const auto& nodes = editor_->document().nodes;
+        auto it = nodes.find(id);
+        if (it == nodes.end()) raise("GraphError", std::string(what) + ": no node '" + id + "'");
         return it->second;
     }
-    nlohmann::json checked_param(const NodeDecl& d, const std::string& node, const std::string& name,
-                                 const py::handle& v) {
-        const ParamDecl* pd = d.find_param(name);
-        if (!pd) raise("ParameterError", "node '" + node + "' (" + d.type_name + ") has no parameter '" + name + "'");
+    const NodeDecl* find_decl(const std::string& type) const { return editor_->document().find_decl(type); }
+    void check_no_held(const char* what) const {
+        for (const auto& [id, n] : editor_->document().nodes)
+            if (!n.held.empty())
+                raise("GraphError", std::string(what) + ": node '" + id +
+                                        "' holds a numpy array, which a graph file cannot carry; write it with "
+                                        "save_image and load it with load_image instead");
+    }
+    // A Python value as a parameter's JSON; integers given to float parameters become floats. The editor
+    // checks the value against the declaration.
+    static nlohmann::json param_json(const ParamDecl* pd, const py::handle& v, const std::string& name) {
         nlohmann::json j = python_to_json(v, "parameter '" + name + "'");
-        if (pd->type == params::float_ && j.is_number_integer()) j = j.get<double>();
-        const std::string why = check_param_value(*pd, j);
-        if (!why.empty()) raise("ParameterError", "node '" + node + "': parameter '" + name + "' " + why);
+        if (pd && pd->type == params::float_ && j.is_number_integer()) j = j.get<double>();
         return j;
     }
-    std::string fresh_id(const std::string& type) {
-        std::string base;
-        for (char c : type) base += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+    std::string fresh_id(const std::string& type) const {
+        std::string base = type;
+        if (base.rfind("graph:", 0) == 0) base = std::filesystem::path(base.substr(6)).stem().string();
+        for (char& c : base)
+            if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+        const auto& nodes = editor_->document().nodes;
         for (int i = 1;; ++i)
-            if (!doc_.nodes.count(base + std::to_string(i))) return base + std::to_string(i);
-    }
-    bool reaches(const std::string& from, const std::string& target) const {  // is `target` downstream of `from`?
-        std::vector<std::string> stack{from};
-        std::set<std::string> seen;
-        while (!stack.empty()) {
-            std::string cur = stack.back();
-            stack.pop_back();
-            if (cur == target) return true;
-            if (!seen.insert(cur).second) continue;
-            for (const auto& [id, n] : doc_.nodes)
-                for (const auto& [port, ref] : n.inputs)
-                    if (ref.node == cur) stack.push_back(id);
-        }
-        return false;
-    }
-    void checkpoint() {
-        undo_.push_back(doc_);
-        if (undo_.size() > 256) undo_.erase(undo_.begin());
-        redo_.clear();
+            if (!nodes.count(base + std::to_string(i))) return base + std::to_string(i);
     }
 
-    GraphDocument doc_;
+    std::unique_ptr<GraphEditor> editor_;
+    std::unique_ptr<GraphEditor> outer_;  // the real editor while a group edits a scratch copy
+    int group_depth_ = 0;
     std::unique_ptr<Evaluator> evaluator_ = std::make_unique<Evaluator>();
-    std::vector<GraphDocument> undo_, redo_;
-    std::map<std::string, ImagePtr> arrays_;  // key -> image, alive as long as this graph
     EvalReport last_report_;
 };
 
 }  // namespace
 
 void bind_graph(py::module_& m) {
-    py::class_<PyGraph>(m, "Graph", "A node graph, its result cache and its undo history (see matgraph.Graph).")
+    py::class_<PyGraph>(m, "Graph", "A GraphEditor with its evaluator and result cache (see matgraph.Graph).")
         .def(py::init<>())
         .def_static("load", &PyGraph::load, py::arg("file"))
         .def_static("from_json", &PyGraph::from_json, py::arg("text"), py::arg("base_dir") = std::filesystem::path("."))
+        .def("begin_group", &PyGraph::begin_group)
+        .def("end_group", &PyGraph::end_group, py::arg("commit"))
         .def("add", &PyGraph::add, py::arg("type"), py::arg("id") = "", py::arg("params") = py::dict())
         .def("add_array", &PyGraph::add_array, py::arg("id"), py::arg("array"))
         .def("set_param", &PyGraph::set_param)
         .def("reset_param", &PyGraph::reset_param)
         .def("get_param", &PyGraph::get_param)
-        .def("connect", &PyGraph::connect)
-        .def("disconnect", &PyGraph::disconnect)
+        .def("connect", &PyGraph::connect, py::arg("source"), py::arg("node"), py::arg("port"),
+             py::arg("list_index") = -1)
+        .def("disconnect", &PyGraph::disconnect, py::arg("node"), py::arg("port"), py::arg("list_index") = -1)
         .def("remove", &PyGraph::remove)
         .def("rename", &PyGraph::rename)
         .def("set_output", &PyGraph::set_output)
@@ -381,13 +343,17 @@ void bind_graph(py::module_& m) {
              py::arg("progress") = py::none(), py::arg("cancel") = py::none())
         .def("validate", &PyGraph::validate)
         .def("to_json", &PyGraph::to_json)
+        .def("save", &PyGraph::save, py::arg("file"))
         .def("node_ids", &PyGraph::node_ids)
         .def("node_type", &PyGraph::node_type)
         .def("node_params", &PyGraph::node_params)
         .def("node_inputs", &PyGraph::node_inputs)
         .def("outputs", &PyGraph::outputs)
+        .def("decl", &PyGraph::decl, py::arg("type"))
+        .def("downstream", &PyGraph::downstream, py::arg("node"))
         .def("clear_cache", &PyGraph::clear_cache)
-        .def_property("base_dir", &PyGraph::base_dir, &PyGraph::set_base_dir)
+        .def_property_readonly("base_dir", &PyGraph::base_dir)
+        .def_property_readonly("warnings", &PyGraph::warnings)
         .def_property_readonly("report", &PyGraph::report);
 }
 

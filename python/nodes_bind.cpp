@@ -1,72 +1,45 @@
 // matgraph — python/nodes_bind.cpp: the node declarations as data, and run_node (one node on arrays).
 #include <pybind11/stl.h>
 
-#include <tbb/task_arena.h>
-
+#include "graph/evaluator.h"
 #include "graph/registry.h"
 #include "python/bind.h"
 
 namespace matgraph::pybind {
 namespace {
 
-py::dict port_dict(const PortDecl& p) {
-    py::dict d;
-    d["name"] = p.name;
-    d["type"] = p.type;
-    d["doc"] = p.doc;
-    d["optional"] = p.optional;
-    return d;
-}
-
-py::dict param_dict(const ParamDecl& p) {
-    py::dict d;
-    d["name"] = p.name;
-    d["type"] = p.type;
-    d["default"] = json_to_python(p.default_value);
-    d["min"] = p.min ? py::object(py::float_(*p.min)) : py::object(py::none());
-    d["max"] = p.max ? py::object(py::float_(*p.max)) : py::object(py::none());
-    d["choices"] = py::cast(p.choices);
-    d["doc"] = p.doc;
-    return d;
-}
-
-/// Every declaration as plain dicts; matgraph/nodes.py turns them into NodeInfo objects.
+/// Every declaration as plain dicts (declaration_to_json's, the one writer); matgraph/nodes.py turns them
+/// into NodeInfo objects.
 py::list declarations() {
     py::list all;
     const Registry& reg = Registry::global();
-    for (const auto& name : reg.type_names()) {
-        const NodeDecl& d = *reg.find(name);
-        py::dict n;
-        n["type"] = d.type_name;
-        n["category"] = d.category;
-        n["doc"] = d.doc;
-        py::list ins, outs, ps;
-        for (const auto& p : d.inputs) ins.append(port_dict(p));
-        for (const auto& p : d.outputs) outs.append(port_dict(p));
-        for (const auto& p : d.params) ps.append(param_dict(p));
-        n["inputs"] = ins;
-        n["outputs"] = outs;
-        n["params"] = ps;
-        all.append(n);
-    }
+    for (const auto& name : reg.type_names()) all.append(json_to_python(declaration_to_json(*reg.find(name))));
     return all;
 }
 
+/// Runs one node through matgraph::run_node (graph/evaluator.h). A list input takes a Python list (or tuple)
+/// of values, other inputs one value; None leaves an input unconnected.
 py::dict run_node(const std::string& type, const py::dict& inputs, const py::dict& parameters, int threads,
                   const py::object& progress, const py::object& cancel) {
     const NodeDecl* d = Registry::global().find(type);
     if (!d) raise("GraphError", "run_node: unknown node type '" + type + "' (matgraph.nodes() lists them)");
-    std::map<std::string, Value> ins;
+    std::map<std::string, std::vector<Value>> ins;
     for (auto [k, v] : inputs) {
         const std::string port = py::str(k);
         const PortDecl* pd = d->find_input(port);
         if (!pd) raise("GraphError", "run_node: node type '" + type + "' has no input '" + port + "'");
         if (v.is_none()) continue;
-        ins[port] = python_to_value(v, pd->type, "input '" + port + "'");
+        auto& slot = ins[port];
+        if (pd->list) {
+            if (!py::isinstance<py::list>(v) && !py::isinstance<py::tuple>(v))
+                raise_type("input '" + port + "': a list input takes a list of values (" + pd->type + ")");
+            size_t i = 0;
+            for (auto item : v.cast<py::sequence>())
+                slot.push_back(python_to_value(item, pd->type, "input '" + port + "' element " + std::to_string(i++)));
+        } else {
+            slot.push_back(python_to_value(v, pd->type, "input '" + port + "'"));
+        }
     }
-    for (const auto& in : d->inputs)
-        if (!in.optional && !ins.count(in.name))
-            raise("GraphError", "run_node: node type '" + type + "' needs input '" + in.name + "' (" + in.type + ")");
     nlohmann::json params = nlohmann::json::object();
     for (auto [k, v] : parameters) {
         const std::string name = py::str(k);
@@ -78,26 +51,27 @@ py::dict run_node(const std::string& type, const py::dict& inputs, const py::dic
         if (!why.empty()) raise("ParameterError", "run_node: parameter '" + name + "' " + why);
         params[name] = j;
     }
-    bool ok = false;
-    std::string error;
-    std::map<std::string, Value> outs;
+    EvalResults outs;
+    EvalReport report;
     const bool cancelled = run_cancellable(
         [&](const std::atomic<bool>& flag, Progress& p) {
-            NodeContext ctx(*d, type, std::move(ins), params, std::filesystem::current_path(), &flag);
-            try {
-                tbb::task_arena arena(threads > 0 ? threads : tbb::this_task_arena::max_concurrency());
-                arena.execute([&] { ok = d->kernel(ctx); });
-            } catch (const std::exception& e) {
-                ctx.fail(std::string("internal error: ") + e.what());
-                ok = false;
-            }
-            error = ctx.error();
-            outs = std::move(ctx.outputs());
-            p.report(1, 1, type);
+            EvalOptions opt;
+            opt.threads = threads;
+            opt.cancel = &flag;
+            opt.progress = [&p, &type](const ProgressEvent& e) { p.report(e.done, e.total, type); };
+            report = matgraph::run_node(type, ins, params, outs, opt, Registry::global(),
+                                        std::filesystem::current_path());
         },
         progress, cancel);
-    if (cancelled) raise("CancelledError", "run_node: cancelled");
-    if (!ok) raise_node("node '" + type + "': " + error, type, port_named_in(error));
+    if (cancelled || report.cancelled) raise("CancelledError", "run_node: cancelled");
+    if (!report.ok) {
+        for (const auto& n : report.nodes)
+            if (n.id == type && !n.error.empty() && n.error.rfind("skipped", 0) != 0)
+                raise_node("node '" + type + "': " + n.error, type, port_named_in(n.error));
+        std::string msg = "run_node:";
+        for (const auto& e : report.errors) msg += " " + e;
+        raise("GraphError", msg);
+    }
     py::dict out;
     for (const auto& [name, v] : outs) out[py::str(name)] = value_to_python(v);
     return out;

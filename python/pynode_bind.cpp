@@ -48,13 +48,17 @@ bool python_kernel(const std::shared_ptr<PythonNode>& entry, NodeContext& ctx) {
             fn = py::reinterpret_borrow<py::object>(entry->fn);
         }
         py::dict kw;
-        for (const auto& in : d.inputs)
-            kw[py::str(in.name)] = ctx.has_input(in.name) ? value_to_python(ctx.input(in.name)) : py::none();
-        const auto& given = ctx.params();
-        for (const auto& p : d.params) {
-            auto it = given.find(p.name);
-            kw[py::str(p.name)] = json_to_python(it != given.end() ? *it : p.default_value);
+        for (const auto& in : d.inputs) {
+            if (in.list) {
+                py::list values;
+                for (const auto& v : ctx.input_list(in.name)) values.append(value_to_python(v));
+                kw[py::str(in.name)] = values;
+            } else {
+                kw[py::str(in.name)] = ctx.has_input(in.name) ? value_to_python(ctx.input(in.name)) : py::none();
+            }
         }
+        for (size_t i = 0; i < d.params.size(); ++i)  // the graph's value, a connected value, or the default
+            kw[py::str(d.params[i].name)] = json_to_python(ctx.param_value(i));
         py::object r = fn(**kw);
         if (d.outputs.size() == 1 && !py::isinstance<py::dict>(r)) {
             py::dict one;
@@ -106,7 +110,7 @@ void add_param(NodeDecl& d, const py::dict& p) {
 
 /// Declares (or, with the same declaration, re-binds) a Python node type.
 void register_python_node(const std::string& type, const std::string& category, const std::string& doc,
-                          const std::vector<std::tuple<std::string, std::string, std::string, bool>>& inputs,
+                          const std::vector<std::tuple<std::string, std::string, std::string, bool, bool>>& inputs,
                           const py::list& params, const std::vector<std::tuple<std::string, std::string, std::string>>& outputs,
                           const py::function& fn, const std::string& signature) {
     if (type.empty()) raise("GraphError", "node: the type name is empty");
@@ -123,9 +127,10 @@ void register_python_node(const std::string& type, const std::string& category, 
     if (Registry::global().find(type)) raise("GraphError", "node: type '" + type + "' is already a C++ node");
     if (outputs.empty()) raise("GraphError", "node: '" + type + "' declares no outputs");
     NodeDecl d(type, category, doc);
-    for (const auto& [name, t, pdoc, optional] : inputs) {
+    for (const auto& [name, t, pdoc, optional, list] : inputs) {
         if (!TypeRegistry::global().has(t)) raise("GraphError", "node: input '" + name + "': unknown port type '" + t + "'");
-        d.input(name, t, pdoc, optional);
+        if (list) d.input_list(name, t, pdoc, optional);
+        else d.input(name, t, pdoc, optional);
     }
     for (auto p : params) add_param(d, p.cast<py::dict>());
     for (const auto& [name, t, pdoc] : outputs) {

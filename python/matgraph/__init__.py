@@ -26,7 +26,7 @@ from .errors import (ArrayTypeError, CancelledError, Error, GraphError, IOError,
                      ParameterError, ValidationError)
 from .graph import Graph, Node, Output
 from .material import MAP_NAMES, Material, MaterialMaps
-from .nodes import NodeInfo, ParamInfo, PortInfo, node, nodes
+from .nodes import NodeInfo, ParamInfo, PortInfo, node, node_info, nodes
 
 __version__ = "0.2.0"
 
@@ -38,7 +38,8 @@ def run_node(type: str, inputs: Optional[Mapping[str, Any]] = None, params: Opti
              threads: int = 0, progress: Optional[ProgressCallback] = None, cancel: Any = None) -> Dict[str, Any]:
     """Runs one node on in-memory values and returns ``{output: value}``.
 
-    ``inputs`` maps input names to arrays (images), Materials, numbers or strings; ``params`` maps parameter
+    ``inputs`` maps input names to arrays (images), Materials, numbers or strings (a list input, such as
+    material_assemble's ``specular``, to a list of them); ``params`` maps parameter
     names to values, checked against the declaration (ParameterError). A float32 C-contiguous input array is
     not copied. Raises NodeError (with ``node`` = the type and ``port``) when the kernel fails.
     """
@@ -111,7 +112,7 @@ for _e in _matgraph.plugin_errors:
 
 __all__ = ["Error", "GraphError", "ParameterError", "ValidationError", "NodeError", "NodeIOError", "IOError",
            "ArrayTypeError", "CancelledError", "Graph", "Node", "Output", "Material", "MaterialMaps", "MAP_NAMES",
-           "NodeInfo", "ParamInfo", "PortInfo", "node", "nodes", "run_node", "preview_sheet", "object_preview",
-           "render", "load_plugins", "load_material", "__version__"]
+           "NodeInfo", "ParamInfo", "PortInfo", "node", "node_info", "nodes", "run_node", "preview_sheet",
+           "object_preview", "render", "load_plugins", "load_material", "__version__"]
 
 _import_python_node_modules()

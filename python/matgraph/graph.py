@@ -1,6 +1,7 @@
 """Graphs built and evaluated from Python: :class:`Graph`, its :class:`Node` handles and :class:`Output` refs."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -10,7 +11,7 @@ import numpy as np
 
 from . import _matgraph
 from .errors import GraphError, ParameterError, ValidationError
-from .nodes import NodeInfo, nodes, python_node_modules
+from .nodes import NodeInfo, node_info, nodes, python_node_modules
 
 PathLike = Union[str, "os.PathLike[str]"]
 ProgressCallback = Callable[[int, int, str], Any]
@@ -100,8 +101,8 @@ class Node:
 
     @property
     def info(self) -> NodeInfo:
-        """The declaration of this node's type."""
-        return _info(self.type)
+        """The declaration of this node's type (for a sub-graph node, its graph file's interface)."""
+        return self._graph.type_info(self.type)
 
     @property
     def params(self) -> Dict[str, Any]:
@@ -109,8 +110,8 @@ class Node:
         return dict(self._graph._core.node_params(self._id))
 
     @property
-    def inputs(self) -> Dict[str, str]:
-        """Connected inputs: port -> 'node.port'."""
+    def inputs(self) -> Dict[str, Union[str, List[str]]]:
+        """Connected inputs and parameters: port -> 'node.port', or a list of them for a list input."""
         return dict(self._graph._core.node_inputs(self._id))
 
     def output(self, port: str) -> Output:
@@ -125,11 +126,13 @@ class Node:
         info = self.info
         if name in info.outputs:
             return Output(self._id, name)
-        if name in info.params:
-            return self._graph._core.get_param(self._id, name)
-        if name in info.inputs:
+        if name in info.params or name in info.inputs:
             src = self.inputs.get(name)
-            return None if src is None else Output(*src.rsplit(".", 1))
+            if isinstance(src, list):
+                return [Output(*s.rsplit(".", 1)) for s in src]
+            if src is not None:
+                return Output(*src.rsplit(".", 1))  # a connected input or parameter: its source
+            return self._graph._core.get_param(self._id, name) if name in info.params else None
         raise AttributeError(f"node '{self._id}' ({info.type}) has no output, parameter or input '{name}'")
 
     def __setattr__(self, name: str, value: Any) -> None:
@@ -168,11 +171,13 @@ class Graph:
 
     def __init__(self) -> None:
         self._core = _matgraph.Graph()
+        self._types: Dict[str, NodeInfo] = {}
 
     @classmethod
     def _wrap(cls, core: Any) -> "Graph":
         g = cls.__new__(cls)
         g._core = core
+        g._types = {}
         return g
 
     @classmethod
@@ -189,17 +194,13 @@ class Graph:
     def add(self, type: str, id: Optional[str] = None, /, **values: Any) -> Node:
         """Adds a node of ``type`` (an id is made up when none is given). Keyword arguments set parameters,
         connect outputs (``height=h.height``) or feed arrays into image inputs. Returns its :class:`Node`."""
-        info = _info(type)
+        info = self.type_info(type)
         params = {k: v for k, v in values.items() if not self._is_link(info, k, v)}
-        node_id = self._core.add(type, id or "", params)
-        node = Node(self, node_id)
-        try:
+        with self._group():
+            node = Node(self, self._core.add(type, id or "", params))
             for k, v in values.items():
                 if k not in params:
                     self._assign(node, k, v)
-        except Exception:
-            self._core.remove(node_id)
-            raise
         return node
 
     def add_array(self, id: str, array: np.ndarray) -> Node:
@@ -208,13 +209,15 @@ class Graph:
         array node replaces its array and keeps its connections."""
         return Node(self, self._core.add_array(id, array))
 
-    def connect(self, source: Source, node: Union[Node, str], port: str) -> None:
-        """Connects ``source`` (an :class:`Output` or 'node.port') to input (or parameter) ``port``."""
-        self._core.connect(_ref(source), self._id(node), port)
+    def connect(self, source: Source, node: Union[Node, str], port: str, index: int = -1) -> None:
+        """Connects ``source`` (an :class:`Output` or 'node.port') to input or parameter ``port``; the
+        source's type must match and no cycle may result (GraphError otherwise, the graph unchanged). A list
+        input gets the source appended (or inserted at ``index``); anything else is replaced."""
+        self._core.connect(_ref(source), self._id(node), port, index)
 
-    def disconnect(self, node: Union[Node, str], port: str) -> None:
-        """Disconnects input ``port`` of ``node``."""
-        self._core.disconnect(self._id(node), port)
+    def disconnect(self, node: Union[Node, str], port: str, index: int = -1) -> None:
+        """Disconnects input or parameter ``port`` of ``node`` (for a list input: element ``index``, or all)."""
+        self._core.disconnect(self._id(node), port, index)
 
     def remove(self, node: Union[Node, str]) -> None:
         """Removes a node and every connection to it."""
@@ -229,13 +232,13 @@ class Graph:
         """Names an output of the graph (what ``evaluate()`` with no arguments and the CLI's ``run`` write)."""
         self._core.set_output(name, _ref(source))
 
-    def undo(self) -> None:
-        """Undoes the last edit (GraphError when there is none)."""
-        self._core.undo()
+    def undo(self) -> List[str]:
+        """Undoes the last edit (GraphError when there is none); returns the nodes whose results it changes."""
+        return list(self._core.undo())
 
-    def redo(self) -> None:
+    def redo(self) -> List[str]:
         """Redoes the last undone edit (GraphError when there is none)."""
-        self._core.redo()
+        return list(self._core.redo())
 
     @property
     def can_undo(self) -> bool:
@@ -248,6 +251,20 @@ class Graph:
         return bool(self._core.can_redo)
 
     # ---- queries ----------------------------------------------------------------------------------------
+    def type_info(self, type: str) -> NodeInfo:
+        """The declaration of node type ``type`` as this graph sees it: a registered type, or a sub-graph
+        type "graph:FILE" (FILE relative to the graph's folder)."""
+        if not type.startswith("graph:"):
+            return _info(type)
+        info = self._types.get(type)
+        if info is None:
+            info = self._types[type] = node_info(self._core.decl(type))
+        return info
+
+    def downstream(self, node: Union[Node, str]) -> List[str]:
+        """The ids of the nodes that consume ``node``'s outputs, transitively."""
+        return list(self._core.downstream(self._id(node)))
+
     def node(self, node_id: str) -> Node:
         """The handle of node ``node_id`` (GraphError when there is none)."""
         if node_id not in self._core.node_ids():
@@ -327,6 +344,9 @@ class Graph:
         """Writes the graph file atomically (a temporary file, then rename). Parameter paths are kept as
         given: relative ones stay relative to the graph's folder."""
         path = os.fspath(path)
+        if not any(n.type in python_node_modules for n in self.nodes):
+            self._core.save(path)  # the editor's writer
+            return
         text = self.to_json()
         folder = os.path.dirname(os.path.abspath(path))
         try:
@@ -343,30 +363,66 @@ class Graph:
     def _id(node: Union[Node, str]) -> str:
         return node.id if isinstance(node, Node) else node
 
+    @contextlib.contextmanager
+    def _group(self) -> Iterator[None]:
+        """Edits inside the block are one undo step, and none of them lands when one fails."""
+        self._core.begin_group()
+        ok = False
+        try:
+            yield
+            ok = True
+        finally:
+            self._core.end_group(ok)
+
     @staticmethod
     def _is_link(info: NodeInfo, name: str, value: Any) -> bool:
         if isinstance(value, (Output, Node)):
             return True
-        return name in info.inputs and (value is None or isinstance(value, np.ndarray) or isinstance(value, str))
+        if name in info.inputs:
+            return value is None or isinstance(value, (np.ndarray, str, list, tuple))
+        return False
+
+    def _feed(self, node: Node, name: str, value: Any, suffix: str = "") -> str:
+        """The 'node.port' that feeds ``value`` (an output, a 'node.port' string or an array) to an input."""
+        if isinstance(value, (Output, Node)):
+            return _ref(value)
+        if isinstance(value, np.ndarray):
+            return f"{self.add_array(f'{node.id}_{name}{suffix}', value).id}.image"
+        if isinstance(value, str) and "." in value:
+            return value
+        raise GraphError(f"node '{node.id}': input '{name}' takes an output (node.port) or an array, "
+                         f"got {type(value).__name__}")
 
     def _assign(self, node: Node, name: str, value: Any) -> None:
         info = node.info
-        if isinstance(value, (Output, Node)):
-            self._core.connect(_ref(value), node.id, name)
-        elif name in info.inputs:
-            if value is None:
-                if name in node.inputs:
-                    self._core.disconnect(node.id, name)
-            elif isinstance(value, np.ndarray):
-                src = self.add_array(f"{node.id}_{name}", value)
-                self._core.connect(f"{src.id}.image", node.id, name)
-            elif isinstance(value, str) and "." in value:
-                self._core.connect(value, node.id, name)
-            else:
-                raise GraphError(f"node '{node.id}': input '{name}' takes an output (node.port) or an array, "
-                                 f"got {type(value).__name__}")
+        connected = name in node.inputs
+        if name in info.inputs:
+            port = info.inputs[name]
+            with self._group():
+                if connected:
+                    self._core.disconnect(node.id, name, -1)
+                if value is None:
+                    return
+                items = list(value) if port.list and isinstance(value, (list, tuple)) else [value]
+                if isinstance(value, (list, tuple)) and not port.list:
+                    raise GraphError(f"node '{node.id}': input '{name}' takes one connection, not a list")
+                for k, item in enumerate(items):
+                    self._core.connect(self._feed(node, name, item, f"_{k}" if port.list else ""), node.id, name, -1)
         elif name in info.params:
-            self._core.set_param(node.id, name, value)
+            textual = info.params[name].type in ("string", "enum", "path")
+            if isinstance(value, (Output, Node)) or (isinstance(value, str) and not textual and "." in value):
+                self._core.connect(_ref(value), node.id, name, -1)  # the parameter follows that output
+            elif value is None:
+                with self._group():
+                    if connected:
+                        self._core.disconnect(node.id, name, -1)
+                    self._core.reset_param(node.id, name)
+            elif connected:
+                with self._group():  # a value replaces the connection
+                    self._core.disconnect(node.id, name, -1)
+                    self._core.set_param(node.id, name, value)
+            else:
+                self._core.set_param(node.id, name, value)
         else:
             raise ParameterError(f"node '{node.id}' ({info.type}) has no input or parameter '{name}'")
 

@@ -17,6 +17,7 @@ class PortInfo:
     type: str
     doc: str = ""
     optional: bool = False
+    list: bool = False  #: a list input: any number of connections, in order
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,7 @@ class ParamInfo:
     max: Optional[float] = None
     choices: Tuple[str, ...] = ()
     doc: str = ""
+    connectable_as: str = ""  #: the port type a connection to this parameter must have
 
 
 @dataclass(frozen=True)
@@ -43,42 +45,56 @@ class NodeInfo:
     params: Dict[str, ParamInfo] = field(default_factory=dict)
     outputs: Dict[str, PortInfo] = field(default_factory=dict)
     python: bool = False  #: defined in Python with :func:`node`
+    graph_file: str = ""  #: for a sub-graph type ("graph:FILE"), the graph file that defines it
+
+
+def _port_info(p: Mapping[str, Any]) -> PortInfo:
+    return PortInfo(p["name"], p["type"], p.get("doc", ""), bool(p.get("optional", False)), bool(p.get("list", False)))
+
+
+def _param_info(p: Mapping[str, Any]) -> ParamInfo:
+    return ParamInfo(p["name"], p["type"], p.get("default"), p.get("min"), p.get("max"), tuple(p.get("choices", ())),
+                     p.get("doc", ""), p.get("connectable_as", ""))
+
+
+def node_info(d: Mapping[str, Any]) -> NodeInfo:
+    """A :class:`NodeInfo` from a declaration as the C++ side writes it (declaration_to_json)."""
+    return NodeInfo(type=d["type"], category=d.get("category", ""), doc=d.get("doc", ""),
+                    inputs={p["name"]: _port_info(p) for p in d["inputs"]},
+                    outputs={p["name"]: _port_info(p) for p in d["outputs"]},
+                    params={p["name"]: _param_info(p) for p in d["params"]},
+                    python=bool(_matgraph.is_python_node(d["type"])), graph_file=d.get("graph_file", ""))
 
 
 def nodes() -> Dict[str, NodeInfo]:
-    """Every registered node type by name (C++ nodes, plug-ins and Python nodes), sorted by name."""
-    out: Dict[str, NodeInfo] = {}
-    for d in _matgraph.declarations():
-        out[d["type"]] = NodeInfo(
-            type=d["type"], category=d["category"], doc=d["doc"],
-            inputs={p["name"]: PortInfo(p["name"], p["type"], p["doc"], p["optional"]) for p in d["inputs"]},
-            outputs={p["name"]: PortInfo(p["name"], p["type"], p["doc"], p["optional"]) for p in d["outputs"]},
-            params={p["name"]: ParamInfo(p["name"], p["type"], p["default"], p["min"], p["max"],
-                                         tuple(p["choices"]), p["doc"]) for p in d["params"]},
-            python=bool(_matgraph.is_python_node(d["type"])))
-    return out
+    """Every registered node type by name (C++ nodes, plug-ins and Python nodes), sorted by name. Sub-graph
+    types ("graph:FILE") belong to the graph that uses them: see :meth:`Graph.type_info`."""
+    return {d["type"]: node_info(d) for d in _matgraph.declarations()}
 
 
 #: Python node types registered in this session: type -> the module that defines it (saved into graph files).
 python_node_modules: Dict[str, str] = {}
 
-PortSpec = Union[str, Tuple[str, str], Tuple[str, str, bool]]
+PortSpec = Union[str, Tuple[str, str], Tuple[str, str, bool], Tuple[str, str, bool, bool]]
 ParamSpec = Union[Tuple[Any, ...], Mapping[str, Any], float, int, bool, str]
 F = TypeVar("F", bound=Callable[..., Any])
 
 
 def _port(name: str, spec: PortSpec, outputs: bool) -> Tuple[Any, ...]:
     if isinstance(spec, str):
-        t, doc, optional = spec, "", False
-    elif isinstance(spec, tuple) and 1 <= len(spec) <= 3 and all(isinstance(x, (str, bool)) for x in spec):
+        t, doc, optional, is_list = spec, "", False, False
+    elif isinstance(spec, tuple) and 1 <= len(spec) <= (3 if outputs else 4) and \
+            all(isinstance(x, (str, bool)) for x in spec):
         t = spec[0]
         doc = str(spec[1]) if len(spec) > 1 else ""
         optional = bool(spec[2]) if len(spec) > 2 else False
+        is_list = bool(spec[3]) if len(spec) > 3 else False
     else:
-        raise GraphError(f"node: port '{name}': expects 'type', ('type', 'doc') or ('type', 'doc', optional)")
+        raise GraphError(f"node: port '{name}': expects 'type', ('type', 'doc'), ('type', 'doc', optional) or, "
+                         f"for an input, ('type', 'doc', optional, list)")
     if not isinstance(t, str):
         raise GraphError(f"node: port '{name}': the type is a string such as 'image'")
-    return (name, t, doc) if outputs else (name, t, doc, optional)
+    return (name, t, doc) if outputs else (name, t, doc, optional, is_list)
 
 
 def _param(name: str, spec: ParamSpec) -> Dict[str, Any]:
@@ -126,7 +142,8 @@ def node(type: str, *, inputs: Optional[Mapping[str, PortSpec]] = None,
          doc: str = "", category: str = "python") -> Callable[[F], F]:
     """Declares a node type whose kernel is the decorated function.
 
-    The function is called with every input (an array for images, ``None`` for an unconnected optional input)
+    The function is called with every input (an array for images, ``None`` for an unconnected optional input,
+    a list of values for a list input, declared ``("image", "doc", True, True)``)
     and every parameter as keyword arguments, and returns a dict of outputs (or the value of the only
     output). It runs inside the evaluator like any node: the GIL is taken only around the call, results are
     cached, and an exception becomes the node's :class:`NodeError` with the traceback in its message.
@@ -152,4 +169,4 @@ def node(type: str, *, inputs: Optional[Mapping[str, PortSpec]] = None,
     return register
 
 
-__all__ = ["PortInfo", "ParamInfo", "NodeInfo", "nodes", "node", "python_node_modules"]
+__all__ = ["PortInfo", "ParamInfo", "NodeInfo", "nodes", "node", "node_info", "python_node_modules"]

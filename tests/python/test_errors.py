@@ -61,7 +61,7 @@ def test_unknown_node_type_in_run_node():
 def test_run_node_bad_names():
     with pytest.raises(mg.GraphError, match="no input 'nosuch'"):
         mg.run_node("levels", {"nosuch": np.zeros((2, 2), np.float32)})
-    with pytest.raises(mg.GraphError, match="needs input 'image'"):
+    with pytest.raises(mg.GraphError, match="missing required input 'image'"):
         mg.run_node("levels")
     with pytest.raises(mg.ParameterError, match="no parameter 'bogus'"):
         mg.run_node("levels", {"image": np.zeros((2, 2), np.float32)}, {"bogus": 1})

@@ -141,13 +141,13 @@ def test_bad_edits_raise_graph_errors(rng):
     g, src, h, n = height_graph(rng)
     with pytest.raises(mg.GraphError, match="unknown node type 'nope'"):
         g.add("nope")
-    with pytest.raises(mg.GraphError, match="already a node 'normal'"):
+    with pytest.raises(mg.GraphError, match="'normal' already exists"):
         g.add("sobel_normal", "normal")
-    with pytest.raises(mg.GraphError, match="must be letters"):
+    with pytest.raises(mg.GraphError, match="may not"):
         g.add("sobel_normal", "bad.id")
     with pytest.raises(mg.GraphError, match="no output 'nosuch'"):
         g.connect("height.nosuch", n, "height")
-    with pytest.raises(mg.GraphError, match="takes image"):
+    with pytest.raises(mg.GraphError, match="expects image"):
         lobe = g.add("tilt_curve", "t")
         g.connect(lobe.curve, n, "height")
     with pytest.raises(mg.GraphError, match="cycle"):
@@ -204,7 +204,11 @@ def test_load_errors_name_the_file(tmp_path):
 def test_default_flow_loads_and_validates(repo):
     g = mg.Graph.load(repo / "samples/graphs/single_photo.json")
     assert g.validate() == []
-    assert "material" in g.outputs and g["normal"].type == "sobel_normal"
+    assert "material" in g.outputs and g.outputs["normal"] == "height.normal"
+    assert g["height"].type == "graph:flow/height.json" and g["depth"].type == "value.float"
+    assert g["height"].inputs["depth"] == "depth.value" and g["height"].depth == mg.Output("depth", "value")
+    assert g["height"].info.params["contrast"].default == pytest.approx(0.2)  # an interface parameter
+    assert g["specular"].info.graph_file.endswith("specular.json")
 
 
 def test_progress_reports_every_node_on_the_calling_thread(rng):

@@ -27,7 +27,8 @@ def test_batch_convert(repo, tmp_path):
     photos.mkdir()
     for i in range(2):
         small_photo(photos / f"p{i}.png", i)
-    run_sample(repo, "batch_convert.py", photos, tmp_path / "out", "--set", "index.max_samples=1024")
+    run_sample(repo, "batch_convert.py", photos, tmp_path / "out", "--set", "specular.feather=4",
+               "--set", "height.contrast=0.3")
     for i in range(2):
         m = mg.Material.load(tmp_path / "out" / f"p{i}.material")
         assert m.diffuse.shape == (48, 48, 3) and m.validate() == []
