@@ -46,7 +46,7 @@ def test_evaluate_matches_run_node_chain(rng):
 def test_setting_a_parameter_reruns_only_downstream(rng):
     g, src, h, n = height_graph(rng)
     first = g.evaluate([n.normal])["normal.normal"]
-    assert g.report["kernel_calls"] == 3
+    assert g.report["kernel_calls"] == 2  # the array is held by the graph, not computed
     n["depth"] = 0.2
     second = g.evaluate([n.normal])["normal.normal"]
     assert g.report["kernel_calls"] == 1
@@ -216,9 +216,9 @@ def test_progress_reports_every_node_on_the_calling_thread(rng):
     seen = []
     g.evaluate([n.normal], progress=lambda done, total, label: seen.append((done, total, label,
                                                                              threading.get_ident())))
-    assert [s[0] for s in seen] == [1, 2, 3]
-    assert all(s[1] == 3 for s in seen)
-    assert {s[2] for s in seen} == {"px", "height", "normal"}
+    assert [s[0] for s in seen] == [1, 2]  # the held array "px" is no node run
+    assert all(s[1] == 2 for s in seen)
+    assert {s[2] for s in seen} == {"height", "normal"}
     assert {s[3] for s in seen} == {threading.get_ident()}
 
 
