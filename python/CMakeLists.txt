@@ -49,7 +49,7 @@ file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py DESTINATION ${MATGRAPH_PYTHON_INSTALL_DIR}/matgraph
         COMPONENT python)
 # The libraries the extension links and the CLI it mirrors (RPATH $ORIGIN/../lib, set at the top level).
-foreach(_lib matgraph_core matgraph_graph matgraph_render matgraph_nodes)
+foreach(_lib matgraph_core matgraph_graph matgraph_render matgraph_nodes matgraph_studio)
   if(TARGET ${_lib})
     get_target_property(_type ${_lib} TYPE)
     if(_type STREQUAL "SHARED_LIBRARY")

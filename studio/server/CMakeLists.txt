@@ -10,3 +10,6 @@ target_link_libraries(matgraph_studio PUBLIC "-Wl,--no-as-needed" matgraph_nodes
                       PRIVATE PkgConfig::HTTPLIB Threads::Threads)
 # The built page; a binary moved elsewhere finds it beside itself (../share/matgraph/studio) instead.
 target_compile_definitions(matgraph_studio PRIVATE MATGRAPH_STUDIO_WEB_DIR="${PROJECT_SOURCE_DIR}/studio/web/dist")
+# The linker flags around matgraph_nodes give CMake a build RPATH it cannot rewrite at install time; the
+# install RPATH ($ORIGIN/../lib) also finds the libraries in the build tree, so use it from the start.
+set_target_properties(matgraph_studio PROPERTIES BUILD_WITH_INSTALL_RPATH ON)

@@ -124,16 +124,27 @@ def test_redeclaring_rebinds_or_refuses():
         mg.node("py_badtype", outputs={"x": "tensor"})(second)
 
 
+_meeting = threading.Barrier(2, timeout=20)
+
+
+@mg.node("py_meet", inputs={"image": "image"}, params={"tag": (0, 0, 10, "distinguishes the two")},
+         outputs={"image": "image"})
+def py_meet(image, tag):
+    _meeting.wait()  # returns only when the other branch's Python node runs at the same time
+    return image
+
+
 def test_other_nodes_run_while_a_python_node_waits(rng):
-    # Two sleeping Python nodes in parallel branches: with the GIL held across the kernel they would take
-    # twice as long as one.
+    # Two Python nodes in parallel branches meet at a barrier: were they run one after the other (the GIL
+    # held across a kernel, or the branches serialised), the first would wait in vain and the barrier break.
+    # No clock is involved, so a loaded machine cannot fail it.
+    _meeting.reset()
     g = mg.Graph()
     src = g.add_array("src", rng.random((4, 4)).astype(np.float32))
-    a = g.add("py_sleep", "a", image=src.image, seconds=0.4)
-    b = g.add("py_sleep", "b", image=src.image, seconds=0.4)
-    t0 = time.perf_counter()
-    g.evaluate([a.image, b.image], threads=2)
-    assert time.perf_counter() - t0 < 0.75
+    a = g.add("py_meet", "a", image=src.image, tag=1)
+    b = g.add("py_meet", "b", image=src.image, tag=2)
+    out = g.evaluate([a.image, b.image], threads=2)
+    assert len(out) == 2 and not _meeting.broken
 
 
 def test_saved_graph_names_its_python_nodes_and_the_cli_refuses_clearly(tmp_path, rng):
