@@ -19,6 +19,14 @@ EditResult refuse(std::string why) {
 // edit is undone exactly, whatever it touched.
 constexpr size_t kHistoryLimit = 500;
 
+// Ids the editor gives out: no '@' (interface references), '/' (inlined sub-graph nodes) or '.' (port refs).
+bool valid_new_id(const std::string& id) {
+    return !id.empty() && id[0] != '@' && id.find_first_of("/.") == std::string::npos;
+}
+std::string id_rule(const std::string& id) {
+    return "node id '" + id + "': ids may not be empty, start with '@' or contain '/' or '.'";
+}
+
 }  // namespace
 
 GraphEditor::GraphEditor(GraphDocument doc, const Registry& reg) : reg_(reg), doc_(std::move(doc)) {}
@@ -72,8 +80,7 @@ EditResult GraphEditor::modify(const std::function<bool(GraphDocument&, std::str
 }
 
 EditResult GraphEditor::add_node(const std::string& type, const std::string& id, const json& params) {
-    if (id.empty() || id[0] == '@' || id.find('/') != std::string::npos || id.find('.') != std::string::npos)
-        return refuse("node id '" + id + "': ids may not be empty, start with '@' or contain '/' or '.'");
+    if (!valid_new_id(id)) return refuse(id_rule(id));
     if (doc_.nodes.count(id)) return refuse("node '" + id + "' already exists");
     GraphDocument next = doc_;
     if (type.rfind("graph:", 0) == 0 && !next.local_types.count(type)) {
@@ -112,9 +119,7 @@ EditResult GraphEditor::rename_node(const std::string& id, const std::string& ne
     if (!doc_.nodes.count(id)) return refuse("no node '" + id + "'");
     if (id == new_id) return commit(doc_, {});
     if (doc_.nodes.count(new_id)) return refuse("node '" + new_id + "' already exists");
-    if (new_id.empty() || new_id[0] == '@' || new_id.find('/') != std::string::npos ||
-        new_id.find('.') != std::string::npos)
-        return refuse("node id '" + new_id + "': ids may not be empty, start with '@' or contain '/' or '.'");
+    if (!valid_new_id(new_id)) return refuse(id_rule(new_id));
     GraphDocument next = doc_;
     auto node = next.nodes.extract(id);
     node.key() = new_id;
