@@ -11,8 +11,13 @@ PACKAGES=(
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
   python3 python3-dev python3-numpy python3-pytest python3-matplotlib python3-mypy python3-tqdm
   clang-16 libclang-rt-16-dev libfuzzer-16-dev
-  libcpp-httplib-dev nodejs npm chromium
+  libcpp-httplib-dev chromium
 )
+# Node.js and npm: Debian's packages, unless a Node.js with its own npm is already installed (NodeSource's
+# nodejs bundles npm and conflicts with Debian's npm package, so asking apt for both would fail).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(nodejs npm)
+fi
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
