@@ -1,4 +1,4 @@
-// matgraph serve MATERIAL_DIR [--port N] [--host H] [--open]: the live studio in the browser.
+// matgraph serve MATERIAL_DIR | GRAPH.json [--port N] [--host H] [--open]: the live studio in the browser.
 #include <pthread.h>
 #include <signal.h>
 #include <spawn.h>
@@ -20,10 +20,13 @@ namespace matgraph::cli {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: matgraph serve MATERIAL_DIR [--port N] [--host 127.0.0.1] [--open]\n\n"
+    "usage: matgraph serve MATERIAL_DIR | GRAPH.json [--port N] [--host 127.0.0.1] [--open]\n\n"
     "Starts the live studio: a local web page showing the specular design sheet and the object preview of\n"
     "the material folder, re-rendered as its map files change on disk (inotify), with a draggable light,\n"
-    "sliders for material.json's scalars and a brush for the specular maps. Prints one line\n"
+    "sliders for material.json's scalars and a brush for the specular maps. Given a graph file, the page\n"
+    "shows the material the graph makes and edits the graph itself: every node's parameters as sliders,\n"
+    "connect, disconnect, add and remove nodes, undo/redo, save back to the file; the files the graph reads\n"
+    "are watched, and a change re-runs only the nodes that depend on them. Prints one line\n"
     "'studio: http://HOST:PORT/?token=TOKEN'; every request needs that token. --port 0 (the default) takes\n"
     "a free port; --host other than loopback exposes the studio to the network (a warning is printed).\n"
     "--open starts the desktop's browser (xdg-open). Ctrl-C or SIGTERM stops it.\n";
@@ -69,9 +72,7 @@ int serve_cmd(const std::vector<std::string>& args) {
         }
         if (!error.empty()) return fail(cmd, error, 2);
     }
-    if (source.empty()) return fail(cmd, "needs a material folder (see matgraph serve --help)", 2);
-    if (std::filesystem::path(source).extension() == ".json")
-        return fail(cmd, source + ": graph files are not served yet; serve the material folder the graph writes", 2);
+    if (source.empty()) return fail(cmd, "needs a material folder or a graph file (see matgraph serve --help)", 2);
 
     // The signals are taken by one waiting thread, never delivered into a worker mid-write.
     sigset_t sigs;
@@ -82,7 +83,8 @@ int serve_cmd(const std::vector<std::string>& args) {
 
     studio::Session session;
     studio::SessionOptions o;
-    o.material_dir = source;
+    if (std::filesystem::path(source).extension() == ".json") o.graph_file = source;
+    else o.material_dir = source;
     if (!session.start(o, error)) return fail(cmd, error);
     so.web_dir = studio::default_web_dir();
     studio::StudioServer server(session);

@@ -213,6 +213,18 @@ void StudioServer::routes() {
         if (!session_.set_param(j["node"], j["param"], j["value"], error)) return send_error(res, 400, error);
         send_json(res, 200, {{"ok", true}, {"frame", before}});
     });
+    // Graph edits (a served graph only): one GraphEditor operation per request; the answer carries the
+    // edited document so the page need not ask again.
+    http_->Post("/api/graph", [this](const httplib::Request& req, httplib::Response& res) {
+        json j;
+        if (!body_json(req, res, j)) return;
+        std::vector<std::string> invalidated;
+        std::string error;
+        if (!session_.edit_graph(j, invalidated, error)) return send_error(res, 400, error);
+        json state = session_.state_json();
+        if (state["graph"].is_object()) state["graph"].erase("types");
+        send_json(res, 200, {{"ok", true}, {"invalidated", invalidated}, {"graph", state["graph"]}});
+    });
     http_->Post("/api/paint", [this](const httplib::Request& req, httplib::Response& res) {
         json j;
         if (!body_json(req, res, j)) return;

@@ -1,9 +1,11 @@
 // matgraph — studio/server/session.cpp
 #include "studio/server/session.h"
 
+#include <poll.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -69,11 +71,14 @@ bool read_json_file(const fs::path& f, json& out, std::string& error) {
 // Applies the studio's parameters to a copy of the material on disk and to the preview settings.
 void apply_params(const json& params, render::Material& m, render::PreviewOptions& shading,
                   render::ObjectPreviewOptions& object) {
-    const json& mp = params["material"];
-    m.depth = mp.value("depth", double(m.depth));
-    m.specular_scale = mp.value("specular_scale", double(m.specular_scale));
-    m.tiling_u = mp.value("tiling_u", double(m.tiling_u));
-    m.tiling_v = mp.value("tiling_v", double(m.tiling_v));
+    // A served graph sets the material's scalars itself: there is no "material" node then.
+    if (params.contains("material")) {
+        const json& mp = params["material"];
+        m.depth = mp.value("depth", double(m.depth));
+        m.specular_scale = mp.value("specular_scale", double(m.specular_scale));
+        m.tiling_u = mp.value("tiling_u", double(m.tiling_u));
+        m.tiling_v = mp.value("tiling_v", double(m.tiling_v));
+    }
     const json& pp = params["preview"];
     render::parse_preview_shape(pp.value("shape", std::string("sphere")), object.shape);
     render::parse_meso_mode(pp.value("meso", std::string("pom")), shading.meso.mode);
@@ -88,23 +93,12 @@ const std::vector<NodeDecl>& studio_node_decls() {
     return decls;
 }
 
-json decl_to_json(const NodeDecl& d) {
-    json params = json::array();
-    for (const auto& p : d.params) {
-        json e = {{"name", p.name}, {"type", p.type}, {"default", p.default_value}, {"doc", p.doc}};
-        if (p.min) e["min"] = *p.min;
-        if (p.max) e["max"] = *p.max;
-        if (!p.choices.empty()) e["choices"] = p.choices;
-        params.push_back(e);
-    }
-    return {{"type", d.type_name}, {"category", d.category}, {"doc", d.doc}, {"params", params}};
-}
-
 Session::~Session() { stop(); }
 
 bool Session::start(const SessionOptions& o, std::string& error) {
     opt_ = o;
     std::error_code ec;
+    if (!o.graph_file.empty()) return start_graph(error);
     if (!fs::is_directory(o.material_dir, ec))
         return (error = "'" + o.material_dir.string() + "' is not a material folder"), false;
     params_ = json::object();
@@ -114,6 +108,25 @@ bool Session::start(const SessionOptions& o, std::string& error) {
     params_["material"] = {{"depth", material_->depth}, {"specular_scale", material_->specular_scale},
                            {"tiling_u", material_->tiling_u}, {"tiling_v", material_->tiling_v}};
     stop_ = false;
+    render_thread_ = std::thread([this] { render_loop(); });
+    watch_thread_ = std::thread([this] { watch_loop(); });
+    return true;
+}
+
+bool Session::start_graph(std::string& error) {
+    auto g = std::make_unique<GraphSource>();
+    if (!g->load(opt_.graph_file, error)) return false;
+    uint64_t version = 0;
+    const GraphDocument doc = g->snapshot(version);
+    std::shared_ptr<const render::Material> m;
+    if (!g->evaluate(doc, nullptr, m, error)) return (error = opt_.graph_file.string() + ": " + error), false;
+    graph_ = std::move(g);
+    evaluated_graph_ = version;
+    material_ = std::move(m);
+    ++material_version_;
+    params_ = {{"preview", defaults_of(studio_node_decls()[1])}};
+    stop_ = false;
+    request(true, true, now_ns(), 0);
     render_thread_ = std::thread([this] { render_loop(); });
     watch_thread_ = std::thread([this] { watch_loop(); });
     return true;
@@ -175,7 +188,7 @@ void Session::render_loop() {
         std::shared_ptr<const render::Material> mat;
         json params;
         bool do_sheet, do_object;
-        uint64_t mver, pver;
+        uint64_t mver, pver, inputs;
         float az, el;
         FrameStages st;
         {
@@ -183,11 +196,17 @@ void Session::render_loop() {
             work_cv_.wait(lk, [&] { return stop_ || want_sheet_ || want_object_; });
             if (stop_) return;
             mat = material_, params = params_, mver = material_version_, pver = params_version_;
+            inputs = inputs_version_;
             az = azimuth_, el = elevation_;
             do_sheet = want_sheet_ || !sheet_png, do_object = want_object_ || !object_png;
             want_sheet_ = want_object_ = false;
             st = pending_;
             pending_ = {};
+        }
+        if (graph_) {
+            if (!refresh_graph_material(inputs, st.decoded)) continue;
+            std::lock_guard<std::mutex> lk(mu_);
+            mat = material_, mver = material_version_;
         }
         render::Material m = *mat;
         render::PreviewOptions shading;
@@ -249,7 +268,87 @@ void Session::render_loop() {
     }
 }
 
+bool Session::refresh_graph_material(uint64_t inputs, int64_t& evaluated_ns) {
+    uint64_t version = 0;
+    const GraphDocument doc = graph_->snapshot(version);
+    if (version == evaluated_graph_ && inputs == evaluated_inputs_) return true;
+    std::shared_ptr<const render::Material> m;
+    std::string error;
+    if (!graph_->evaluate(doc, &stop_, m, error)) {
+        // The last good material stays on screen; the page shows why the new state has no frame.
+        std::lock_guard<std::mutex> lk(mu_);
+        if (!stop_) load_error_ = error;
+        return false;
+    }
+    evaluated_graph_ = version, evaluated_inputs_ = inputs;
+    evaluated_ns = now_ns();
+    std::lock_guard<std::mutex> lk(mu_);
+    material_ = std::move(m);
+    ++material_version_;
+    load_error_.clear();
+    return true;
+}
+
+void Session::on_folder_events(const fs::path& folder, const std::vector<FolderEvent>& events) {
+    if (events.empty()) return;
+    const fs::path graph_file = fs::absolute(opt_.graph_file).lexically_normal();
+    for (const auto& e : events) {
+        if (!e.complete || (folder / e.path).lexically_normal() != graph_file) continue;
+        // A half-saved graph file keeps the last good document (file_error says why).
+        std::string error;
+        graph_->reload_if_changed(error);
+        break;
+    }
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        ++inputs_version_;  // path parameters' mtimes are in the cache keys: only readers of changed files run
+    }
+    request(true, true, now_ns(), 0);
+}
+
+// Graph mode: the graph's own folder and the folders of the files it reads, each watched recursively; a
+// change re-evaluates once the files being written are closed.
+void Session::watch_graph_loop() {
+    std::vector<fs::path> folders = graph_->watched_folders();
+    std::vector<std::unique_ptr<FolderWatcher>> watchers;
+    std::vector<pollfd> fds;
+    std::string error;
+    for (const auto& f : folders) {
+        auto w = std::make_unique<FolderWatcher>();
+        if (!w->open(f, error)) {
+            std::lock_guard<std::mutex> lk(mu_);
+            load_error_ = error;
+            continue;
+        }
+        fds.push_back({w->fd(), POLLIN, 0});
+        watchers.push_back(std::move(w));
+    }
+    std::vector<FolderEvent> events;
+    std::vector<std::pair<fs::path, std::vector<FolderEvent>>> pending;
+    int64_t quiet_since = 0;
+    while (!stop_) {
+        for (auto& p : fds) p.revents = 0;
+        const int n = ::poll(fds.data(), fds.size(), pending.empty() ? 200 : opt_.retry_ms);
+        if (n < 0 && errno != EINTR) return;
+        bool any = false;
+        for (size_t i = 0; i < watchers.size(); ++i) {
+            if (!(fds[i].revents & POLLIN)) continue;
+            events.clear();
+            if (!watchers[i]->wait(0, events) || events.empty()) continue;
+            pending.push_back({folders[i], events});
+            any = true;
+        }
+        if (any) quiet_since = now_ns();
+        // Saves come in bursts (temporary file, rename; truncate, write): act once they are quiet.
+        if (!pending.empty() && (!any && now_ns() - quiet_since >= int64_t(opt_.retry_ms) * 1000000)) {
+            for (const auto& [folder, evs] : pending) on_folder_events(folder, evs);
+            pending.clear();
+        }
+    }
+}
+
 void Session::watch_loop() {
+    if (graph_) return watch_graph_loop();
     FolderWatcher w;
     std::string error;
     if (!w.open(opt_.material_dir, error)) {
@@ -313,6 +412,11 @@ bool Session::set_light(double az, double el, std::string& error) {
 }
 
 bool Session::set_param(const std::string& node, const std::string& param, const json& value, std::string& error) {
+    if (graph_ && node != "preview") {
+        std::vector<std::string> invalidated;
+        return edit_graph({{"op", "set_param"}, {"node", node}, {"param", param}, {"value", value}}, invalidated,
+                          error);
+    }
     const NodeDecl* decl = nullptr;
     for (const auto& d : studio_node_decls())
         if (d.type_name == node) decl = &d;
@@ -331,7 +435,19 @@ bool Session::set_param(const std::string& node, const std::string& param, const
     return true;
 }
 
+bool Session::edit_graph(const json& op, std::vector<std::string>& invalidated, std::string& error) {
+    if (!graph_) return (error = "graph edit: this studio serves a material folder, not a graph"), false;
+    const int64_t t = now_ns();
+    if (!graph_->apply(op, invalidated, error)) return false;
+    if (op.value("op", std::string()) != "set_ui") request(true, true, t, 0);
+    return true;
+}
+
 bool Session::paint(const PaintStroke& s, std::string& error) {
+    if (graph_)
+        return (error = "paint: this studio serves a graph, whose specular maps are node results; paint the "
+                        "image files the graph reads, or serve the material folder it saves"),
+               false;
     std::lock_guard<std::mutex> paint_lock(paint_mu_);
     std::shared_ptr<const render::Material> mat;
     {
@@ -368,6 +484,7 @@ bool Session::paint(const PaintStroke& s, std::string& error) {
 }
 
 bool Session::save(std::string& error) {
+    if (graph_) return graph_->save(error);
     json doc;
     const fs::path mj = opt_.material_dir / "material.json";
     if (!read_json_file(mj, doc, error)) return false;
@@ -386,7 +503,8 @@ bool Session::save(std::string& error) {
 json Session::state_json() const {
     std::lock_guard<std::mutex> lk(mu_);
     json decls = json::array();
-    for (const auto& d : studio_node_decls()) decls.push_back(decl_to_json(d));
+    for (const auto& d : studio_node_decls())
+        if (!graph_ || d.type_name == "preview") decls.push_back(declaration_to_json(d));
     const int maps = material_ ? int(material_->specular_maps.size()) : 0;
     const glm::ivec2 size = render::sheet_size(opt_.layout, maps);
     json discs = json::array();
@@ -394,15 +512,18 @@ json Session::state_json() const {
         const glm::ivec2 o = render::sheet_disc_origin(opt_.layout, k);
         discs.push_back({{"x", o.x}, {"y", o.y}, {"size", opt_.layout.disc_size}});
     }
-    json j = {{"source", {{"kind", "material"}, {"path", opt_.material_dir.string()}}},
+    json j = {{"source", graph_ ? json{{"kind", "graph"}, {"path", opt_.graph_file.string()}}
+                                : json{{"kind", "material"}, {"path", opt_.material_dir.string()}}},
               {"light", {{"azimuth", azimuth_}, {"elevation", elevation_}}},
               {"frame", frame_ ? frame_->number : 0},
               {"params", params_},
               {"nodes", decls},
               {"sheet", {{"width", size.x}, {"height", size.y}, {"discs", discs}}},
               {"specular_maps", maps},
-              {"graph", nullptr},
-              {"error", load_error_.empty() ? json(nullptr) : json(load_error_)}};
+              {"graph", graph_ ? graph_->to_json() : json(nullptr)},
+              {"error", nullptr}};
+    const std::string error = !load_error_.empty() ? load_error_ : graph_ ? graph_->file_error() : "";
+    if (!error.empty()) j["error"] = error;
     if (frame_) {
         j["stages"] = frame_->stages.to_json();
         j["render_ms"] = frame_->render_ms;

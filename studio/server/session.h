@@ -16,9 +16,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/watch.h"
 #include "graph/node.h"
 #include "render/material.h"
 #include "render/preview/preview.h"
+#include "studio/server/graph_source.h"
 #include "studio/server/paint.h"
 
 namespace matgraph::studio {
@@ -45,7 +47,8 @@ struct Frame {
 };
 
 struct SessionOptions {
-    std::filesystem::path material_dir;
+    std::filesystem::path material_dir;  ///< serve a material folder, or
+    std::filesystem::path graph_file;    ///< a graph (its material output is shown; the page edits the graph)
     render::SheetLayout layout = render::default_sheet_layout();
     int object_size = 512;
     int png_level = 1;        ///< zlib level of the frames
@@ -54,10 +57,9 @@ struct SessionOptions {
 };
 
 /// The parameters the studio offers for a material folder: node "material" (material.json's scalars, as
-/// material_assemble declares them) and node "preview" (object shape, meso mode, light intensity).
+/// material_assemble declares them) and node "preview" (object shape, meso mode, light intensity). A served
+/// graph has "preview" and its own nodes.
 const std::vector<NodeDecl>& studio_node_decls();
-/// A declaration as the page reads it: type, doc, params (name, type, default, min, max, choices, doc).
-nlohmann::json decl_to_json(const NodeDecl& d);
 
 class Session {
 public:
@@ -66,8 +68,8 @@ public:
     Session(const Session&) = delete;
     Session& operator=(const Session&) = delete;
 
-    /// Loads the material, renders the first frame and starts watching. False with the message the CLI
-    /// prints (naming the folder or file) when the material cannot be read.
+    /// Loads the material (or reads the graph and evaluates its material), renders the first frame and starts
+    /// watching. False with the message the CLI prints (naming the folder, file or node) when it cannot.
     bool start(const SessionOptions& o, std::string& error);
     /// Stops both threads (returns within a frame's time).
     void stop();
@@ -77,10 +79,16 @@ public:
     bool set_light(double azimuth_deg, double elevation_deg, std::string& error);
     bool set_param(const std::string& node, const std::string& param, const nlohmann::json& value,
                    std::string& error);
-    /// Paints into specular map `s.map` and writes the map file (write_map_atomically).
+    /// One graph edit (see GraphSource::apply); refused when no graph is served. `invalidated`: the nodes
+    /// whose results the edit may change.
+    bool edit_graph(const nlohmann::json& op, std::vector<std::string>& invalidated, std::string& error);
+    /// Paints into specular map `s.map` and writes the map file (write_map_atomically). Material folders
+    /// only: a served graph's maps are node results, not files.
     bool paint(const PaintStroke& s, std::string& error);
-    /// Writes the "material" parameters into material.json (temporary file + rename).
+    /// Writes the "material" parameters into material.json, or the served graph to its file (temporary
+    /// file + rename).
     bool save(std::string& error);
+    bool serving_graph() const { return graph_ != nullptr; }
 
     /// source, light, frame, params, declarations, sheet layout, last load error.
     nlohmann::json state_json() const;
@@ -90,9 +98,16 @@ public:
     bool stopping() const { return stop_; }
 
 private:
+    bool start_graph(std::string& error);
     void render_loop();
     void watch_loop();
+    void watch_graph_loop();
     bool load_from_disk(int64_t event_ns, std::string& error);
+    // Graph mode: re-evaluates the graph when it or the files it reads changed (`evaluated_ns` = when it
+    // finished); false when this frame must wait (evaluation failed: the last good material stays, the
+    // error is shown).
+    bool refresh_graph_material(uint64_t inputs_version, int64_t& evaluated_ns);
+    void on_folder_events(const std::filesystem::path& folder, const std::vector<FolderEvent>& events);
     void request(bool sheet, bool object, int64_t event_ns, int64_t decoded_ns);
 
     SessionOptions opt_;
@@ -100,6 +115,9 @@ private:
     mutable std::condition_variable work_cv_, frame_cv_;
     std::shared_ptr<const render::Material> material_;  // last good material from disk (or the brush)
     uint64_t material_version_ = 0;
+    std::unique_ptr<GraphSource> graph_;  // graph mode
+    uint64_t inputs_version_ = 0;         // graph mode: bumped when a watched file changes
+    uint64_t evaluated_graph_ = 0, evaluated_inputs_ = 0;  // render thread's: what material_ was made from
     nlohmann::json params_;  // {"material": {...}, "preview": {...}}
     uint64_t params_version_ = 0;
     float azimuth_ = -35.f, elevation_ = 35.f;
@@ -108,7 +126,7 @@ private:
     std::string load_error_;
     std::shared_ptr<const Frame> frame_;
     std::mutex paint_mu_;
-    std::atomic<bool> stop_{false};
+    std::atomic<bool> stop_{false};  // also cancels a graph evaluation in progress
     std::thread render_thread_, watch_thread_;
 };
 
