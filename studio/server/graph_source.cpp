@@ -50,10 +50,20 @@ std::string fresh_id(const GraphDocument& doc, const std::string& type) {
         if (!doc.nodes.count(base + "_" + std::to_string(k))) return base + "_" + std::to_string(k);
 }
 
-json report_json(const EvalReport& r) {
+// The evaluation's report for the page. A node the evaluation did not visit (its consumer's result was
+// cached) keeps its last entry, marked cached: the page shows every node's latest known state.
+json report_json(const EvalReport& r, const json& previous, const GraphDocument& doc) {
     json nodes = json::object();
+    for (const auto& [id, e] : previous.items()) {
+        const std::string top = id.substr(0, id.find('/'));
+        if (!doc.nodes.count(top)) continue;
+        nodes[id] = e;
+        nodes[id]["cache_hit"] = true;
+        nodes[id].erase("error");
+    }
     for (const auto& n : r.nodes) {
-        json e = {{"seconds", n.seconds}, {"cache_hit", n.cache_hit}};
+        json e = {{"seconds", n.cache_hit && nodes.contains(n.id) ? nodes[n.id].value("seconds", 0.0) : n.seconds},
+                  {"cache_hit", n.cache_hit}};
         if (!n.error.empty()) e["error"] = n.error;
         nodes[n.id] = e;
     }
@@ -207,7 +217,7 @@ bool GraphSource::evaluate(const GraphDocument& doc, const std::atomic<bool>* ca
     const EvalReport rep = evaluator_.evaluate(doc, {want}, results, eo);
     {
         std::lock_guard<std::mutex> lk(mu_);
-        last_report_ = report_json(rep);
+        last_report_ = report_json(rep, last_report_.value("nodes", json::object()), doc);
         last_report_["output"] = want;
     }
     if (rep.cancelled) return (error = "cancelled"), false;

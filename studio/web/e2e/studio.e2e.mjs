@@ -25,19 +25,29 @@ const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'matgraph-e2e-'));
 const mat = path.join(tmp, 'mat');
 execFileSync(bin, ['create', path.join(repo, 'samples/photos/rusty_metal.png'), '-o', mat], { stdio: 'inherit' });
 
-const server = spawn(bin, ['serve', mat, '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
-const url = await new Promise((resolve, reject) => {
-  let out = '';
-  server.stdout.on('data', (d) => {
-    out += d;
-    const m = out.match(/studio: (http:\S+)/);
-    if (m) resolve(m[1]);
+// Starts `matgraph serve SOURCE` and resolves with the URL it prints.
+function startServer(source) {
+  const proc = spawn(bin, ['serve', source, '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
+  return new Promise((resolve, reject) => {
+    let out = '';
+    proc.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/studio: (http:\S+)/);
+      if (m) resolve({ proc, url: m[1], origin: new URL(m[1]).origin, token: new URL(m[1]).searchParams.get('token') });
+    });
+    proc.on('exit', (code) => reject(new Error(`matgraph serve ${source} exited (${code})`)));
+    setTimeout(() => reject(new Error('no URL from matgraph serve')), 30000);
   });
-  server.on('exit', (code) => reject(new Error(`matgraph serve exited (${code})`)));
-  setTimeout(() => reject(new Error('no URL from matgraph serve')), 30000);
-});
-const origin = new URL(url).origin;
-const token = new URL(url).searchParams.get('token');
+}
+async function stopServer(s) {
+  if (!s || s.proc.exitCode !== null) return;
+  const exited = new Promise((r) => s.proc.on('exit', r));
+  s.proc.kill('SIGTERM');
+  await exited;
+}
+const served = await startServer(mat);
+const { url, origin, token } = served;
+let graphServed = null;
 
 const results = [];
 let context = null;
@@ -178,10 +188,80 @@ try {
     await page.screenshot({ path: screenshot, fullPage: true });
     console.log(`screenshot: ${screenshot}`);
   }
+  await stopServer(served);
+
+  // ---- A served graph: the bundled single-photo flow, edited in the page.
+  fs.cpSync(path.join(repo, 'samples/graphs'), path.join(tmp, 'graphs'), { recursive: true });
+  fs.mkdirSync(path.join(tmp, 'photos'));
+  fs.copyFileSync(path.join(repo, 'samples/photos/rusty_metal.png'), path.join(tmp, 'photos/rusty_metal.png'));
+  const graphFile = path.join(tmp, 'graphs/single_photo.json');
+  graphServed = await startServer(graphFile);
+  const gpage = await context.newPage();
+  gpage.on('pageerror', (e) => check(false, `graph page error: ${e.message}`));
+  await gpage.goto(graphServed.url);
+  await gpage.waitForSelector('[data-testid=sheet]', { timeout: 30000 });
+  await gpage.waitForSelector('[data-testid=node-depth]', { timeout: 10000 });
+  const gstate = async () => (await fetch(`${graphServed.origin}/api/state`,
+    { headers: { Authorization: `Bearer ${graphServed.token}` } })).json();
+  const gshown = () => gpage.evaluate(() => window.__studio.lastFrame);
+  const gwait = (after) => gpage.waitForFunction((k) => window.__studio.lastFrame > k, after, { timeout: 30000 });
+  const nodeCount = await gpage.locator('.react-flow__node').count();
+  check(nodeCount === 7, `the graph's seven nodes are drawn (${nodeCount})`);
+  check(await gpage.locator('.react-flow__edge').count() >= 10, 'its connections are drawn');
+
+  // The depth slider, generated from value.float's declaration, drives the height and the material.
+  const objBefore = await gpage.locator('[data-testid=object]').screenshot();
+  let k = await gshown();
+  await gpage.locator('[data-testid="depth.value"]').first().fill('0.06');
+  await gwait(k);
+  await gpage.waitForTimeout(300);
+  check(!objBefore.equals(await gpage.locator('[data-testid=object]').screenshot()), 'the graph\'s depth slider changes the object');
+  check((await gstate()).graph.document.nodes.depth.params.value === 0.06, 'the slider edited the graph');
+
+  // Add a node from the menu, then connect it by dragging from its output to the material's depth.
+  await gpage.locator('[data-testid=add-type]').selectOption('value.float');
+  await gpage.locator('[data-testid=add-node]').click();
+  await gpage.waitForSelector('[data-testid=node-value_float]', { timeout: 10000 });
+  const handle = (node, id) => gpage.locator(`.react-flow__handle[data-nodeid="${node}"][data-handleid="${id}"]`);
+  await gpage.locator('.react-flow__controls-fitview').click();
+  await gpage.waitForTimeout(300);
+  const from = await handle('value_float', 'out:value').boundingBox();
+  const to = await handle('material', 'in:depth').boundingBox();
+  k = await gshown();
+  await gpage.mouse.move(from.x + from.width / 2, from.y + from.height / 2);
+  await gpage.mouse.down();
+  for (let i = 1; i <= 10; i += 1)
+    await gpage.mouse.move(from.x + (to.x - from.x) * i / 10 + 2, from.y + (to.y - from.y) * i / 10 + 2);
+  await gpage.mouse.move(to.x + to.width / 2, to.y + to.height / 2);
+  await gpage.mouse.up();
+  await gpage.waitForTimeout(500);
+  let g = (await gstate()).graph;
+  check(g.document.nodes.material.inputs.depth === 'value_float.value',
+    `dragging a connection connected value_float to material.depth (${g.document.nodes.material.inputs.depth})`);
+  await gwait(k).catch(() => {});
+
+  // Undo restores the old connection; save writes the graph file (redo first: the new node stays).
+  await gpage.locator('[data-testid=undo]').click();
+  await gpage.waitForTimeout(500);
+  g = (await gstate()).graph;
+  check(g.document.nodes.material.inputs.depth === 'depth.value', 'undo restored the connection');
+  await gpage.locator('[data-testid=redo]').click();
+  await gpage.waitForTimeout(300);
+  await gpage.locator('[data-testid=save]').click();
+  await gpage.waitForTimeout(500);
+  const saved = JSON.parse(fs.readFileSync(graphFile, 'utf8'));
+  check(saved.nodes.value_float && saved.nodes.material.inputs.depth === 'value_float.value',
+    'save wrote the edited graph to its file');
+  check(saved.description !== undefined, 'save kept the keys matgraph does not interpret');
+  if (screenshot) {
+    const shot = screenshot.replace(/\.png$/, '_graph.png');
+    await gpage.screenshot({ path: shot, fullPage: true });
+    console.log(`screenshot: ${shot}`);
+  }
 } finally {
   if (context) await context.close();
-  server.kill('SIGTERM');
-  await new Promise((r) => server.on('exit', r));
+  await stopServer(served);
+  await stopServer(graphServed);
   fs.rmSync(tmp, { recursive: true, force: true });
 }
 if (resultsCsv) fs.writeFileSync(resultsCsv, ['metric,value', ...results.map((r) => r.join(','))].join('\n') + '\n');

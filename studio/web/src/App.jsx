@@ -1,8 +1,10 @@
 import React, { useCallback, useEffect, useMemo, useRef, useState } from 'react';
 import { api, eventsUrl, frameUrl, latestOnly } from './api.js';
 import HemisphereWidget, { lightToDisc, useLightDrag } from './LightWidget.jsx';
+import GraphEditor from './GraphEditor.jsx';
 import NodeGraph from './NodeGraph.jsx';
 import PaintPanel from './PaintPanel.jsx';
+import ParamField from './ParamField.jsx';
 
 // What the end-to-end test and the benchmark read: frames shown and when.
 const stats = (window.__studio = { framesShown: 0, lastFrame: 0, shownAt: [] });
@@ -72,10 +74,30 @@ export default function App() {
   const [light, setLight] = useState({ azimuth: -35, elevation: 35 });
   const [frame, connected] = useFrames();
 
+  const [types, setTypes] = useState([]);
   const refresh = useCallback(() => api('/api/state').then((s) => {
     setState(s);
     setLight(s.light);
+    if (s.graph?.types) setTypes(s.graph.types);
   }), []);
+  // A served graph: after an edit, the next frame (or, when the new state fails, a moment) brings the
+  // evaluation's node reports and errors.
+  const stale = useRef(false);
+  const markStale = useCallback(() => {
+    stale.current = true;
+    setTimeout(() => { if (stale.current) { stale.current = false; refresh().catch(() => {}); } }, 600);
+  }, [refresh]);
+  useEffect(() => {
+    if (stale.current) {
+      stale.current = false;
+      refresh().catch(() => {});
+    }
+  }, [frame.n, refresh]);
+  const onEdit = useCallback((op) => api('/api/graph', op).then((r) => {
+    setState((s) => ({ ...s, graph: { ...r.graph, types: undefined } }));
+    setError('');
+    markStale();
+  }).catch((e) => setError(e.message)), [markStale]);
   useEffect(() => {
     refresh().catch((e) => setError(e.message));
     const onErr = (e) => setError(e.detail);
@@ -90,9 +112,17 @@ export default function App() {
     sendLight(l);
   }, [sendLight]);
   const onParam = useCallback((node, param, value) => {
-    setState((s) => ({ ...s, params: { ...s.params, [node]: { ...s.params[node], [param]: value } } }));
+    setState((s) => {
+      if (s.graph && s.graph.document.nodes[node]) {
+        const n = s.graph.document.nodes[node];
+        const nodes = { ...s.graph.document.nodes, [node]: { ...n, params: { ...n.params, [param]: value } } };
+        return { ...s, graph: { ...s.graph, document: { ...s.graph.document, nodes } } };
+      }
+      return { ...s, params: { ...s.params, [node]: { ...s.params[node], [param]: value } } };
+    });
     sendParam({ node, param, value });
-  }, [sendParam]);
+    if (node !== 'preview') markStale();
+  }, [sendParam, markStale]);
   const onStroke = useCallback((stroke) => api('/api/paint', stroke).then(() => setError('')).catch((e) => setError(e.message)), []);
   const save = () => api('/api/save', {}).then(() => setError('saved')).catch((e) => setError(e.message));
   const objectDrag = useLightDrag(moveLight);
@@ -123,9 +153,22 @@ export default function App() {
           </div>
           <HemisphereWidget light={light} onLight={moveLight} />
         </section>
-        <PaintPanel state={state} sheet={frame.sheet} onStroke={onStroke} />
+        {!state.graph && <PaintPanel state={state} sheet={frame.sheet} onStroke={onStroke} />}
+        {state.graph && (
+          <section className="preview-settings">
+            <h3>Preview</h3>
+            {state.nodes[0].params.map((p) => (
+              <ParamField key={p.name} node="preview" decl={p} value={state.params.preview[p.name] ?? p.default}
+                          onChange={(v) => onParam('preview', p.name, v)} />
+            ))}
+          </section>
+        )}
       </main>
-      <NodeGraph state={state} onParam={onParam} />
+      {state.graph ? (
+        <GraphEditor graph={state.graph} types={types} onEdit={onEdit} onParam={onParam} />
+      ) : (
+        <NodeGraph state={state} onParam={onParam} />
+      )}
     </div>
   );
 }
