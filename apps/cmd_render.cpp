@@ -40,7 +40,7 @@ const char* kUsage =
     "  --target-error E       adaptive sampling: stop pixels whose relative error is below E\n"
     "  --min-spp N            adaptive sampling: samples before a pixel may stop\n"
     "  --strategy S           mis (default), bsdf or light\n"
-    "  --meso M               normal_map (default), displacement or none\n"
+    "  --meso M               normal (default), displacement, flat; pom = displacement here\n"
     "  --material DIR         a material folder replacing the scene's first material\n"
     "  --quiet                no progress bar\n";
 
@@ -149,10 +149,8 @@ int run_render(const std::vector<std::string>& args) {
         else return fail("render", "--strategy: '" + strategy + "' is not mis, bsdf or light", 2);
     }
     if (!meso.empty()) {
-        if (meso == "normal_map") opt.meso = trace::MesoMode::normal_map;
-        else if (meso == "displacement") opt.meso = trace::MesoMode::displacement;
-        else if (meso == "none") opt.meso = trace::MesoMode::none;
-        else return fail("render", "--meso: '" + meso + "' is not normal_map, displacement or none", 2);
+        if (!render::parse_meso_mode(meso, opt.meso))
+            return fail("render", "--meso: '" + meso + "' is not normal, displacement, flat or pom", 2);
     }
     opt.cancel = &g_interrupted;
     int last_percent = -1;

@@ -765,19 +765,19 @@ int main(int argc, char** argv) {
         RenderResult dref;
         trace::render(s, d, dref, err);
         write_exr(dref, out_dir / "trace_meso_displaced_ref.exr", err);
-        for (MesoMode mode : {MesoMode::none, MesoMode::normal_map, MesoMode::displacement}) {
+        for (MesoMode mode : {MesoMode::flat, MesoMode::normal, MesoMode::displacement}) {
             RenderOptions r = o;
             r.meso = mode;
             r.seed = 5;
             r.spp = quick ? 16 : 64;
             RenderResult res;
             trace::render(s, r, res, err);
-            const char* name = mode == MesoMode::none ? "none" : mode == MesoMode::normal_map ? "normal_map" : "displacement";
+            const char* name = matgraph::render::meso_mode_name(mode);
             const double e = rel_rmse(res.beauty, dref.beauty);
             mcsv << name << "," << r.spp << "," << res.build_seconds << "," << res.seconds << "," << e << "\n";
             std::printf("meso %-12s spp %d  build %.3f s  render %.3f s  rel RMSE vs displaced ref %.4f\n", name, r.spp,
                         res.build_seconds, res.seconds, e);
-            if (mode == MesoMode::normal_map) write_exr(res, out_dir / "trace_meso_normal_map.exr", err);
+            if (mode == MesoMode::normal) write_exr(res, out_dir / "trace_meso_normal_map.exr", err);
         }
     }
     return 0;

@@ -34,7 +34,7 @@ render::PreviewOptions shading_options(const std::string& meso, int min_layers, 
                                        float intensity, const char* what) {
     render::PreviewOptions o;
     if (!render::parse_meso_mode(meso, o.meso.mode))
-        raise("ParameterError", std::string(what) + ": meso is 'flat', 'normal' or 'pom', got '" + meso + "'");
+        raise("ParameterError", std::string(what) + ": meso is 'flat', 'normal', 'pom' or 'displacement', got '" + meso + "'");
     if (min_layers < 1 || max_layers < min_layers || max_layers > 1024)
         raise("ParameterError", std::string(what) + ": layers need 1 <= min_layers <= max_layers <= 1024");
     if (!(intensity >= 0.f) || !std::isfinite(intensity))

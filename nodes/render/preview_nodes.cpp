@@ -11,7 +11,8 @@ namespace {
 // The spellings of render::MesoMode and of the shapes object_preview offers (render/ knows no graph
 // files, so the tables live with the nodes).
 const std::vector<std::pair<std::string, render::MesoMode>> kMesoModeNames = {
-    {"flat", render::MesoMode::flat}, {"normal", render::MesoMode::normal}, {"pom", render::MesoMode::pom}};
+    {"flat", render::MesoMode::flat}, {"normal", render::MesoMode::normal}, {"pom", render::MesoMode::pom},
+    {"displacement", render::MesoMode::displacement}};
 const std::vector<std::pair<std::string, render::PreviewShape>> kPreviewShapeNames = {
     {"sphere", render::PreviewShape::sphere}, {"plane", render::PreviewShape::plane}};
 

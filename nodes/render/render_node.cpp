@@ -11,11 +11,6 @@
 namespace matgraph::nodes {
 namespace {
 
-// The spellings of render::trace::MesoMode (render/ knows no graph files, so the table lives here).
-const std::vector<std::pair<std::string, render::trace::MesoMode>> kTraceMesoNames = {
-    {"normal_map", render::trace::MesoMode::normal_map},
-    {"displacement", render::trace::MesoMode::displacement},
-    {"none", render::trace::MesoMode::none}};
 
 // Zero (or -1 for the seed) keeps the scene file's setting.
 struct RenderParams {
@@ -24,7 +19,7 @@ struct RenderParams {
     int64_t seed;
     float target_error;
     double time_limit;
-    render::trace::MesoMode meso;
+    render::MesoMode meso;
 };
 
 bool render_kernel(NodeContext& ctx, const RenderParams& p) {
@@ -81,8 +76,9 @@ const NodeRegistrar reg_render([] {
         .param_float(&P::target_error, "target_error", 0.0, 0.0, 10.0,
                      "adaptive sampling target relative error (0 = the scene's)")
         .param_float(&P::time_limit, "time_limit", 0.0, 0.0, 1e6, "seconds (0 = no limit)")
-        .param_enum(&P::meso, "meso", render::trace::MesoMode::normal_map, kTraceMesoNames,
-                    "how the height map reaches the geometry")
+        .param_enum(&P::meso, "meso", render::MesoMode::normal, render::meso_mode_spellings(),
+                    "how the height map reaches the geometry: normal mapping, displacement (pom: the same), "
+                    "flat; none and normal_map are the first spellings of flat and normal")
         .output("image", types::image, "beauty, linear RGB float")
         .set_kernel<P>(render_kernel);
 });

@@ -10,23 +10,6 @@
 
 namespace matgraph::render {
 
-bool parse_meso_mode(const std::string& text, MesoMode& out) {
-    if (text == "flat") out = MesoMode::flat;
-    else if (text == "normal") out = MesoMode::normal;
-    else if (text == "pom") out = MesoMode::pom;
-    else return false;
-    return true;
-}
-
-const char* meso_mode_name(MesoMode m) {
-    switch (m) {
-        case MesoMode::flat: return "flat";
-        case MesoMode::normal: return "normal";
-        case MesoMode::pom: return "pom";
-    }
-    return "?";
-}
-
 HeightField make_height_field(const ShadingMaterial& sm) {
     const Material& m = sm.material();
     HeightField hf;
@@ -118,7 +101,7 @@ ParallaxHit parallax_march(const HeightField& hf, glm::vec2 t, const glm::vec3& 
                            int layers) {
     ParallaxHit hit;
     hit.t = t;
-    if (o.mode != MesoMode::pom || !hf.has_relief()) return hit;
+    if (!moves_surface(o.mode) || !hf.has_relief()) return hit;
     // Work in height units (texture-width units / depth): surface below the polygon = h_max - h(p), ray
     // below the polygon = r * i / n. The ray is below the surface once the second exceeds the first.
     const float r = hf.h_max - hf.h_min;
@@ -154,7 +137,7 @@ ParallaxHit parallax_march(const HeightField& hf, glm::vec2 t, const glm::vec3& 
 
 float parallax_shadow(const HeightField& hf, const ParallaxHit& hit, const glm::vec3& l_ts, const MesoOptions& o,
                       int layers) {
-    if (o.mode != MesoMode::pom || !o.self_shadow || !hf.has_relief()) return 1.f;
+    if (!moves_surface(o.mode) || !o.self_shadow || !hf.has_relief()) return 1.f;
     if (l_ts.z <= 0.f || hit.depth_below <= 0.f) return 1.f;  // nothing is higher than the top of the relief
     const float r = hf.h_max - hf.h_min;
     const float lz = std::max(l_ts.z, o.min_cos);

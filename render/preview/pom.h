@@ -17,25 +17,16 @@
 #include <glm/glm.hpp>
 
 #include "render/bilinear.h"
+#include "render/meso.h"
 
 namespace matgraph::render {
 
 class ShadingMaterial;
 
-/// How the previews treat the height map.
-enum class MesoMode {
-    flat,    ///< geometric normal only: no normal map, no parallax
-    normal,  ///< normal mapping (the runtime Sobel normal), no parallax
-    pom,     ///< parallax occlusion mapping + soft self-shadow + normal mapping
-};
-
-/// Parses "flat" / "normal" / "pom"; false on anything else.
-bool parse_meso_mode(const std::string& text, MesoMode& out);
-const char* meso_mode_name(MesoMode m);
 
 /// Settings of the meso-geometry.
 struct MesoOptions {
-    MesoMode mode = MesoMode::pom;
+    MesoMode mode = MesoMode::pom;  ///< displacement is drawn as pom (the previews tessellate nothing)
     int min_layers = 8;    ///< layers at normal incidence
     int max_layers = 32;   ///< layers at grazing view (Tatarchuk: lerp(max, min, V.N))
     bool self_shadow = true;

@@ -377,7 +377,7 @@ void shade_points(const ShadingMaterial& sm, const HeightField& hf, const ShadeB
                   const PreviewOptions& o, float* rgb) {
     const size_t n = std::min(count, b.size());
     const ShadeKernel kernel = shade_points_kernel(sm);
-    const bool marches = o.meso.mode == MesoMode::pom && hf.has_relief();
+    const bool marches = moves_surface(o.meso.mode) && hf.has_relief();
     // The march indexes quads as float texel numbers (exact below 2^24) times four in 32 bits.
     const bool height_ok = !marches || (double(hf.width) * double(hf.height) < 16777216.0 &&
                                         hf.quads.size() == size_t(hf.width) * size_t(hf.height) * 4);

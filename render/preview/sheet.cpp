@@ -170,7 +170,7 @@ glm::vec3 shade_point(const ShadingMaterial& sm, const HeightField& hf, glm::vec
         wi = {glm::dot(l_ts, tp), glm::dot(l_ts, bp), glm::dot(l_ts, n)};
     }
     glm::vec3 c = brdf.eval_cos(wo, wi) * o.light_intensity;
-    if (o.meso.mode == MesoMode::pom) c *= parallax_shadow(hf, hit, l_ts, o.meso, o.forced_layers);
+    if (moves_surface(o.meso.mode)) c *= parallax_shadow(hf, hit, l_ts, o.meso, o.forced_layers);
     return c;
 }
 

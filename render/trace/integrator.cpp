@@ -194,7 +194,7 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
 
 double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads) {
     RenderOptions opt = options_from_scene(scene);
-    opt.meso = MesoMode::none;
+    opt.meso = MesoMode::flat;
     Tracer tracer(scene, opt);
     std::string error;
     tbb::task_arena arena(std::max(1, threads));

@@ -31,7 +31,7 @@ struct RenderOptions {
     int max_depth = 8;           ///< maximum number of bounces (1 = direct lighting only)
     int rr_depth = 3;            ///< Russian roulette from this bounce on
     Strategy strategy = Strategy::mis;
-    MesoMode meso = MesoMode::normal_map;
+    MesoMode meso = MesoMode::normal;
     int displacement_level = 0;  ///< 0 = automatic (about one vertex per texel of the height map, capped)
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores

@@ -193,10 +193,8 @@ bool parse_scene(const json& j, const std::filesystem::path& base_dir, const std
         r.integer(rs, "displacement_level", "render", out.settings.displacement_level);
         std::string meso;
         if (r.string(rs, "meso", "render", meso)) {
-            if (meso == "normal_map") out.settings.meso = MesoMode::normal_map;
-            else if (meso == "displacement") out.settings.meso = MesoMode::displacement;
-            else if (meso == "none") out.settings.meso = MesoMode::none;
-            else errors.push_back("render.meso: '" + meso + "' is not one of normal_map, displacement, none");
+            if (!parse_meso_mode(meso, out.settings.meso))
+                errors.push_back("render.meso: '" + meso + "' is not one of normal, displacement, flat, pom");
         }
     }
 

@@ -3,6 +3,8 @@
 // file (paths relative to the file, like graph files). Knows nothing about graphs.
 #pragma once
 
+#include "render/meso.h"
+
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -50,12 +52,10 @@ struct SceneObject {
     int material = 0;                     ///< index into Scene::materials
 };
 
-/// How the material's height map reaches the geometry.
-enum class MesoMode {
-    normal_map,    ///< shading normals from the runtime Sobel normal (default)
-    displacement,  ///< tessellate and displace by depth * (h - 0.5) * texture width along the normal
-    none,          ///< ignore the height map
-};
+/// How the material's height map reaches the geometry (render/meso.h): normal (shading normals from the
+/// runtime Sobel normal, the default), displacement or pom (tessellate and displace by
+/// depth * (h - 0.5) * texture width along the normal), flat (ignore the height map).
+using render::MesoMode;
 
 /// Rendering settings a scene file may carry (the CLI and the render node override them).
 struct SceneSettings {
@@ -65,7 +65,7 @@ struct SceneSettings {
     uint32_t seed = 0;
     float target_error = 0.f;  ///< adaptive sampling target relative error (0 = off)
     int min_spp = 16;
-    MesoMode meso = MesoMode::normal_map;
+    MesoMode meso = MesoMode::normal;
     int displacement_level = 0;  ///< tessellation level per triangle for displacement (0 = automatic)
 };
 

@@ -21,7 +21,7 @@ bool Tracer::build(std::string& error) {
     std::vector<std::shared_ptr<const TriMesh>> meshes;
     for (const auto& o : scene_.objects) {
         const MaterialSlot& slot = scene_.materials[o.material];
-        if (opt_.meso == MesoMode::displacement && slot.shading && !slot.shading->material().height.is_constant()) {
+        if (moves_surface(opt_.meso) && slot.shading && !slot.shading->material().height.is_constant()) {
             meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading)));
         } else {
             meshes.push_back(o.mesh);
@@ -315,7 +315,7 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
     if (slot.shading) {
         bs.eq3 = true;
         bs.brdf = slot.shading->brdf_at(sp.uv);
-        if (opt_.meso == MesoMode::normal_map) {
+        if (opt_.meso == MesoMode::normal) {
             const glm::vec3 nt = slot.shading->normal_at(sp.uv);
             const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
             const float lp = glm::length(np);

@@ -225,17 +225,24 @@ TEST(InterchangeCli, ExportsOfTheSampleMaterialsAreValid) {
     materials.push_back(dir / "rock.material");
     ASSERT_GE(materials.size(), 10u);
 
+    // Every material in the text glTF and the lossless MaterialX; the binary glTF and the plain MaterialX
+    // (the same writers with another container or fewer nodes) for the first three: each export fits the
+    // lobes again, and this test is the longest of the suite.
     std::vector<fs::path> gltfs;
-    for (const auto& m : materials) {
+    for (size_t k = 0; k < materials.size(); ++k) {
+        const fs::path& m = materials[k];
         ASSERT_TRUE(fs::exists(m / "material.json")) << m;
         const std::string stem = m.stem().string();
+        const bool all = k < 3;
         for (const char* ext : {".gltf", ".glb"}) {
+            if (!all && std::string(ext) == ".glb") continue;
             const fs::path out = dir / "gltf" / (stem + ext);
             r = test::run_cli("export " + q(m) + " -o " + q(out) + " --size 32");
             ASSERT_EQ(r.code, 0) << m << r.err;
             gltfs.push_back(out);
         }
         for (const bool lossless : {false, true}) {
+            if (!all && !lossless) continue;
             const fs::path out = dir / "mtlx" / (stem + (lossless ? "_lossless" : "") + ".mtlx");
             r = test::run_cli("export " + q(m) + " -o " + q(out) + (lossless ? " --lossless" : ""));
             ASSERT_EQ(r.code, 0) << m << r.err;

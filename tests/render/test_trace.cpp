@@ -522,7 +522,7 @@ TEST(TraceIntegrator, NoNanOrInfForExtremeMaterials) {
     mats[2].height = Map(std::make_shared<const OIIO::ImageBuf>(test::make_image(8, 8, 1, [](int x, int y, int) { return float((x * 7 + y * 3) % 2); })));
     mats[2].depth = 50.f;
     mats[3].diffuse = Map(std::vector<float>{5.f, 0.f, 1e4f});
-    for (MesoMode meso : {MesoMode::normal_map, MesoMode::displacement}) {
+    for (MesoMode meso : {MesoMode::normal, MesoMode::displacement}) {
         for (const Material& m : mats) {
             Scene s = plane_scene(eq3_slot(m));
             s.objects.push_back(SceneObject{"ball", std::make_shared<const TriMesh>(make_sphere(0.5f, 16, 8)), 0});
@@ -559,7 +559,7 @@ TEST(TraceIntegrator, DisplacementModeMovesTheSurfaceBySpecAmount) {
     std::string err;
     ASSERT_TRUE(trace::render(s, o, r, err)) << err;
     RenderOptions flat = o;
-    flat.meso = MesoMode::normal_map;
+    flat.meso = MesoMode::normal;
     RenderResult rf;
     ASSERT_TRUE(trace::render(s, flat, rf, err)) << err;
     for (int y = 2; y < 14; ++y)
