@@ -58,6 +58,17 @@ inline std::pair<int, int> png_size(const std::string& png) {
     return {be(16), be(20)};
 }
 
+// Polls `pred` for up to `seconds`.
+template <class P>
+bool wait_for(P pred, double seconds = 10) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < end) {
+        if (pred()) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return pred();
+}
+
 class StudioTest : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -100,15 +111,9 @@ protected:
         auto f = session_.newest_frame();
         return f ? f->number : 0;
     }
-    // Polls `pred` for up to `seconds`.
     template <class P>
     static bool wait_for(P pred, double seconds = 10) {
-        const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-        while (std::chrono::steady_clock::now() < end) {
-            if (pred()) return true;
-            std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        }
-        return pred();
+        return studio_test::wait_for(pred, seconds);
     }
     std::filesystem::path spec_file(int k) const {
         json doc = json::parse(test::read_text(mat_ / "material.json"));

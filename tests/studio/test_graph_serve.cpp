@@ -64,12 +64,7 @@ protected:
     }
     template <class P>
     static bool wait_for(P pred, double seconds = 20) {
-        const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-        while (std::chrono::steady_clock::now() < end) {
-            if (pred()) return true;
-            std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        }
-        return pred();
+        return studio_test::wait_for(pred, seconds);
     }
     // True once a frame shows an object preview other than `old` (frames already on their way for earlier
     // edits may show the old one).
