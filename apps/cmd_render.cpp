@@ -3,7 +3,9 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 
 #include "apps/cli.h"
 #include "apps/output_check.h"
@@ -42,7 +44,47 @@ const char* kUsage =
     "  --strategy S           mis (default), bsdf or light\n"
     "  --meso M               normal_map (default), displacement or none\n"
     "  --material DIR         a material folder replacing the scene's first material\n"
-    "  --quiet                no progress bar\n";
+    "  --tile X0,Y0,X1,Y1     render only pixels X0 <= x < X1, Y0 <= y < Y1 (a part for matgraph merge)\n"
+    "  --samples FIRST:COUNT  render only sample indices FIRST .. FIRST+COUNT-1 of --spp (a part)\n"
+    "  --quiet                no progress bar\n"
+    "\n"
+    "A part (--tile and/or --samples) is an EXR holding its placement in the full image, its sample range and\n"
+    "its exact sample sums; `matgraph merge` joins the parts into an image bit-identical to the whole render.\n";
+
+// "A,B,C,D" or "A:B" as integers >= 0.
+bool parse_ints(const std::string& s, char sep, size_t count, std::vector<int>& out) {
+    out.clear();
+    size_t start = 0;
+    for (size_t i = 0; i < count; ++i) {
+        const size_t end = i + 1 < count ? s.find(sep, start) : s.size();
+        if (end == std::string::npos) return false;
+        int v = 0;
+        const std::string piece = s.substr(start, end - start);
+        if (piece.empty() || piece.find_first_not_of("0123456789") != std::string::npos || piece.size() > 9) return false;
+        v = std::stoi(piece);
+        out.push_back(v);
+        start = end + 1;
+    }
+    return true;
+}
+
+// 64-bit FNV-1a over the bytes that decide a render's pixels: parts with different keys are not merged.
+uint64_t fnv1a(const std::string& bytes, uint64_t h = 1469598103934665603ull) {
+    for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+    return h;
+}
+std::string render_key(const std::string& scene_path, const std::string& material_dir, const trace::RenderOptions& o) {
+    std::ifstream in(scene_path, std::ios::binary);
+    const std::string scene_bytes((std::istreambuf_iterator<char>(in)), {});
+    char settings[320];
+    std::snprintf(settings, sizeof settings, "|%dx%d|spp%d|d%d|seed%u|s%d|m%d|dl%d|te%.9g|min%d|mat:", o.width,
+                  o.height, o.spp, o.max_depth, o.seed, int(o.strategy), int(o.meso), o.displacement_level,
+                  double(o.target_error), o.target_error > 0.f ? o.min_spp : 0);
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx",
+                  (unsigned long long)fnv1a(settings + material_dir, fnv1a(scene_bytes)));
+    return hex;
+}
 
 bool parse_int(const std::string& s, int lo, int hi, int& out) {
     try {
@@ -71,7 +113,7 @@ int run_render(const std::vector<std::string>& args) {
     std::string scene_path, output, png, material_dir, error, v;
     int spp = -1, threads = 0, width = -1, height = -1, max_depth = -1, min_spp = -1, seed = -1;
     double time_limit = 0.0, target_error = -1.0;
-    std::string strategy, meso;
+    std::string strategy, meso, tile, samples;
     bool quiet = false;
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
@@ -94,7 +136,8 @@ int run_render(const std::vector<std::string>& args) {
         };
         if (take_value(args, i, "-o", output, error) || take_value(args, i, "--output", output, error) ||
             take_value(args, i, "--png", png, error) || take_value(args, i, "--material", material_dir, error) ||
-            take_value(args, i, "--strategy", strategy, error) || take_value(args, i, "--meso", meso, error)) {
+            take_value(args, i, "--strategy", strategy, error) || take_value(args, i, "--meso", meso, error) ||
+            take_value(args, i, "--tile", tile, error) || take_value(args, i, "--samples", samples, error)) {
         } else if (int_opt("--spp", 1, 1 << 24, spp) || int_opt("--threads", 1, 1024, threads) ||
                    int_opt("--width", 0, 65536, width) || int_opt("--height", 0, 65536, height) ||
                    int_opt("--max-depth", 1, 1024, max_depth) || int_opt("--min-spp", 1, 1 << 24, min_spp) ||
@@ -113,6 +156,14 @@ int run_render(const std::vector<std::string>& args) {
     }
     if (scene_path.empty()) return fail("render", "needs a scene file (see matgraph render --help)", 2);
     if (output.empty()) return fail("render", "needs -o OUT.exr", 2);
+    std::vector<int> tile_rect, sample_range;
+    if (!tile.empty() && (!parse_ints(tile, ',', 4, tile_rect) || tile_rect[2] <= tile_rect[0] || tile_rect[3] <= tile_rect[1]))
+        return fail("render", "--tile: '" + tile + "' is not X0,Y0,X1,Y1 with X0 < X1 and Y0 < Y1", 2);
+    if (!samples.empty() && (!parse_ints(samples, ':', 2, sample_range) || sample_range[1] == 0))
+        return fail("render", "--samples: '" + samples + "' is not FIRST:COUNT with COUNT >= 1", 2);
+    const bool part = !tile.empty() || !samples.empty();
+    if (part && std::filesystem::path(output).extension() != ".exr")
+        return fail("render", "a part (--tile/--samples) must be written as .exr (it carries the sample sums)", 2);
     {
         std::vector<PlannedOutput> outs{{"-o", output, PlannedOutput::Kind::image}};
         if (!png.empty()) outs.push_back({"--png", png, PlannedOutput::Kind::image});
@@ -142,6 +193,17 @@ int run_render(const std::vector<std::string>& args) {
     if (target_error >= 0.0) opt.target_error = float(target_error);
     opt.threads = threads;
     opt.time_limit = time_limit;
+    if (!tile_rect.empty()) {
+        opt.tile_x0 = tile_rect[0];
+        opt.tile_y0 = tile_rect[1];
+        opt.tile_x1 = tile_rect[2];
+        opt.tile_y1 = tile_rect[3];
+    }
+    if (!sample_range.empty()) {
+        opt.sample_first = sample_range[0];
+        opt.sample_count = sample_range[1];
+    }
+    opt.keep_sums = part;
     if (!strategy.empty()) {
         if (strategy == "mis") opt.strategy = trace::Strategy::mis;
         else if (strategy == "bsdf") opt.strategy = trace::Strategy::bsdf;
@@ -174,6 +236,7 @@ int run_render(const std::vector<std::string>& args) {
     std::signal(SIGINT, previous);
     if (!quiet) std::fprintf(stderr, "\n");
     if (!ok) return fail("render", error);
+    result.render_key = render_key(scene_path, material_dir, opt);
     if (!trace::write_render(result, output, error)) return fail("render", error);
     if (!png.empty() && !trace::write_display(result, png, error)) return fail("render", error);
     if (!quiet) {

@@ -27,7 +27,21 @@ void add_metadata(OIIO::ImageSpec& spec, const RenderResult& r) {
     spec.attribute("matgraph:strategy", r.strategy);
     spec.attribute("matgraph:stopped_early", int(r.stopped_early));
     spec.attribute("Software", "matgraph");
+    // Where the image lies in the full render (the EXR data and display windows) and which samples it holds.
+    spec.x = r.x;
+    spec.y = r.y;
+    spec.full_x = 0;
+    spec.full_y = 0;
+    spec.full_width = r.full_width > 0 ? r.full_width : r.width;
+    spec.full_height = r.full_height > 0 ? r.full_height : r.height;
+    spec.attribute("matgraph:sample_first", r.sample_first);
+    spec.attribute("matgraph:sample_count", r.sample_count > 0 ? r.sample_count : r.max_spp);
+    spec.attribute("matgraph:spp_total", r.spp_total > 0 ? r.spp_total : r.max_spp);
+    spec.attribute("matgraph:adaptive", int(r.adaptive));
+    if (!r.render_key.empty()) spec.attribute("matgraph:render_key", r.render_key);
 }
+
+const char* kSumNames[kSumQuantities] = {"R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z", "Z", "lum", "lum2"};
 }  // namespace
 
 bool write_exr(const RenderResult& r, const std::filesystem::path& file, std::string& error) {
@@ -35,14 +49,19 @@ bool write_exr(const RenderResult& r, const std::filesystem::path& file, std::st
         error = "cannot write '" + file.string() + "': empty image";
         return false;
     }
-    const int nc = 12;
+    const size_t n = size_t(r.width) * r.height;
+    const bool with_sums = r.sums.count.size() == n && n > 0;
+    const int nc = 12 + (with_sums ? kSumQuantities * kFixedPieces : 0);
     OIIO::ImageSpec spec(r.width, r.height, nc, OIIO::TypeDesc::FLOAT);
     spec.channelnames = {"R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z", "Z", "spp", "variance"};
+    if (with_sums)
+        for (int q = 0; q < kSumQuantities; ++q)
+            for (int i = 0; i < kFixedPieces; ++i) spec.channelnames.push_back(sum_channel_name(q, i));
     spec.alpha_channel = -1;
     spec.z_channel = 9;
     spec.attribute("compression", "zip");
     add_metadata(spec, r);
-    const size_t n = size_t(r.width) * r.height;
+    if (with_sums) spec.attribute("matgraph:part", 1);
     std::vector<float> px(n * nc);
     for (size_t k = 0; k < n; ++k) {
         float* p = &px[k * nc];
@@ -54,6 +73,8 @@ bool write_exr(const RenderResult& r, const std::filesystem::path& file, std::st
         p[9] = r.depth[k];
         p[10] = r.spp[k];
         p[11] = r.variance[k];
+        if (with_sums)
+            for (int q = 0; q < kSumQuantities; ++q) fixed_to_pieces(r.sums.pixel(k)[q], p + 12 + q * kFixedPieces);
     }
     return write_image_file(file, spec, OIIO::TypeDesc::FLOAT, px.data(), error);
 }
@@ -76,6 +97,10 @@ bool write_render(const RenderResult& r, const std::filesystem::path& file, std:
     std::string ext = file.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     return ext == ".exr" ? write_exr(r, file, error) : write_display(r, file, error);
+}
+
+std::string sum_channel_name(int quantity, int piece) {
+    return "sum" + std::to_string(piece) + "." + kSumNames[quantity];
 }
 
 OIIO::ImageBuf beauty_image(const RenderResult& r) {

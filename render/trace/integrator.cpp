@@ -56,6 +56,19 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
     auto problems = check.validate();
     if (opt.width > 0 && opt.height > 0 && size_t(opt.width) * size_t(opt.height) > (size_t(1) << 28))
         problems.push_back("image has too many pixels");
+    const int tx1 = opt.tile_x1 > 0 ? opt.tile_x1 : opt.width, ty1 = opt.tile_y1 > 0 ? opt.tile_y1 : opt.height;
+    if (opt.tile_x0 < 0 || opt.tile_y0 < 0 || opt.tile_x0 >= tx1 || opt.tile_y0 >= ty1 || tx1 > opt.width ||
+        ty1 > opt.height)
+        problems.push_back("tile " + std::to_string(opt.tile_x0) + "," + std::to_string(opt.tile_y0) + "," +
+                           std::to_string(tx1) + "," + std::to_string(ty1) + " is empty or outside the " +
+                           std::to_string(opt.width) + "x" + std::to_string(opt.height) + " image");
+    const int s_last = opt.sample_count > 0 ? opt.sample_first + opt.sample_count : opt.spp;
+    if (opt.sample_first < 0 || opt.sample_first >= s_last || s_last > opt.spp)
+        problems.push_back("samples " + std::to_string(opt.sample_first) + ".." + std::to_string(s_last - 1) +
+                           " are not within 0.." + std::to_string(opt.spp - 1));
+    else if (opt.target_error > 0.f && (opt.sample_first > 0 || s_last < opt.spp))
+        problems.push_back("a sample range cannot be rendered with adaptive sampling (target_error > 0): a pixel "
+                           "stops on all its earlier samples");
     if (!problems.empty()) {
         error = "scene" + (scene.file.empty() ? std::string() : " '" + scene.file.string() + "'") + ": ";
         for (size_t i = 0; i < problems.size(); ++i) error += (i ? "; " : "") + problems[i];
@@ -72,21 +85,32 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
     const auto t1 = std::chrono::steady_clock::now();
 
     const int W = opt.width, H = opt.height;
-    const size_t N = size_t(W) * H;
+    const int x0 = opt.tile_x0, y0 = opt.tile_y0;
+    const int x1 = opt.tile_x1 > 0 ? opt.tile_x1 : W, y1 = opt.tile_y1 > 0 ? opt.tile_y1 : H;
+    const int first = opt.sample_first;
+    const int last = opt.sample_count > 0 ? first + opt.sample_count : opt.spp;  // one past
+    const int TW = x1 - x0, TH = y1 - y0;
+    const size_t N = size_t(TW) * size_t(TH);
     out = RenderResult();
-    out.width = W;
-    out.height = H;
+    out.x = x0;
+    out.y = y0;
+    out.full_width = W;
+    out.full_height = H;
+    out.sample_first = first;
+    out.sample_count = last - first;
+    out.spp_total = opt.spp;
+    out.adaptive = opt.target_error > 0.f;
     out.seed = opt.seed;
     out.strategy = strategy_name(opt.strategy);
     out.build_seconds = std::chrono::duration<double>(t1 - t0).count();
 
-    std::vector<double> sum(N * 3, 0.0), lum(N, 0.0), lum2(N, 0.0), aov(N * 7, 0.0);
-    std::vector<int> count(N, 0);
+    FilmSums film;
+    film.reset(TW, TH);
     std::vector<uint8_t> done(N, 0);
     std::atomic<uint64_t> rays{0}, rejected{0}, samples{0};
     std::atomic<bool> stop{false};
     std::mutex progress_mutex;
-    const uint64_t total_target = uint64_t(N) * uint64_t(opt.spp);
+    const uint64_t total_target = uint64_t(N) * uint64_t(last - first);
     const bool adaptive = opt.target_error > 0.f;
     const int batch = std::max(1, opt.batch);
     auto expired = [&] {
@@ -96,21 +120,28 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
             return true;
         return false;
     };
+    auto add_sample = [](FixedSum* q, const glm::vec3& c, const glm::vec3& alb, const glm::vec3& nrm, float dep) {
+        const double l = luminance(c);
+        const double v[kSumQuantities] = {c.x, c.y, c.z, alb.x, alb.y, alb.z, nrm.x, nrm.y, nrm.z, dep, l, l * l};
+        for (int i = 0; i < kSumQuantities; ++i) q[i] += to_fixed(v[i], i);
+    };
 
-    for (int pass_start = 0; pass_start < opt.spp && !stop.load(); pass_start += batch) {
-        const int pass_end = std::min(opt.spp, pass_start + batch);
+    for (int pass_start = first; pass_start < last && !stop.load(); pass_start += batch) {
+        const int pass_end = std::min(last, pass_start + batch);
         std::atomic<size_t> active{0};
         arena.execute([&] {
-            tbb::parallel_for(tbb::blocked_range<int>(0, H, 1), [&](const tbb::blocked_range<int>& rows) {
+            tbb::parallel_for(tbb::blocked_range<int>(y0, y1, 1), [&](const tbb::blocked_range<int>& rows) {
                 for (int y = rows.begin(); y < rows.end(); ++y) {
                     if (stop.load(std::memory_order_relaxed) || expired()) {
                         stop.store(true);
                         return;
                     }
                     uint64_t row_rays = 0, row_rejected = 0, row_samples = 0;
-                    for (int x = 0; x < W; ++x) {
-                        const size_t k = size_t(y) * W + x;
-                        if (done[k]) continue;
+                    for (int x = x0; x < x1; ++x) {
+                        const size_t k = size_t(y) * W + x;               // the sampler's key: full image
+                        const size_t j = size_t(y - y0) * TW + (x - x0);  // this film's pixel
+                        if (done[j]) continue;
+                        FixedSum* q = film.pixel(j);
                         for (int s = pass_start; s < pass_end; ++s) {
                             glm::vec3 alb, nrm;
                             float dep;
@@ -119,32 +150,24 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
                                 c = glm::vec3(0.f);  // counted as a black sample, so the estimate stays finite
                                 ++row_rejected;
                             }
-                            sum[3 * k] += c.x;
-                            sum[3 * k + 1] += c.y;
-                            sum[3 * k + 2] += c.z;
-                            const double l = luminance(c);
-                            lum[k] += l;
-                            lum2[k] += l * l;
-                            double* a = &aov[7 * k];
-                            a[0] += alb.x; a[1] += alb.y; a[2] += alb.z;
-                            a[3] += nrm.x; a[4] += nrm.y; a[5] += nrm.z;
-                            a[6] += dep;
-                            ++count[k];
+                            add_sample(q, c, alb, nrm, dep);
+                            ++film.count[j];
                             ++row_samples;
                         }
-                        if (adaptive && count[k] >= opt.min_spp) {
-                            const double n = count[k], mean = lum[k] / n;
-                            const double var = std::max(0.0, (lum2[k] / n - mean * mean) * n / std::max(1.0, n - 1.0));
+                        if (adaptive && film.count[j] >= opt.min_spp) {
+                            const double n = film.count[j], mean = from_fixed(q[kSumLum], kSumLum) / n;
+                            const double m2 = from_fixed(q[kSumLum2], kSumLum2) / n;
+                            const double var = std::max(0.0, (m2 - mean * mean) * n / std::max(1.0, n - 1.0));
                             const double rel = std::sqrt(var / n) / std::max(mean, 1e-3);
-                            if (rel < opt.target_error) done[k] = 1;
+                            if (rel < opt.target_error) done[j] = 1;
                         }
-                        if (!done[k] && pass_end < opt.spp) active.fetch_add(1, std::memory_order_relaxed);
+                        if (!done[j] && pass_end < last) active.fetch_add(1, std::memory_order_relaxed);
                     }
                     rays += row_rays;
                     rejected += row_rejected;
                     samples += row_samples;
                     if (opt.progress && progress_mutex.try_lock()) {
-                        opt.progress(std::min(1.0, double(samples.load()) / double(total_target)));
+                        opt.progress(std::min(1.0, double(samples.load()) / double(std::max<uint64_t>(1, total_target))));
                         progress_mutex.unlock();
                     }
                 }
@@ -160,7 +183,15 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
     out.samples = samples.load();
     out.stopped_early = stop.load();
     if (opt.progress) opt.progress(1.0);
+    resolve_film(film, out);
+    if (opt.keep_sums) out.sums = std::move(film);
+    return true;
+}
 
+void resolve_film(const FilmSums& sums, RenderResult& out) {
+    const size_t N = size_t(sums.width) * size_t(sums.height);
+    out.width = sums.width;
+    out.height = sums.height;
     out.beauty.assign(N * 3, 0.f);
     out.albedo.assign(N * 3, 0.f);
     out.normal.assign(N * 3, 0.f);
@@ -169,19 +200,21 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
     out.variance.assign(N, 0.f);
     int max_spp = 0;
     for (size_t k = 0; k < N; ++k) {
-        const int n = count[k];
+        const int n = sums.count[k];
+        const FixedSum* q = sums.pixel(k);
         max_spp = std::max(max_spp, n);
         out.spp[k] = float(n);
         if (n == 0) continue;
         const double inv = 1.0 / n;
+        auto mean = [&](int i) { return from_fixed(q[i], i) * inv; };
         for (int c = 0; c < 3; ++c) {
-            out.beauty[3 * k + c] = float(sum[3 * k + c] * inv);
-            out.albedo[3 * k + c] = float(aov[7 * k + c] * inv);
-            out.normal[3 * k + c] = float(aov[7 * k + 3 + c] * inv);
+            out.beauty[3 * k + c] = float(mean(kSumR + c));
+            out.albedo[3 * k + c] = float(mean(kSumAlbedoR + c));
+            out.normal[3 * k + c] = float(mean(kSumNX + c));
         }
-        out.depth[k] = float(aov[7 * k + 6] * inv);
-        const double mean = lum[k] * inv;
-        const double var = n > 1 ? std::max(0.0, (lum2[k] * inv - mean * mean) * n / (n - 1.0)) : 0.0;
+        out.depth[k] = float(mean(kSumDepth));
+        const double m = mean(kSumLum);
+        const double var = n > 1 ? std::max(0.0, (mean(kSumLum2) - m * m) * n / (n - 1.0)) : 0.0;
         out.variance[k] = float(var * inv);
     }
     // Float overflow of huge but finite sums is the only way left to a non-finite value.
@@ -189,7 +222,6 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
         for (float& x : *v)
             if (!std::isfinite(x)) x = 0.f;
     out.max_spp = max_spp;
-    return true;
 }
 
 double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "render/trace/film_sums.h"
 #include "render/trace/scene.h"
 
 namespace matgraph::render::trace {
@@ -38,6 +39,14 @@ struct RenderOptions {
     double time_limit = 0.0;     ///< seconds; 0 = none. Stops between rows; pixels keep what they have.
     const std::atomic<bool>* cancel = nullptr;   ///< set (e.g. from SIGINT) to stop early, keeping the image
     std::function<void(double fraction)> progress;  ///< called from one thread at a time
+    /// Pixels rendered: tile_x0 <= x < tile_x1, tile_y0 <= y < tile_y1 of the full width x height image
+    /// (tile_x1 <= 0: the whole image). Samples are keyed on the full image's pixel index, so a tile's pixels
+    /// are the whole render's.
+    int tile_x0 = 0, tile_y0 = 0, tile_x1 = 0, tile_y1 = 0;
+    /// Sample indices rendered: sample_first .. sample_first + sample_count - 1 of 0 .. spp - 1
+    /// (sample_count <= 0: up to spp). Not with adaptive sampling, whose stopping needs every earlier sample.
+    int sample_first = 0, sample_count = 0;
+    bool keep_sums = false;  ///< keep the fixed-point sums in RenderResult::sums (parts of a split render)
 };
 
 /// Options from the scene's settings.
@@ -59,12 +68,24 @@ struct RenderResult {
     uint64_t rejected = 0;        ///< path samples dropped because they were not finite
     uint32_t seed = 0;
     int max_spp = 0;
+    int x = 0, y = 0;                       ///< where this tile's top-left pixel lies in the full image
+    int full_width = 0, full_height = 0;    ///< the full image (equal to width, height unless a tile)
+    int sample_first = 0, sample_count = 0; ///< the sample indices rendered
+    int spp_total = 0;                      ///< the render's samples per pixel (of which this is a range)
+    FilmSums sums;                          ///< the per-pixel sums, when RenderOptions::keep_sums
+    bool adaptive = false;                  ///< rendered with adaptive sampling (pixels may hold fewer samples)
+    std::string render_key;                 ///< identifies scene + settings; parts merge only with equal keys
     bool stopped_early = false;   ///< cancelled or out of time
     std::string strategy;
 };
 
 /// Renders. False with a message when the scene is invalid or Embree fails. Never writes NaN or Inf.
 bool render(const Scene& scene, const RenderOptions& options, RenderResult& out, std::string& error);
+
+/// Fills `out`'s width, height, beauty, AOVs, spp, variance and max_spp from `sums` (means of the summed
+/// samples). The one place a pixel's value is computed from its samples: the integrator and
+/// merge_render_parts both end here, so equal sums give bit-identical images. Never writes NaN or Inf.
+void resolve_film(const FilmSums& sums, RenderResult& out);
 
 /// Raw Embree speed in the scene's geometry: `count` incoherent rays (random origins inside the scene's
 /// bounds, random directions, made before the clock starts) through rtcIntersect1 on `threads` threads.
