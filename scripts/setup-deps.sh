@@ -9,7 +9,7 @@ PACKAGES=(
   libopenimageio-dev openimageio-tools libopencolorio-dev libopenexr-dev libimath-dev
   libglm-dev libembree-dev libtbb-dev libtinyobjloader-dev
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
-  python3 python3-dev python3-numpy python3-pytest python3-matplotlib python3-mypy python3-tqdm
+  python3 python3-dev python3-numpy python3-pytest python3-matplotlib python3-mypy python3-tqdm python3-distributed python3-dask
   clang-16 libclang-rt-16-dev libfuzzer-16-dev
   libcpp-httplib-dev chromium
 )

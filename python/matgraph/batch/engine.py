@@ -1,0 +1,253 @@
+"""The batch on Dask distributed: a LocalCluster of worker processes by default, or a running scheduler.
+
+Each item is one Dask task (make the material, previews, render whole) or, with tiles, a chain: the material,
+one task per tile, then the merge, which also writes the hash. Failed tasks are retried by Dask (``retries``);
+the tasks of a worker that dies are rescheduled on the others. What an item does is item.py's, shared with
+the Slurm script.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import time
+import uuid
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+from .item import (ItemError, Settings, attempts, finish, item_hash, is_done, make_material, render_tile,
+                   tile_rows, _photometric_graph, _write_atomic)
+from .manifest import Item, ManifestError, load_items
+
+
+class BatchError(RuntimeError):
+    """A batch that cannot run (no CLI, no scheduler, bad settings)."""
+
+
+def find_default_flow() -> Optional[str]:
+    """The file of the built-in flow of ``matgraph create``: $MATGRAPH_DEFAULT_FLOW, the source tree's
+    samples/graphs/single_photo.json, or the copy installed with the package."""
+    env = os.environ.get("MATGRAPH_DEFAULT_FLOW")
+    here = Path(__file__).resolve()
+    for p in ([env] if env else []) + [str(here.parents[3] / "samples/graphs/single_photo.json"),
+                                       str(here.parent / "flow/single_photo.json")]:
+        if p and os.path.isfile(p):
+            return p
+    return None
+
+
+def check_sets(s: Settings, items: Sequence[Item]) -> None:
+    """Every ``--set node.param=value`` names a node of the item's graph and a parameter of that node.
+    Raises ManifestError naming the item, the node and the parameter."""
+    import matgraph as mg
+
+    graphs: Dict[str, Any] = {}
+
+    def graph_for(item: Item) -> Any:
+        if item.lights:
+            return mg.Graph.from_json(json.dumps(_photometric_graph(item, "unused")), os.path.dirname(item.lights))
+        path = s.graph or s.default_flow
+        if path is None:
+            return None
+        if path not in graphs:
+            graphs[path] = mg.Graph.load(path)
+        return graphs[path]
+
+    for item in items:
+        overrides = list(s.sets) + list(item.sets)
+        if not overrides:
+            continue
+        g = graph_for(item)
+        for text in overrides:
+            key, eq, _ = text.partition("=")
+            node, dot, param = key.partition(".")
+            if not eq or not dot or not node or not param:
+                raise ManifestError(f"item '{item.name}': --set '{text}' is not node.param=value")
+            if g is None:
+                continue  # no flow file to check against: the CLI checks when the item runs
+            if node not in g:
+                raise ManifestError(f"item '{item.name}': --set '{text}': the graph has no node '{node}'")
+            known = g.node(node).info.params
+            if param not in known:
+                raise ManifestError(f"item '{item.name}': --set '{text}': node '{node}' has no parameter "
+                                    f"'{param}' (known: {', '.join(sorted(known))})")
+
+
+def _whole_item(s: Settings, item: Item, digest: str) -> Dict[str, Any]:
+    return finish(s, item, digest, make_material(s, item))
+
+
+def _settings(out: str, graph: Optional[str], sets: Sequence[str], preview: bool, render: Optional[str], spp: int,
+              tiles: int, threads: int, cli: Optional[str]) -> Settings:
+    if cli is None:
+        from ..__main__ import cli_path
+        cli = cli_path()
+    if not cli or not os.access(cli, os.X_OK):
+        raise BatchError("the matgraph CLI was not found (build it, install it or set MATGRAPH_CLI)")
+    if graph and not os.path.isfile(graph):
+        raise ManifestError(f"--graph '{graph}' does not exist")
+    if render and not os.path.isfile(render):
+        raise ManifestError(f"--render '{render}' does not exist")
+    if spp < 1 or tiles < 1:
+        raise ManifestError("--spp and --tiles must be at least 1")
+    return Settings(out=os.path.abspath(out), cli=os.path.abspath(cli),
+                    graph=os.path.abspath(graph) if graph else None, sets=tuple(sets), preview=preview,
+                    scene=os.path.abspath(render) if render else None, spp=spp, tiles=tiles, threads=threads,
+                    default_flow=find_default_flow())
+
+
+def _client(workers: Optional[int], scheduler: Optional[str], n_items: int):
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None, 0
+        except OSError as e:
+            raise BatchError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
+    cores = os.cpu_count() or 1
+    n = max(1, min(workers or cores, max(1, n_items)))
+    # One task per worker process at a time; each matgraph command gets the cores that leave: workers x
+    # threads = cores, so the machine is not oversubscribed.
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster, max(1, cores // n)
+
+
+def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[str] = (), preview: bool = False,
+        render: Optional[str] = None, spp: int = 16, tiles: int = 1, workers: Optional[int] = None,
+        scheduler: Optional[str] = None, retries: int = 1, progress: bool = True,
+        cli: Optional[str] = None) -> Dict[str, Any]:
+    """Makes ``OUT/NAME.material`` for every item of ``source`` (a folder of photos or a JSON/CSV manifest),
+    with ``preview`` its sheet and object preview, with ``render`` (a scene file) its EXR and PNG at ``spp``,
+    split into ``tiles`` tasks merged bit-identically. Items already done (same hash) are skipped; a failing
+    item is retried ``retries`` times, then reported. Returns the report (also written to OUT/report.json):
+    ``{"ok": bool, "items": [{name, status, seconds, worker, attempts, error}], ...}``; ``ok`` only when
+    every item is done or skipped. Raises ManifestError / BatchError before any work when the batch is bad.
+    """
+    t_start = time.time()
+    items = load_items(source)
+    s = _settings(out, graph, sets, preview, render, spp, tiles, 0, cli)
+    check_sets(s, items)
+    os.makedirs(s.out, exist_ok=True)
+    digests = {it.name: item_hash(s, it) for it in items}
+    rows: Dict[str, Dict[str, Any]] = {}
+    pending = []
+    for it in items:
+        if is_done(s, it, digests[it.name]):
+            rows[it.name] = {"status": "skipped", "seconds": 0.0, "worker": "", "error": ""}
+        else:
+            pending.append(it)
+
+    client = cluster = None
+    interrupted = False
+    try:
+        if pending:
+            client, cluster, threads = _client(workers, scheduler, len(pending))
+            if threads == 0:  # a running cluster: one matgraph thread per Dask thread of the worker
+                threads = 1
+            s = Settings(**{**s.__dict__, "threads": threads})
+            _submit_and_wait(client, s, pending, digests, retries, rows, progress, len(items) - len(pending))
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    return _report(s, items, rows, time.time() - t_start, interrupted)
+
+
+def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str, str], retries: int,
+                     rows: Dict[str, Dict[str, Any]], progress: bool, skipped: int) -> None:
+    from distributed import as_completed
+
+    run_id = uuid.uuid4().hex[:8]
+    final = {}
+    for it in pending:
+        key = f"{it.name}-{run_id}"
+        if s.scene and s.tiles > 1:
+            m = client.submit(make_material, s, it, key=f"material-{key}", retries=retries, pure=False)
+            parts = [client.submit(render_tile, s, it, k, m, key=f"tile{k}-{key}", retries=retries, pure=False)
+                     for k in range(len(tile_rows(s)))]
+            f = client.submit(finish, s, it, digests[it.name], m, *parts, key=f"merge-{key}", retries=retries,
+                              pure=False)
+        else:
+            f = client.submit(_whole_item, s, it, digests[it.name], key=f"item-{key}", retries=retries, pure=False)
+        final[f] = it
+    bar = _progress_bar(len(pending) + skipped, skipped, progress)
+    try:
+        for f in as_completed(list(final)):
+            it = final[f]
+            try:
+                r = f.result()
+                rows[it.name] = {"status": "done", "seconds": r["seconds"], "worker": r["worker"], "error": ""}
+            except Exception as e:  # the item's error, after Dask's retries
+                rows[it.name] = {"status": "failed", "seconds": 0.0, "worker": "", "error": str(e) or repr(e)}
+            if bar:
+                bar.update(1)
+    except KeyboardInterrupt:
+        client.cancel(list(final))
+        raise
+    finally:
+        if bar:
+            bar.close()
+
+
+def _progress_bar(total: int, initial: int, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, initial=initial, unit="item", file=sys.stderr, dynamic_ncols=True)
+
+
+def _report(s: Settings, items: Sequence[Item], rows: Dict[str, Dict[str, Any]], seconds: float,
+            interrupted: bool) -> Dict[str, Any]:
+    entries = []
+    for it in items:
+        row = rows.get(it.name, {"status": "cancelled", "seconds": 0.0, "worker": "",
+                                 "error": "the batch was interrupted"})
+        entries.append({"name": it.name, **row, "attempts": attempts(s, it)})
+    counts: Dict[str, int] = {}
+    for e in entries:
+        counts[e["status"]] = counts.get(e["status"], 0) + 1
+    report = {"format": "matgraph.batch.report", "version": 1, "ok": not interrupted and
+              all(e["status"] in ("done", "skipped") for e in entries), "interrupted": interrupted,
+              "seconds": seconds, "counts": counts, "items": entries}
+    _write_atomic(os.path.join(s.out, "report.json"), json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def run_one(source: str, out: str, index: int, *, graph: Optional[str] = None, sets: Sequence[str] = (),
+            preview: bool = False, render: Optional[str] = None, spp: int = 16, threads: int = 0,
+            cli: Optional[str] = None) -> Dict[str, Any]:
+    """Item number ``index`` (0-based, in manifest order) in this process, without Dask: the Slurm array-job
+    path (samples/slurm/). The same checks, hash and steps as :func:`run`; a tiled render is rendered whole
+    (the image is the same). Writes and returns the item's report entry (OUT/.reports/NAME.json)."""
+    items = load_items(source)
+    if not 0 <= index < len(items):
+        raise ManifestError(f"--index {index}: the batch has {len(items)} items (0..{len(items) - 1})")
+    s = _settings(out, graph, sets, preview, render, spp, 1, threads or (os.cpu_count() or 1), cli)
+    item = items[index]
+    check_sets(s, [item])
+    os.makedirs(s.out, exist_ok=True)
+    t0 = time.time()
+    try:
+        from .item import run_item
+        row = run_item(s, item)
+        row["error"] = ""
+    except ItemError as e:
+        row = {"status": "failed", "seconds": time.time() - t0, "worker": "", "error": str(e)}
+    entry = {"name": item.name, **row, "attempts": attempts(s, item)}
+    os.makedirs(os.path.join(s.out, ".reports"), exist_ok=True)
+    _write_atomic(os.path.join(s.out, ".reports", item.name + ".json"), json.dumps(entry, indent=2) + "\n")
+    return entry
+
+
+def summary_line(report: Dict[str, Any]) -> str:
+    c = report["counts"]
+    parts = [f"{c.get(k, 0)} {k}" for k in ("done", "skipped", "failed", "cancelled") if c.get(k)]
+    return f"matgraph batch: {len(report['items'])} items: {', '.join(parts)} in {report['seconds']:.1f} s"
