@@ -15,9 +15,11 @@ const char* kUsage =
     "usage: matgraph merge PART.exr ... -o OUT.exr [--png FILE] [--quiet]\n"
     "\n"
     "Joins the parts of a render split with `matgraph render --tile X0,Y0,X1,Y1` and/or\n"
-    "`--samples FIRST:COUNT`: tiles are placed in the full image, sample ranges are added through their exact\n"
+    "`--samples FIRST:COUNT`: tiles are placed in the full image, sample ranges are added through their "
+    "exact\n"
     "sample sums, so the result is bit-identical to rendering the whole image at once. Every pixel must get\n"
-    "each sample index from exactly one part; parts of different renders (full size, spp, scene or settings),\n"
+    "each sample index from exactly one part; parts of different renders (full size, spp, scene or "
+    "settings),\n"
     "overlapping parts and missing parts are refused, naming the file.\n"
     "\n"
     "options:\n"
@@ -58,13 +60,13 @@ int run_merge(const std::vector<std::string>& args) {
     if (!trace::write_render(merged, output, error)) return fail("merge", error);
     if (!png.empty() && !trace::write_display(merged, png, error)) return fail("merge", error);
     if (!quiet)
-        std::fprintf(stderr, "%s: %dx%d, %d spp from %zu parts (%.2f s of rendering)\n", output.c_str(), merged.width,
-                     merged.height, merged.spp_total, inputs.size(), merged.seconds);
+        std::fprintf(stderr, "%s: %dx%d, %d spp from %zu parts (%.2f s of rendering)\n", output.c_str(),
+                     merged.width, merged.height, merged.spp_total, inputs.size(), merged.seconds);
     return 0;
 }
 
-const SubcommandRegistrar reg({"merge", "join the tiles and sample ranges of a split render into one EXR", kUsage,
-                               run_merge});
+const SubcommandRegistrar reg({"merge", "join the tiles and sample ranges of a split render into one EXR",
+                               kUsage, run_merge});
 
 }  // namespace
 }  // namespace matgraph::cli

@@ -15,13 +15,19 @@ __extension__ using FixedSum = __int128;
 
 /// The quantities summed per pixel, in this order.
 enum SumQuantity : int {
-    kSumR, kSumG, kSumB,                  ///< beauty
-    kSumAlbedoR, kSumAlbedoG, kSumAlbedoB,
-    kSumNX, kSumNY, kSumNZ,
+    kSumR,
+    kSumG,
+    kSumB,  ///< beauty
+    kSumAlbedoR,
+    kSumAlbedoG,
+    kSumAlbedoB,
+    kSumNX,
+    kSumNY,
+    kSumNZ,
     kSumDepth,
-    kSumLum,                              ///< luminance of the beauty sample
-    kSumLum2,                             ///< its square (for the variance)
-    kSumCount_,                           ///< number of quantities
+    kSumLum,     ///< luminance of the beauty sample
+    kSumLum2,    ///< its square (for the variance)
+    kSumCount_,  ///< number of quantities
 };
 constexpr int kSumQuantities = kSumCount_;
 
@@ -30,9 +36,13 @@ constexpr int kSumQuantities = kSumCount_;
 constexpr int kFixedBits = 96;
 
 /// Fraction bits of a quantity: 2^-32 for linear values; 2^-16 for squared luminance, whose range is larger.
-constexpr int fixed_fraction_bits(int quantity) { return quantity == kSumLum2 ? 16 : 32; }
+constexpr int fixed_fraction_bits(int quantity) {
+    return quantity == kSumLum2 ? 16 : 32;
+}
 /// Largest magnitude of one sample of a quantity; larger samples saturate (radiance beyond 2.7e11).
-constexpr double fixed_sample_cap(int quantity) { return quantity == kSumLum2 ? 0x1p54 : 0x1p38; }
+constexpr double fixed_sample_cap(int quantity) {
+    return quantity == kSumLum2 ? 0x1p54 : 0x1p38;
+}
 
 /// One sample value in fixed point: scaled by a power of two (exact), saturated, truncated toward zero.
 inline FixedSum to_fixed(double v, int quantity) {

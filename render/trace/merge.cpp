@@ -75,8 +75,11 @@ bool read_header(const fs::path& file, const OIIO::ImageSpec& spec, RenderResult
     r.samples = count_attribute(spec, "matgraph:samples");
     r.rays = count_attribute(spec, "matgraph:rays");
     r.rejected = count_attribute(spec, "matgraph:rejected_samples");
-    if (r.sample_first < 0 || r.sample_count <= 0 || r.spp_total <= 0 || r.sample_first + r.sample_count > r.spp_total) {
-        error = quoted(file) + ": its sample range metadata (matgraph:sample_first, sample_count, spp_total) is missing or invalid";
+    if (r.sample_first < 0 || r.sample_count <= 0 || r.spp_total <= 0 ||
+        r.sample_first + r.sample_count > r.spp_total) {
+        error = quoted(file) +
+                ": its sample range metadata (matgraph:sample_first, sample_count, spp_total) is missing or "
+                "invalid";
         return false;
     }
     if (r.x < 0 || r.y < 0 || r.x + r.width > r.full_width || r.y + r.height > r.full_height) {
@@ -100,7 +103,8 @@ bool same_render(const RenderPart& a, const RenderPart& b, std::string& error) {
     else if (s.seed != r.seed)
         what = "seed " + std::to_string(s.seed) + " vs " + std::to_string(r.seed);
     else if (s.adaptive != r.adaptive)
-        what = std::string("adaptive sampling ") + (s.adaptive ? "on" : "off") + " vs " + (r.adaptive ? "on" : "off");
+        what = std::string("adaptive sampling ") + (s.adaptive ? "on" : "off") + " vs " +
+               (r.adaptive ? "on" : "off");
     else if (s.strategy != r.strategy)
         what = "strategy " + s.strategy + " vs " + r.strategy;
     if (what.empty()) return true;
@@ -148,7 +152,8 @@ bool read_render_part(const fs::path& file, RenderPart& part, std::string& error
         const bool ok = r.adaptive ? r.sums.count[k] >= 1 && r.sums.count[k] <= r.sample_count
                                    : r.sums.count[k] == r.sample_count;
         if (!ok)
-            return (error = quoted(file) + ": pixel " + at(r.x + int(k % size_t(spec.width)), r.y + int(k / size_t(spec.width))) +
+            return (error = quoted(file) + ": pixel " +
+                            at(r.x + int(k % size_t(spec.width)), r.y + int(k / size_t(spec.width))) +
                             " holds " + std::to_string(r.sums.count[k]) + " samples, its header says " +
                             std::to_string(r.sample_count)),
                    false;
@@ -181,12 +186,13 @@ bool merge_render_parts(const std::vector<RenderPart>& parts, RenderResult& out,
             for (int x = r.x; x < r.x + r.width; ++x) {
                 const size_t k = size_t(y) * W + x, j = size_t(y - r.y) * r.width + (x - r.x);
                 if (next[k] > first)
-                    return (error = quoted(part.file) + " overlaps another part: pixel " + at(x, y) + " sample " +
-                                    std::to_string(first) + " is in both"),
+                    return (error = quoted(part.file) + " overlaps another part: pixel " + at(x, y) +
+                                    " sample " + std::to_string(first) + " is in both"),
                            false;
                 if (next[k] < first)
-                    return (error = "pixel " + at(x, y) + " has no part with samples " + std::to_string(next[k]) + ".." +
-                                    std::to_string(first - 1) + " (a part is missing before " + quoted(part.file) + ")"),
+                    return (error = "pixel " + at(x, y) + " has no part with samples " +
+                                    std::to_string(next[k]) + ".." + std::to_string(first - 1) +
+                                    " (a part is missing before " + quoted(part.file) + ")"),
                            false;
                 next[k] = end;
                 FixedSum* dst = film.pixel(k);
@@ -203,9 +209,10 @@ bool merge_render_parts(const std::vector<RenderPart>& parts, RenderResult& out,
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             if (next[size_t(y) * W + x] != S)
-                return (error = "pixel " + at(x, y) + " has samples 0.." + std::to_string(next[size_t(y) * W + x] - 1) +
-                                " of 0.." + std::to_string(S - 1) + ": a part is missing (" + std::to_string(parts.size()) +
-                                " parts given)"),
+                return (error = "pixel " + at(x, y) + " has samples 0.." +
+                                std::to_string(next[size_t(y) * W + x] - 1) + " of 0.." +
+                                std::to_string(S - 1) + ": a part is missing (" +
+                                std::to_string(parts.size()) + " parts given)"),
                        false;
     resolve_film(film, out);
     out.full_width = W;

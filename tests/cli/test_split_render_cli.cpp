@@ -17,10 +17,11 @@ using namespace matgraph;
 namespace {
 
 class SplitRender : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         std::string err;
-        ASSERT_TRUE(render::trace::save_obj(render::trace::make_sphere(0.6f, 16, 8), dir_ / "ball.obj", err)) << err;
+        ASSERT_TRUE(render::trace::save_obj(render::trace::make_sphere(0.6f, 16, 8), dir_ / "ball.obj", err))
+            << err;
         // Two bounces and an area-like environment, so the samples of a pixel differ and their order would
         // show in a floating-point sum.
         std::ofstream(dir_ / "scene.json") << R"({"format": "matgraph.scene", "version": 1,
@@ -43,7 +44,8 @@ protected:
         return std::string(std::istreambuf_iterator<char>(in), {});
     }
     int render(const std::string& out, const std::string& extra, int threads = 2) {
-        return cli("render " + scene() + " -o '" + file(out) + "' --quiet --threads " + std::to_string(threads) + " " + extra);
+        return cli("render " + scene() + " -o '" + file(out) + "' --quiet --threads " +
+                   std::to_string(threads) + " " + extra);
     }
     int merge(const std::vector<std::string>& parts, const std::string& out) {
         std::string a = "merge --quiet -o '" + file(out) + "'";
@@ -110,7 +112,8 @@ TEST_F(SplitRender, AdaptiveTilesMergeBitIdenticalButRangesAreRefused) {
     const int spp = w.spec().channelindex("spp");
     ASSERT_GE(spp, 0);
     float lo = 1e9f, hi = 0.f;
-    for (OIIO::ImageBuf::ConstIterator<float> it(w); !it.done(); ++it) lo = std::min(lo, it[spp]), hi = std::max(hi, it[spp]);
+    for (OIIO::ImageBuf::ConstIterator<float> it(w); !it.done(); ++it)
+        lo = std::min(lo, it[spp]), hi = std::max(hi, it[spp]);
     EXPECT_LT(lo, 24.f);
     EXPECT_EQ(hi, 24.f);
     // A sample range cannot know where a pixel stops: refused.
@@ -141,9 +144,9 @@ TEST_F(SplitRender, SampleRangesAndMixedSplitsMergeBitIdentical) {
 TEST_F(SplitRender, MismatchedPartsAreRefusedNamingTheFile) {
     ASSERT_EQ(render("a.exr", "--tile 0,0,7,11"), 0) << log();
     ASSERT_EQ(render("b.exr", "--tile 7,0,13,11"), 0) << log();
-    ASSERT_EQ(render("c.exr", "--tile 5,0,13,11"), 0) << log();        // overlaps a.exr
-    ASSERT_EQ(render("d.exr", "--tile 7,0,13,11 --spp 6"), 0) << log(); // another spp
-    ASSERT_EQ(render("e.exr", "--tile 7,0,13,11 --seed 9"), 0) << log(); // another render key
+    ASSERT_EQ(render("c.exr", "--tile 5,0,13,11"), 0) << log();           // overlaps a.exr
+    ASSERT_EQ(render("d.exr", "--tile 7,0,13,11 --spp 6"), 0) << log();   // another spp
+    ASSERT_EQ(render("e.exr", "--tile 7,0,13,11 --seed 9"), 0) << log();  // another render key
     ASSERT_EQ(render("whole.exr", ""), 0) << log();
 
     EXPECT_EQ(merge({"a.exr"}, "m.exr"), 1);  // right half missing

@@ -155,6 +155,10 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
             client.close()
         if cluster is not None:
             cluster.close()
+    if interrupted:  # items that completed while the interrupt arrived have their hash: they are done
+        for it in items:
+            if it.name not in rows and is_done(s, it, digests[it.name]):
+                rows[it.name] = {"status": "done", "seconds": 0.0, "worker": "", "error": ""}
     return _report(s, items, rows, time.time() - t_start, interrupted)
 
 
