@@ -194,3 +194,25 @@ def test_killed_worker_items_finish_elsewhere_and_exit_codes(tmp_path):
     r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--no-progress"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "4 skipped" in r.stderr, r.stderr
+
+
+def test_ctrl_c_leaves_only_complete_items(tmp_path):
+    src = photos(tmp_path / "in", ["c0", "c1", "c2"])
+    out = tmp_path / "out"
+    env = dict(os.environ, MATGRAPH_BATCH_SLOW="1.5")
+    proc = subprocess.Popen([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--workers", "1",
+                             "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 40
+    while time.time() < deadline and proc.poll() is None and not list((out / ".attempts").glob("c*")):
+        time.sleep(0.02)
+    time.sleep(0.5)  # mid-item: the worker is inside its first item
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["interrupted"] and not rep["ok"] and rep["counts"].get("cancelled", 0) >= 1
+    for e in rep["items"]:
+        done = (out / f"{e['name']}.hash").exists()
+        assert (e["status"] == "done") == done
+        if done:
+            assert (out / f"{e['name']}.material").is_dir()
