@@ -31,6 +31,9 @@ constexpr const char* kUsage =
     "a free port; --host other than loopback exposes the studio to the network (a warning is printed).\n"
     "--open starts the desktop's browser (xdg-open). Ctrl-C or SIGTERM stops it.\n";
 
+volatile sig_atomic_t g_stop_signal = 0;
+void on_stop_signal(int sig) { g_stop_signal = sig; }
+
 bool parse_port(const std::string& text, int& out) {
     try {
         size_t pos = 0;
@@ -74,12 +77,19 @@ int serve_cmd(const std::vector<std::string>& args) {
     }
     if (source.empty()) return fail(cmd, "needs a material folder or a graph file (see matgraph serve --help)", 2);
 
-    // The signals are taken by one waiting thread, never delivered into a worker mid-write.
+    // The signals are taken by the main thread (sigtimedwait), never delivered into a worker mid-write. A
+    // thread some library started before this mask (which would leave them unblocked there) gets the handler
+    // instead of the default action, which would end the process with files half-written.
     sigset_t sigs;
     sigemptyset(&sigs);
     sigaddset(&sigs, SIGINT);
     sigaddset(&sigs, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
 
     studio::Session session;
     studio::SessionOptions o;
@@ -106,8 +116,12 @@ int serve_cmd(const std::vector<std::string>& args) {
     });
     // A signal taken before the server listens would stop nothing (httplib ignores stop() then).
     while (!server.running() && !http_done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    int sig = 0;
-    sigwait(&sigs, &sig);
+    const timespec tick{0, 20 * 1000 * 1000};
+    while (!g_stop_signal) {
+        const int s = sigtimedwait(&sigs, nullptr, &tick);
+        if (s > 0) g_stop_signal = s;
+    }
+    const int sig = g_stop_signal;
     // The HTTP handlers (the only writers: brush and save, each temp + rename) finish before run() returns.
     server.stop();
     http.join();

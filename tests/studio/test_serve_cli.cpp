@@ -57,12 +57,14 @@ std::string read_until(int fd, const std::string& until, double seconds) {
     return got;
 }
 
-// Waits for the child; returns its exit code, or -1 if it is still running after `seconds`.
+// Waits for the child; returns its exit code (128 + the signal that ended it), or -1 if it is still running
+// after `seconds`.
 int wait_exit(pid_t pid, double seconds) {
     const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     while (std::chrono::steady_clock::now() < end) {
         int status = 0;
-        if (::waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+        if (::waitpid(pid, &status, WNOHANG) == pid)
+            return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     return -1;
@@ -115,7 +117,7 @@ TEST(ServeCliArgs, NonLoopbackHostWarnsAndBadArgumentsFail) {
     EXPECT_NE(warn.find("warning: --host 0.0.0.0 is not loopback"), std::string::npos) << warn;
     EXPECT_NE(read_until(c.out, "\n", 10).find("studio: http://0.0.0.0:"), std::string::npos);
     ::kill(c.pid, SIGTERM);
-    EXPECT_EQ(wait_exit(c.pid, 2), 0);
+    EXPECT_EQ(wait_exit(c.pid, 5), 0) << "stderr: " << read_until(c.err, "\n\n", 1);
     ::close(c.out), ::close(c.err);
 
     auto r = test::run_cli("serve");
