@@ -95,6 +95,9 @@ int serve_cmd(const std::vector<std::string>& args) {
     studio::SessionOptions o;
     if (std::filesystem::path(source).extension() == ".json") o.graph_file = source;
     else o.material_dir = source;
+    // On loopback bytes are free and time is not: frames go out stored (zlib level 0, half the encode time
+    // of level 1); over a network the smaller level-1 frames are worth their encode.
+    o.png_level = studio::is_loopback_host(so.host) ? 0 : 1;
     if (!session.start(o, error)) return fail(cmd, error);
     so.web_dir = studio::default_web_dir();
     studio::StudioServer server(session);

@@ -143,6 +143,7 @@ int main(int argc, char** argv) {
     studio::Session session;
     studio::SessionOptions so;
     so.material_dir = mat;  // defaults: 512^2 object, the nine 170^2 viewports, POM + shadow
+    so.png_level = 0;       // as `matgraph serve` on loopback
     if (!session.start(so, err)) return std::cerr << err << "\n", 1;
     studio::StudioServer server(session);
     studio::ServerOptions o;
@@ -165,6 +166,7 @@ int main(int argc, char** argv) {
     });
     httplib::Client c("127.0.0.1", server.port());
     c.set_keep_alive(true);
+    c.set_tcp_nodelay(true);  // as browsers do
     events.wait_after(0);
 
     json doc = json::parse(std::ifstream(mat / "material.json"));

@@ -105,6 +105,9 @@ bool StudioServer::bind(const ServerOptions& o, std::string& error) {
     opt_ = o;
     token_ = o.token.empty() ? random_token() : o.token;
     http_->set_keep_alive_timeout(1);  // idle connections must not hold shutdown up
+    // Small requests and frame answers leave at once: with Nagle's algorithm a reply written in two parts
+    // waits for the peer's delayed ACK (40 ms on Linux), longer than a whole frame.
+    http_->set_tcp_nodelay(true);
     http_->set_read_timeout(5);
     http_->set_payload_max_length(16 << 20);
     http_->new_task_queue = [] { return new httplib::ThreadPool(16); };
