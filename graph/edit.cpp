@@ -79,7 +79,8 @@ EditResult GraphEditor::modify(const std::function<bool(GraphDocument&, std::str
     return commit(std::move(next), touched);
 }
 
-EditResult GraphEditor::add_node(const std::string& type, const std::string& id, const json& params) {
+EditResult GraphEditor::add_node(const std::string& type, const std::string& id, const json& params,
+                                 const json& extra) {
     if (!valid_new_id(id)) return refuse(id_rule(id));
     if (doc_.nodes.count(id)) return refuse("node '" + id + "' already exists");
     GraphDocument next = doc_;
@@ -103,6 +104,11 @@ EditResult GraphEditor::add_node(const std::string& type, const std::string& id,
             if (!why.empty()) return refuse("node '" + id + "' (" + type + "): parameter '" + name + "' " + why);
             n.params[name] = value;
         }
+    }
+    if (!extra.is_object()) return refuse("node '" + id + "': extra data must be an object");
+    for (const auto& [key, value] : extra.items()) {
+        if (key == "type" || key == "inputs" || key == "params") return refuse("'" + key + "' is not extra data");
+        n.extra[key] = nlohmann::ordered_json::parse(value.dump());
     }
     return commit(std::move(next), {id});
 }

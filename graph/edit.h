@@ -36,9 +36,11 @@ public:
     /// undo history as one step.
     EditResult modify(const std::function<bool(GraphDocument&, std::string&)>& change);
 
-    /// Adds a node of `type` (a registered type or "graph:FILE") with explicit parameters.
+    /// Adds a node of `type` (a registered type or "graph:FILE") with explicit parameters and, in `extra`,
+    /// uninterpreted keys kept with it (an editor's "ui" position): one step of the history.
     EditResult add_node(const std::string& type, const std::string& id,
-                        const nlohmann::json& params = nlohmann::json::object());
+                        const nlohmann::json& params = nlohmann::json::object(),
+                        const nlohmann::json& extra = nlohmann::json::object());
     /// Removes a node, its connections and the graph outputs naming it.
     EditResult remove_node(const std::string& id);
     /// Renames a node; connections and graph outputs follow.

@@ -121,9 +121,8 @@ EditResult GraphSource::apply_locked(const json& op) {
         if (!need("type", type)) return bad;
         id = op.contains("id") ? op["id"].is_string() ? op["id"].get<std::string>() : "" : fresh_id(editor_->document(), type);
         if (id.empty()) return (bad.error = "graph edit 'add_node': \"id\" must be a string"), bad;
-        EditResult r = editor_->add_node(type, id, op.value("params", json::object()));
-        if (r.ok && op.contains("ui")) editor_->set_node_extra(id, "ui", op["ui"]);
-        return r;
+        const json extra = op.contains("ui") ? json{{"ui", op["ui"]}} : json::object();
+        return editor_->add_node(type, id, op.value("params", json::object()), extra);
     }
     if (kind == "remove_node") return need("id", id) ? editor_->remove_node(id) : bad;
     if (kind == "rename_node")

@@ -462,6 +462,18 @@ TEST(Editor, EditsAreCheckedUndoableAndReportWhatTheyInvalidate) {
     EXPECT_FALSE(ed.undo().ok);
 }
 
+TEST(Editor, ANodeAddedWithExtraDataIsOneStep) {
+    GraphEditor ed;
+    ASSERT_TRUE(ed.add_node("t_const", "x", {{"value", 2}}, {{"ui", {{"x", 10}, {"y", 20}}}}).ok);
+    EXPECT_EQ(ed.document().nodes.at("x").extra["ui"]["y"], 20);
+    auto r = ed.add_node("t_const", "y", {}, {{"params", 1}});  // not extra data: refused, nothing added
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.error.find("params"), std::string::npos) << r.error;
+    EXPECT_FALSE(ed.document().nodes.count("y"));
+    ASSERT_TRUE(ed.undo().ok);
+    EXPECT_TRUE(ed.document().nodes.empty()) << "one undo takes the node and its extra data away";
+}
+
 TEST(Editor, ListConnectionsAtAnIndexAndDisconnectOne) {
     GraphEditor ed;
     ASSERT_TRUE(ed.add_node("t_const", "a", {{"value", 1}}).ok);

@@ -178,6 +178,11 @@ TEST_F(GraphStudioTest, GraphEditsUndoRedoAndSave) {
               "sub-graphs (flow/height.json, flow/specular.json, flow/assemble.json) and one depth slider driving "
               "the normal and the material. `matgraph create PHOTO -o OUT` sets photo.file and save.dir.")
         << "keys matgraph does not interpret survive the save";
+    // A node added with its position is one step: one undo takes it away.
+    ASSERT_EQ(post("/api/graph", {{"op", "add_node"}, {"type", "value.int"}, {"id", "n"}, {"ui", {{"x", 5}, {"y", 9}}}})->status, 200);
+    EXPECT_EQ(state()["graph"]["document"]["nodes"]["n"]["ui"]["y"], 9);
+    ASSERT_EQ(post("/api/graph", {{"op", "undo"}})->status, 200);
+    EXPECT_FALSE(state()["graph"]["document"]["nodes"].contains("n"));
     // Our own save is not taken for an outside edit: the history stays.
     std::this_thread::sleep_for(std::chrono::milliseconds(400));
     EXPECT_TRUE(state()["graph"]["can_undo"].get<bool>());
