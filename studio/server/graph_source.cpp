@@ -200,6 +200,11 @@ std::string GraphSource::file_error() const {
     return file_error_;
 }
 
+uint64_t GraphSource::version() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return version_;
+}
+
 GraphDocument GraphSource::snapshot(uint64_t& version) const {
     std::lock_guard<std::mutex> lk(mu_);
     version = version_;
@@ -260,22 +265,23 @@ std::vector<fs::path> GraphSource::watched_folders() const {
     return out;
 }
 
-json GraphSource::to_json() const {
+json GraphSource::to_json(bool with_types) const {
     std::lock_guard<std::mutex> lk(mu_);
     const GraphDocument& doc = editor_->document();
-    json types = json::array();
-    for (const auto& name : Registry::global().type_names())
-        if (const NodeDecl* d = Registry::global().find(name)) types.push_back(declaration_to_json(*d));
-    for (const auto& [name, d] : doc.local_types) types.push_back(declaration_to_json(*d));
-    return {{"file", file_.string()},
+    json out = {{"file", file_.string()},
             {"document", json::parse(graph_to_json(doc).dump())},
-            {"types", types},
             {"material_output", find_material_output(doc)},
             {"can_undo", editor_->can_undo()},
             {"can_redo", editor_->can_redo()},
             {"version", version_},
             {"problems", editor_->validate()},
             {"evaluation", last_report_}};
+    if (!with_types) return out;
+    json& types = out["types"] = json::array();
+    for (const auto& name : Registry::global().type_names())
+        if (const NodeDecl* d = Registry::global().find(name)) types.push_back(declaration_to_json(*d));
+    for (const auto& [name, d] : doc.local_types) types.push_back(declaration_to_json(*d));
+    return out;
 }
 
 }  // namespace matgraph::studio

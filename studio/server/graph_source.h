@@ -48,6 +48,8 @@ public:
 
     /// The current document and its edit counter (bumped by every accepted edit).
     GraphDocument snapshot(uint64_t& version) const;
+    /// The edit counter alone (no copy of the document).
+    uint64_t version() const;
     /// Evaluates `doc`'s material output (cached: unchanged nodes do not run). False with the errors, each
     /// naming its node, or when `cancel` was set mid-way.
     bool evaluate(const GraphDocument& doc, const std::atomic<bool>* cancel,
@@ -58,7 +60,8 @@ public:
 
     /// For the page: the document as written to file, the declarations of every type it may use, the
     /// material output, undo/redo availability, validation problems and the last evaluation's node reports.
-    nlohmann::json to_json() const;
+    /// Without `with_types` (the answer to an edit: the page has them) the declarations are left out.
+    nlohmann::json to_json(bool with_types = true) const;
 
 private:
     EditResult apply_locked(const nlohmann::json& op);

@@ -224,9 +224,7 @@ void StudioServer::routes() {
         std::vector<std::string> invalidated;
         std::string error;
         if (!session_.edit_graph(j, invalidated, error)) return send_error(res, 400, error);
-        json state = session_.state_json();
-        if (state["graph"].is_object()) state["graph"].erase("types");
-        send_json(res, 200, {{"ok", true}, {"invalidated", invalidated}, {"graph", state["graph"]}});
+        send_json(res, 200, {{"ok", true}, {"invalidated", invalidated}, {"graph", session_.graph_json()}});
     });
     http_->Post("/api/paint", [this](const httplib::Request& req, httplib::Response& res) {
         json j;

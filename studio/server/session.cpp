@@ -269,9 +269,10 @@ void Session::render_loop() {
 }
 
 bool Session::refresh_graph_material(uint64_t inputs, int64_t& evaluated_ns) {
+    // Most frames (a light drag) change nothing in the graph: no copy of the document for those.
+    if (graph_->version() == evaluated_graph_ && inputs == evaluated_inputs_) return true;
     uint64_t version = 0;
     const GraphDocument doc = graph_->snapshot(version);
-    if (version == evaluated_graph_ && inputs == evaluated_inputs_) return true;
     std::shared_ptr<const render::Material> m;
     std::string error;
     if (!graph_->evaluate(doc, &stop_, m, error)) {
@@ -434,6 +435,8 @@ bool Session::set_param(const std::string& node, const std::string& param, const
     request(!(node == "preview" && param == "shape"), true, now_ns(), 0);
     return true;
 }
+
+json Session::graph_json() const { return graph_ ? graph_->to_json(false) : json(nullptr); }
 
 bool Session::edit_graph(const json& op, std::vector<std::string>& invalidated, std::string& error) {
     if (!graph_) return (error = "graph edit: this studio serves a material folder, not a graph"), false;

@@ -89,6 +89,8 @@ public:
     /// file + rename).
     bool save(std::string& error);
     bool serving_graph() const { return graph_ != nullptr; }
+    /// The served graph as state_json's "graph" has it, without the type declarations (null for a folder).
+    nlohmann::json graph_json() const;
 
     /// source, light, frame, params, declarations, sheet layout, last load error.
     nlohmann::json state_json() const;

@@ -69,6 +69,25 @@ bool wait_for(P pred, double seconds = 10) {
     return pred();
 }
 
+// Starts `session` with `so`, an HTTP server on it (options `o`) running in `thread`, and waits for the
+// first frame; stop_serving undoes it.
+inline ::testing::AssertionResult start_serving(studio::Session& session, std::unique_ptr<studio::StudioServer>& server,
+                                                std::thread& thread, const studio::SessionOptions& so,
+                                                const studio::ServerOptions& o) {
+    std::string err;
+    if (!session.start(so, err)) return ::testing::AssertionFailure() << "session: " << err;
+    server = std::make_unique<studio::StudioServer>(session);
+    if (!server->bind(o, err)) return ::testing::AssertionFailure() << "bind: " << err;
+    thread = std::thread([&server] { server->run(); });
+    if (!wait_for([&] { return session.newest_frame() != nullptr; })) return ::testing::AssertionFailure() << "no first frame";
+    return ::testing::AssertionSuccess();
+}
+inline void stop_serving(studio::Session& session, std::unique_ptr<studio::StudioServer>& server, std::thread& thread) {
+    if (server) server->stop();
+    session.stop();
+    if (thread.joinable()) thread.join();
+}
+
 class StudioTest : public ::testing::Test {
 protected:
     void SetUp() override {
@@ -83,19 +102,11 @@ protected:
         studio::SessionOptions so;
         so.material_dir = mat_;
         so.object_size = 96;  // small frames: the tests measure behaviour, not speed
-        ASSERT_TRUE(session_.start(so, err)) << err;
         studio::ServerOptions o;
         o.web_dir = web_;
-        server_ = std::make_unique<studio::StudioServer>(session_);
-        ASSERT_TRUE(server_->bind(o, err)) << err;
-        thread_ = std::thread([this] { server_->run(); });
-        ASSERT_TRUE(wait_for([&] { return session_.newest_frame() != nullptr; }));
+        ASSERT_TRUE(start_serving(session_, server_, thread_, so, o));
     }
-    void TearDown() override {
-        if (server_) server_->stop();
-        session_.stop();
-        if (thread_.joinable()) thread_.join();
-    }
+    void TearDown() override { stop_serving(session_, server_, thread_); }
 
     httplib::Client client() const {
         httplib::Client c("127.0.0.1", server_->port());

@@ -32,21 +32,12 @@ protected:
             fs::copy_file(e.path(), dir_ / "graphs" / "flow" / e.path().filename());
         fs::copy_file(kSource / "samples/graphs/single_photo.json", graph_file());
         write_photo(dir_ / "photos" / "rusty_metal.png", 1.0f);
-        std::string err;
         studio::SessionOptions so;
         so.graph_file = graph_file();
         so.object_size = 64;
-        ASSERT_TRUE(session_.start(so, err)) << err;
-        server_ = std::make_unique<studio::StudioServer>(session_);
-        ASSERT_TRUE(server_->bind({}, err)) << err;
-        thread_ = std::thread([this] { server_->run(); });
-        ASSERT_TRUE(wait_for([&] { return session_.newest_frame() != nullptr; }));
+        ASSERT_TRUE(start_serving(session_, server_, thread_, so, {}));
     }
-    void TearDown() override {
-        if (server_) server_->stop();
-        session_.stop();
-        if (thread_.joinable()) thread_.join();
-    }
+    void TearDown() override { stop_serving(session_, server_, thread_); }
     fs::path graph_file() const { return dir_ / "graphs" / "single_photo.json"; }
     httplib::Result post(const std::string& path, const json& body) const {
         httplib::Client c("127.0.0.1", server_->port());
