@@ -107,9 +107,7 @@ bool Session::start(const SessionOptions& o, std::string& error) {
     // The folder's own scalars are the starting values of the "material" node.
     params_["material"] = {{"depth", material_->depth}, {"specular_scale", material_->specular_scale},
                            {"tiling_u", material_->tiling_u}, {"tiling_v", material_->tiling_v}};
-    stop_ = false;
-    render_thread_ = std::thread([this] { render_loop(); });
-    watch_thread_ = std::thread([this] { watch_loop(); });
+    start_threads();
     return true;
 }
 
@@ -125,11 +123,15 @@ bool Session::start_graph(std::string& error) {
     material_ = std::move(m);
     ++material_version_;
     params_ = {{"preview", defaults_of(studio_node_decls()[1])}};
-    stop_ = false;
     request(true, true, now_ns(), 0);
+    start_threads();
+    return true;
+}
+
+void Session::start_threads() {
+    stop_ = false;
     render_thread_ = std::thread([this] { render_loop(); });
     watch_thread_ = std::thread([this] { watch_loop(); });
-    return true;
 }
 
 void Session::stop() {

@@ -101,6 +101,7 @@ public:
 
 private:
     bool start_graph(std::string& error);
+    void start_threads();
     void render_loop();
     void watch_loop();
     void watch_graph_loop();
