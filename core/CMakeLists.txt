@@ -15,3 +15,5 @@ target_include_directories(matgraph_core ${_scope} $<BUILD_INTERFACE:${PROJECT_S
 # json_strict.h exposes nlohmann::json (an outside library, not a project one: core/ still depends on
 # nothing of matgraph).
 target_link_libraries(matgraph_core ${_scope} nlohmann_json::nlohmann_json)
+# parallel.h hands out TBB task arenas.
+target_link_libraries(matgraph_core ${_scope} TBB::tbb)

@@ -9,6 +9,8 @@
 #include <set>
 
 #include <tbb/task_arena.h>
+
+#include "core/parallel.h"
 #include <tbb/task_group.h>
 
 namespace matgraph {
@@ -203,10 +205,13 @@ public:
         std::vector<std::string> initial;
         for (const auto& [id, count] : pending_)
             if (count == 0) initial.push_back(id);
-        tbb::task_arena arena(threads);
-        arena.execute([&] {
-            for (const auto& id : initial) group_.run([this, id] { run_node(id); });
-            group_.wait();
+        // Isolated: a node that evaluates a graph itself (run_node, a Python node) waits only on its own
+        // tasks, never on the outer evaluation's.
+        shared_task_arena(threads).execute([&] {
+            tbb::this_task_arena::isolate([&] {
+                for (const auto& id : initial) group_.run([this, id] { run_node(id); });
+                group_.wait();
+            });
         });
     }
 

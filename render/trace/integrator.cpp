@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/math.h"
+#include "core/parallel.h"
 #include "render/trace/sampler.h"
 #include "render/trace/tracer.h"
 
@@ -75,7 +76,7 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
         return false;
     }
     const int threads = opt.threads > 0 ? opt.threads : tbb::this_task_arena::max_concurrency();
-    tbb::task_arena arena(threads);
+    tbb::task_arena& arena = shared_task_arena(threads);
 
     const auto t0 = std::chrono::steady_clock::now();
     Tracer tracer(scene, opt);
@@ -229,7 +230,7 @@ double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int th
     opt.meso = MesoMode::flat;
     Tracer tracer(scene, opt);
     std::string error;
-    tbb::task_arena arena(std::max(1, threads));
+    tbb::task_arena& arena = shared_task_arena(threads);
     bool ok = false;
     arena.execute([&] { ok = tracer.build(error); });
     if (!ok) return 0.0;

@@ -228,8 +228,11 @@ TEST(InterchangeCli, ExportsOfTheSampleMaterialsAreValid) {
     // Every material in the text glTF and the lossless MaterialX; the binary glTF and the plain MaterialX
     // (the same writers with another container or fewer nodes) for the first three: each export fits the
     // lobes again, and this test is the longest of the suite.
+    // Under AddressSanitizer (about 10x slower: this test took 330 s of the CI's sanitizer stage) the first
+    // four materials only; the Release run exports them all.
+    const size_t count = test::kAddressSanitizer ? std::min<size_t>(materials.size(), 4) : materials.size();
     std::vector<fs::path> gltfs;
-    for (size_t k = 0; k < materials.size(); ++k) {
+    for (size_t k = 0; k < count; ++k) {
         const fs::path& m = materials[k];
         ASSERT_TRUE(fs::exists(m / "material.json")) << m;
         const std::string stem = m.stem().string();

@@ -20,7 +20,8 @@ inline const std::filesystem::path& scratch() {
         auto d = base / ("matgraph-fuzz-" + std::to_string(::getpid()));
         std::filesystem::create_directories(d);
         // Budgets small enough that no input makes the fuzzer itself run out of memory.
-        ::setenv("MATGRAPH_MAX_PIXELS", "4194304", 1);
+        ::setenv("MATGRAPH_MAX_PIXELS", "65536", 1);  // 256^2: a few-byte header declaring the
+        // budget otherwise costs a 64 MB clear per run, 7 runs a second
         return d;
     }();
     return dir;

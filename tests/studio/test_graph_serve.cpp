@@ -1,9 +1,12 @@
 // The studio serving a graph: its state, parameter and graph edits through the GraphEditor, undo/redo, save,
 // edits of the graph file and of the files it reads made elsewhere, and the errors of each.
+#include <cstdlib>
 #include <fstream>
+#include <random>
 
 #include "graph/document.h"
 #include "studio_fixture.h"
+#include "support/soak.h"
 
 using namespace studio_test;
 namespace fs = std::filesystem;
@@ -239,3 +242,37 @@ TEST(GraphStudioStart, GraphsThatCannotBeServedSayWhy) {
 }
 
 }  // namespace
+
+// Load test through the API (issue 13): many random parameter edits, each answered and rendered, with the
+// server's resident memory flat once its caches are full. MATGRAPH_SOAK_EDITS overrides the count
+// (docs/reliability.md quotes a 10,000 run).
+TEST_F(GraphStudioTest, ManyRandomEditsKeepMemoryFlat) {
+    GraphDocument original;
+    std::string error;
+    ASSERT_TRUE(read_graph(graph_file(), original, error)) << error;
+    const char* env = std::getenv("MATGRAPH_SOAK_EDITS");
+    const int total = env && std::atoi(env) > 0 ? std::atoi(env) : 600;
+    const int warm_up = total / 4;
+    std::mt19937 rng(29);
+    size_t rss_after_warm_up = 0, rss_peak_after = 0;
+    for (int i = 0; i < total; ++i) {
+        test::ParamEdit edit;
+        ASSERT_TRUE(test::random_param_edit(original, rng, edit));
+        const uint64_t before = frame_number();
+        auto r = post("/api/param", {{"node", edit.node}, {"param", edit.param}, {"value", edit.value}});
+        ASSERT_TRUE(r) << "edit " << i << ": no answer";
+        ASSERT_EQ(r->status, 200) << "edit " << i << " " << edit.node << "." << edit.param << ": " << r->body;
+        // Every tenth edit waits for its frame, so renders keep up instead of being dropped for newer ones.
+        if (i % 10 == 9) ASSERT_TRUE(wait_for([&] { return frame_number() > before; })) << "edit " << i;
+        const size_t rss = test::resident_bytes();
+        if (i + 1 == warm_up) rss_after_warm_up = rss;
+        if (i + 1 > warm_up) rss_peak_after = std::max(rss_peak_after, rss);
+    }
+    const double growth_mb = (double(rss_peak_after) - double(rss_after_warm_up)) / 1048576.0;
+    std::printf("studio soak: %d edits, RSS %.1f MB after %d, peak %.1f MB after that (growth %.1f MB)\n", total,
+                double(rss_after_warm_up) / 1048576.0, warm_up, double(rss_peak_after) / 1048576.0, growth_mb);
+    EXPECT_TRUE(state()["graph"].contains("document")) << "the server still answers";
+    if (!test::kAddressSanitizer) {
+        EXPECT_LT(growth_mb, 6.0) << "resident memory kept growing after the warm-up";
+    }
+}

@@ -9,6 +9,21 @@
 
 namespace matgraph::test {
 
+/// True in an AddressSanitizer build, whose quarantine holds freed memory: resident sizes say
+/// nothing then, and its slowdown (about 10x) bounds how much work a test can afford.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
+
 /// A fresh, empty folder under the system temp dir, removed when the object dies.
 class TempDir {
 public:
