@@ -6,7 +6,8 @@
 // fold (lowest sum of errors / sum of flat errors) and reported on the other; each set's held-out figure comes
 // from parameters that never saw it. The baseline is a flat normal (0, 0, 1); the artist's own height is the
 // reference the methods cannot beat by design. Times: each method's fold-tuned parameters on a 1024^2 photo.
-// Usage: bench_height [textures_dir (default /work/shared/textures)] [out_dir (default bench/results)]
+// Usage: bench_height [textures_dir (default /work/shared/textures)] [out_dir (default bench/results)] [--times]
+// --times: only the side-by-side times (pyramid against the exact-Gaussian reference), no grid.
 // Prints the tables and writes height_from_photo.csv (per set) and height_from_photo_summary.csv.
 #include <chrono>
 #include <ctime>
@@ -121,8 +122,14 @@ double now_ms() {
 }  // namespace
 
 int main(int argc, char** argv) {
-    const fs::path tex_dir = argc > 1 ? argv[1] : "/work/shared/textures";
-    const fs::path out_dir = argc > 2 ? argv[2] : "bench/results";
+    std::vector<std::string> args;
+    bool times_only = false;
+    for (int i = 1; i < argc; ++i) {
+        if (std::string(argv[i]) == "--times") times_only = true;
+        else args.push_back(argv[i]);
+    }
+    const fs::path tex_dir = args.size() > 0 ? args[0] : "/work/shared/textures";
+    const fs::path out_dir = args.size() > 1 ? args[1] : "bench/results";
     if (!fs::is_directory(tex_dir)) {
         std::fprintf(stderr, "bench_height: no folder %s\n", tex_dir.string().c_str());
         return 1;
@@ -163,36 +170,6 @@ int main(int argc, char** argv) {
         artist[s] = best_depth(sets[s].heights, sets[s]).error;
     }
 
-    const std::vector<Config> cfg = configs();
-    std::vector<std::vector<Result>> res(cfg.size(), std::vector<Result>(S));
-    for (size_t c = 0; c < cfg.size(); ++c)
-        for (size_t s = 0; s < S; ++s) {
-            OIIO::ImageBuf hb;
-            std::string err;
-            if (!cfg[c].run(sets[s].diffuse, hb, err)) {
-                std::fprintf(stderr, "%s %s on %s: %s\n", cfg[c].method.c_str(), cfg[c].params.c_str(),
-                             sets[s].name.c_str(), err.c_str());
-                return 1;
-            }
-            const std::vector<float> h = read_pixels(hb);
-            res[c][s] = best_depth(h, sets[s]);
-            res[c][s].corr = pearson_correlation(h, sets[s].heights);
-        }
-
-    // Per method: the configuration with the lowest sum(error) / sum(flat) over the sets in `use`.
-    auto choose = [&](const std::string& method, const std::function<bool(size_t)>& use) {
-        size_t best = cfg.size();
-        double best_r = 1e30;
-        for (size_t c = 0; c < cfg.size(); ++c) {
-            if (cfg[c].method != method) continue;
-            double e = 0, f = 0;
-            for (size_t s = 0; s < S; ++s)
-                if (use(s)) e += res[c][s].error, f += flat[s];
-            if (e / f < best_r) best_r = e / f, best = c;
-        }
-        return best;
-    };
-
     // A 1024^2 photo for the times: the first set's diffuse, upsampled.
     OIIO::ImageBuf big;
     {
@@ -223,6 +200,58 @@ int main(int argc, char** argv) {
     };
 
     fs::create_directories(out_dir);
+    // Side by side, one run: each estimator at its defaults on the pyramid and on the exact-Gaussian reference.
+    std::printf("1024^2 photo, defaults, median of 7 (wall ms / process cpu ms):\n");
+    {
+        std::ofstream tcsv(out_dir / "height_from_photo_times.csv");
+        tcsv << "method,path,ms_1024,cpu_ms_1024\n";
+        for (const std::string m : {"grayscale", "bandpass", "intrinsic"})
+            for (bool exact : {true, false}) {
+                if (m == "grayscale" && exact) continue;
+                PhotoHeightOptions o;
+                parse_photo_height_method(m, o.method);
+                o.bandpass.exact = exact;
+                const Config c{m, "", [o](const OIIO::ImageBuf& in, OIIO::ImageBuf& h, std::string& e) {
+                                   return height_from_photo(in, h, o, e);
+                               }};
+                const Time t = time_ms(c);
+                const char* path = m == "grayscale" ? "-" : exact ? "exact" : "pyramid";
+                std::printf("  %-10s %-8s %8.1f %8.1f\n", m.c_str(), path, t.wall, t.cpu);
+                tcsv << m << "," << path << "," << t.wall << "," << t.cpu << "\n";
+            }
+    }
+    if (times_only) return 0;
+
+    const std::vector<Config> cfg = configs();
+    std::vector<std::vector<Result>> res(cfg.size(), std::vector<Result>(S));
+    for (size_t c = 0; c < cfg.size(); ++c)
+        for (size_t s = 0; s < S; ++s) {
+            OIIO::ImageBuf hb;
+            std::string err;
+            if (!cfg[c].run(sets[s].diffuse, hb, err)) {
+                std::fprintf(stderr, "%s %s on %s: %s\n", cfg[c].method.c_str(), cfg[c].params.c_str(),
+                             sets[s].name.c_str(), err.c_str());
+                return 1;
+            }
+            const std::vector<float> h = read_pixels(hb);
+            res[c][s] = best_depth(h, sets[s]);
+            res[c][s].corr = pearson_correlation(h, sets[s].heights);
+        }
+
+    // Per method: the configuration with the lowest sum(error) / sum(flat) over the sets in `use`.
+    auto choose = [&](const std::string& method, const std::function<bool(size_t)>& use) {
+        size_t best = cfg.size();
+        double best_r = 1e30;
+        for (size_t c = 0; c < cfg.size(); ++c) {
+            if (cfg[c].method != method) continue;
+            double e = 0, f = 0;
+            for (size_t s = 0; s < S; ++s)
+                if (use(s)) e += res[c][s].error, f += flat[s];
+            if (e / f < best_r) best_r = e / f, best = c;
+        }
+        return best;
+    };
+
     std::ofstream csv(out_dir / "height_from_photo.csv");
     csv << "method,set,fold,tuned_on,params,best_depth,mean_deg,flat_deg,ratio,corr\n";
     std::ofstream sum(out_dir / "height_from_photo_summary.csv");

@@ -6,14 +6,16 @@
 #include <cmath>
 
 #include "nodes/common.h"
+#include "nodes/image/pyramid.h"
 
 namespace matgraph::nodes {
 
 namespace {
 
-// Rec.709 luminance (first channel of grey images) and, for colour images, rg chromaticity.
-bool read_photo(const OIIO::ImageBuf& image, const char* what, std::vector<float>& lum, std::vector<float>* chroma,
-                int& w, int& h, std::string& error) {
+// Rec.709 luminance (first channel of grey images) and, for colour images and `chroma`, the rg chromaticity
+// as two planes (r, g); read in place where the buffer allows (fresh full-size buffers cost page faults).
+bool read_photo(const OIIO::ImageBuf& image, const char* what, std::vector<float>& lum,
+                std::vector<float> (*chroma)[2], int& w, int& h, std::string& error) {
     const auto& s = image.spec();
     if (!image.initialized() || s.width <= 0 || s.height <= 0)
         return error = std::string(what) + ": input 'image' is empty", false;
@@ -21,22 +23,24 @@ bool read_photo(const OIIO::ImageBuf& image, const char* what, std::vector<float
         return error = std::string(what) + ": input 'image' has " + std::to_string(s.nchannels) +
                        " channels (expected 1..4)",
                false;
+    FloatView view;
+    if (!view_pixels(image, view, error, (std::string(what) + ": input 'image'").c_str())) return false;
     w = s.width, h = s.height;
     const int nc = s.nchannels;
-    const std::vector<float> px = read_pixels(image);
     const size_t n = size_t(w) * size_t(h);
     lum.resize(n);
     const bool colour = nc >= 3;
-    if (chroma) chroma->assign(colour ? 2 * n : 0, 0.f);
+    if (chroma)
+        for (auto& plane : *chroma) plane.resize(colour ? n : 0);
     for (size_t i = 0; i < n; ++i) {
-        const float* p = &px[i * size_t(nc)];
+        const float* p = view.data + i * size_t(nc);
         if (!std::isfinite(p[0]) || (colour && (!std::isfinite(p[1]) || !std::isfinite(p[2]))))
             return error = std::string(what) + ": input 'image' holds NaN/Inf values", false;
         lum[i] = colour ? matgraph::luminance(p[0], p[1], p[2]) : p[0];
         if (chroma && colour) {
             const float sum = std::max(p[0] + p[1] + p[2], 1e-4f);
-            (*chroma)[2 * i] = p[0] / sum;
-            (*chroma)[2 * i + 1] = p[1] / sum;
+            (*chroma)[0][i] = p[0] / sum;
+            (*chroma)[1][i] = p[1] / sum;
         }
     }
     return true;
@@ -75,33 +79,66 @@ OIIO::ImageBuf finish(std::vector<float>& px, int w, int h, bool invert) {
 // The albedo part of log luminance that chromaticity explains, removed: a guided filter (He et al.) with the rg
 // chromaticity as guide fits log L ~ a . chroma + b in each Gaussian window; a . (chroma - its local mean) is
 // then an albedo change (shading keeps chromaticity) and is subtracted, the rest is kept.
-void remove_chroma_explained(std::vector<float>& logl, const std::vector<float>& chroma, int w, int h,
-                             const IntrinsicOptions& o, Border border) {
+// Unless `exact` (or the window is under sqrt(3) px, or the size is odd), the fit runs a pyramid level down,
+// as He and Sun's fast guided filter: guide and signal reduced, the window means and coefficients computed
+// at a quarter of the pixels, the coefficients and the guide's means expanded back. The window variances
+// there count the reduce's and the expand's blurs, so the coefficients are smoothed by chroma_sigma in all.
+void remove_chroma_explained(std::vector<float>& logl, const std::vector<float>& r, const std::vector<float>& g,
+                             int w, int h, const IntrinsicOptions& o, Border border, bool exact) {
     const size_t n = logl.size();
-    std::vector<float> m(n * 8);  // I_r, I_g, p, I_r p, I_g p, I_r I_r, I_r I_g, I_g I_g
-    for (size_t i = 0; i < n; ++i) {
-        const float r = chroma[2 * i], g = chroma[2 * i + 1], p = logl[i];
-        float* q = &m[8 * i];
-        q[0] = r, q[1] = g, q[2] = p, q[3] = r * p, q[4] = g * p, q[5] = r * r, q[6] = r * g, q[7] = g * g;
+    const double window = double(o.chroma_sigma) * o.chroma_sigma;
+    const bool low =
+        !exact && pyramid_can_reduce(w, h) && window >= kPyramidReduceVariance + kPyramidExpandVariance;
+    std::vector<float> lr, lg, lp;
+    int lw = w, lh = h;
+    float mean_sigma = o.chroma_sigma, coef_sigma = o.chroma_sigma;
+    if (low) {
+        pyramid_reduce(r, w, h, lr, border);
+        pyramid_reduce(g, w, h, lg, border);
+        pyramid_reduce(logl, w, h, lp, border);
+        lw = w / 2, lh = h / 2;
+        mean_sigma = float(std::sqrt((window - kPyramidReduceVariance) / 4.0));
+        coef_sigma = float(std::sqrt((window - kPyramidExpandVariance) / 4.0));
+    } else {
+        lr = r, lg = g, lp = logl;
     }
-    blur_pixels(m, w, h, 8, o.chroma_sigma, border);
+    const size_t m = lr.size();
+    // I_r, I_g, p, I_r p, I_g p, I_r I_r, I_r I_g, I_g I_g, each a plane, blurred into window means.
+    std::vector<std::vector<float>> q(8, std::vector<float>(m));
+    for (size_t i = 0; i < m; ++i) {
+        const float cr = lr[i], cg = lg[i], p = lp[i];
+        q[0][i] = cr, q[1][i] = cg, q[2][i] = p, q[3][i] = cr * p, q[4][i] = cg * p;
+        q[5][i] = cr * cr, q[6][i] = cr * cg, q[7][i] = cg * cg;
+    }
+    for (auto& plane : q) blur_pixels(plane, lw, lh, 1, mean_sigma, border);
     const float eps = o.chroma_tolerance * o.chroma_tolerance;
-    std::vector<float> coef(n * 2);
-    for (size_t i = 0; i < n; ++i) {
-        const float* q = &m[8 * i];
-        const float mr = q[0], mg = q[1], mp = q[2];
-        const float crp = q[3] - mr * mp, cgp = q[4] - mg * mp;
-        const float srr = q[5] - mr * mr + eps, srg = q[6] - mr * mg, sgg = q[7] - mg * mg + eps;
+    std::vector<float> ar(m), ag(m);
+    for (size_t i = 0; i < m; ++i) {
+        const float mr = q[0][i], mg = q[1][i], mp = q[2][i];
+        const float crp = q[3][i] - mr * mp, cgp = q[4][i] - mg * mp;
+        const float srr = q[5][i] - mr * mr + eps, srg = q[6][i] - mr * mg, sgg = q[7][i] - mg * mg + eps;
         const float det = srr * sgg - srg * srg;
         const float inv = det > 0.f ? 1.f / det : 0.f;
-        coef[2 * i] = (sgg * crp - srg * cgp) * inv;
-        coef[2 * i + 1] = (srr * cgp - srg * crp) * inv;
+        ar[i] = (sgg * crp - srg * cgp) * inv;
+        ag[i] = (srr * cgp - srg * crp) * inv;
     }
-    blur_pixels(coef, w, h, 2, o.chroma_sigma, border);
-    for (size_t i = 0; i < n; ++i) {
-        const float* q = &m[8 * i];
-        logl[i] -= coef[2 * i] * (chroma[2 * i] - q[0]) + coef[2 * i + 1] * (chroma[2 * i + 1] - q[1]);
+    blur_pixels(ar, lw, lh, 1, coef_sigma, border);
+    blur_pixels(ag, lw, lh, 1, coef_sigma, border);
+    // Removed: a . (chroma - mean chroma) = a . chroma + c with c = -a . mean chroma, c formed where the
+    // coefficients are (as the fast guided filter's b) so that only a_r, a_g and c go back up.
+    std::vector<float>& c = q[2];
+    for (size_t i = 0; i < m; ++i) c[i] = -(ar[i] * q[0][i] + ag[i] * q[1][i]);
+    if (!low) {
+        for (size_t i = 0; i < n; ++i) logl[i] -= ar[i] * r[i] + ag[i] * g[i] + c[i];
+        return;
     }
+    std::vector<float> up;
+    pyramid_expand(ar, w, h, up, border);
+    for (size_t i = 0; i < n; ++i) logl[i] -= up[i] * r[i];
+    pyramid_expand(ag, w, h, up, border);
+    for (size_t i = 0; i < n; ++i) logl[i] -= up[i] * g[i];
+    pyramid_expand(c, w, h, up, border);
+    for (size_t i = 0; i < n; ++i) logl[i] -= up[i];
 }
 
 }  // namespace
@@ -121,7 +158,7 @@ const char* photo_height_method_name(PhotoHeightMethod m) {
     return "?";
 }
 
-void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions& o) {
+void bandpass_pixels_exact(std::vector<float>& px, int w, int h, const BandpassOptions& o) {
     if (o.log_offset > 0.f)
         for (float& v : px) v = std::log(std::max(v, 0.f) + o.log_offset);
     // Octaves by successive blurs: blurring sigma_a by sqrt(sigma_b^2 - sigma_a^2) gives sigma_b.
@@ -137,6 +174,65 @@ void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions
         prev.swap(next);
         sigma = target;
     }
+}
+
+namespace {
+
+// One blur of the Gaussian stack: g = G_{2^j} of the signal, held at pyramid level `level` (spacing 2^level).
+// `var` is its blur in level pixels^2, so that expanding it back to full size (each expand adds
+// kPyramidExpandVariance fine px^2) gives var 4^level + (4^level - 1) / 3 = 4^j full-size px^2.
+struct Octave {
+    std::vector<float> g;
+    int w = 0, h = 0, level = 0;
+    double var = 0;
+};
+
+// The expand chain's blur, in full-size px^2, from level `level` down to 0.
+double expand_variance(int level) { return kPyramidExpandVariance * (std::exp2(2.0 * level) - 1.0) / 3.0; }
+
+Octave next_octave(const Octave& a, int j, Border border) {
+    Octave b;
+    if (pyramid_can_reduce(a.w, a.h)) {
+        // Every octave before went down a level too (sizes only shrink), so a.level == j - 1 and the
+        // reduce's variance lands exactly on 4^j (see Octave).
+        pyramid_reduce(a.g, a.w, a.h, b.g, border);
+        b.w = a.w / 2, b.h = a.h / 2, b.level = a.level + 1;
+        b.var = (a.var + kPyramidReduceVariance) / 4.0;
+        return b;
+    }
+    // Too small or odd to halve: the rest of the octaves are exact blurs at this level.
+    b = a;
+    const double scale = std::exp2(2.0 * a.level);
+    b.var = (std::exp2(2.0 * j) - expand_variance(a.level)) / scale;
+    blur_pixels(b.g, b.w, b.h, 1, float(std::sqrt(b.var - a.var)), border);
+    return b;
+}
+
+}  // namespace
+
+void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions& o) {
+    if (o.exact) return bandpass_pixels_exact(px, w, h, o);
+    if (o.log_offset > 0.f)
+        for (float& v : px) v = std::log(std::max(v, 0.f) + o.log_offset);
+    std::vector<Octave> g(size_t(o.bands));
+    g[0].g = px, g[0].w = w, g[0].h = h, g[0].var = 1.0;
+    blur_pixels(g[0].g, w, h, 1, 1.f, o.border);
+    for (int j = 1; j < o.bands; ++j) g[size_t(j)] = next_octave(g[size_t(j - 1)], j, o.border);
+    // Band k (k >= 1) is g[k-1] - g[k]; summed coarse to fine so that each level is expanded once:
+    // r_(k-1) = w_k g[k-1] + expand(r_k - w_k g[k]).
+    std::vector<float> r(g.back().g.size(), 0.f), up;
+    for (int k = o.bands - 1; k >= 1; --k) {
+        const Octave &fine = g[size_t(k - 1)], &coarse = g[size_t(k)];
+        const float wk = band_weight(o, k);
+        for (size_t i = 0; i < r.size(); ++i) r[i] -= wk * coarse.g[i];
+        if (coarse.level != fine.level) {
+            pyramid_expand(r, fine.w, fine.h, up, o.border);
+            r.swap(up);
+        }
+        for (size_t i = 0; i < r.size(); ++i) r[i] += wk * fine.g[i];
+    }
+    const float w0 = band_weight(o, 0);
+    for (size_t i = 0; i < px.size(); ++i) px[i] = w0 * (px[i] - g[0].g[i]) + r[i];
 }
 
 bool bandpass_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const BandpassOptions& options,
@@ -156,12 +252,12 @@ bool intrinsic_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const
     if (!(in.chroma_tolerance > 0.f) || !(in.chroma_sigma > 0.f) || !(in.log_offset > 0.f) ||
         !std::isfinite(in.chroma_tolerance + in.chroma_sigma + in.log_offset))
         return error = "intrinsic_height: chroma_tolerance, chroma_sigma and log_offset must be > 0", false;
-    std::vector<float> lum, chroma;
+    std::vector<float> lum, chroma[2];
     int w = 0, h = 0;
     if (!read_photo(image, "intrinsic_height", lum, &chroma, w, h, error)) return false;
     // Shading multiplies the albedo: in log luminance the two add.
     for (float& v : lum) v = std::log(std::max(v, 0.f) + in.log_offset);
-    if (!chroma.empty()) remove_chroma_explained(lum, chroma, w, h, in, bands.border);
+    if (!chroma[0].empty()) remove_chroma_explained(lum, chroma[0], chroma[1], w, h, in, bands.border, bands.exact);
     BandpassOptions o = bands;
     o.log_offset = 0.f;  // already in log
     bandpass_pixels(lum, w, h, o);

@@ -39,6 +39,9 @@ struct BandpassOptions {
     /// the same relief then weigh alike. 0 = linear luminance.
     float log_offset = 0.05f;
     Border border = Border::wrap;
+    /// The reference: every band from exact Gaussian blurs at full size (about 5x slower at 1024^2). The
+    /// default runs the octaves on a Gaussian pyramid (bandpass_pixels); tests and bench_height compare them.
+    bool exact = false;
 };
 
 /// Options of the shading/albedo separation (defaults: bench_height's choice, docs/beyond.md).
@@ -46,7 +49,9 @@ struct IntrinsicOptions {
     /// Regularisation of the guided filter, in rg chromaticity: chromaticity that varies less than this in a
     /// window explains little of the luminance (its changes stay shading).
     float chroma_tolerance = 0.1f;
-    /// Gaussian window (pixels) over which luminance is fitted to chromaticity.
+    /// Gaussian window (pixels) over which luminance is fitted to chromaticity. From sqrt(3) px up (on even
+    /// sizes) the fit runs at half size, as a fast guided filter (the coefficients expanded back smoothly);
+    /// below, or with BandpassOptions::exact, at full size with exact Gaussians.
     float chroma_sigma = 3.f;
     /// Offset of the log luminance (shading is multiplicative: log separates it from the albedo).
     float log_offset = 0.02f;
@@ -62,8 +67,8 @@ struct PhotoHeightOptions {
 };
 
 /// Height (1 channel, 0..1) as a weighted sum of octave bands of the luminance (BandpassOptions), rescaled
-/// so that its 0.1st..99.9th percentiles span 0..1, clamped. Deterministic; O(pixels) per band (blurs above
-/// sigma 8 are box passes). Needs 1..4 channels, finite values.
+/// so that its 0.1st..99.9th percentiles span 0..1, clamped. Deterministic; O(pixels) in all (the octaves on
+/// a Gaussian pyramid, bandpass_pixels). Needs 1..4 channels, finite values.
 bool bandpass_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const BandpassOptions& options,
                      bool invert, std::string& error);
 
@@ -81,7 +86,14 @@ bool height_from_photo(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, cons
                        std::string& error);
 
 /// The band-pass on raw luminance (or any 1-channel signal) w x h, in place: the weighted band sum, not yet
-/// rescaled. The core of bandpass_height, for callers that already hold float vectors.
+/// rescaled. The core of bandpass_height, for callers that already hold float vectors. Band 0 is exact at
+/// full size; octave j >= 1 is computed on a Gaussian pyramid (nodes/image/pyramid.h) at level j - 1 (while
+/// the sizes halve evenly, down to 16 px; below that, exact blurs at the last level), with blurs chosen so
+/// that each level's reduce and the expands back add up to the octave's variance 4^j px^2. O(pixels) in all:
+/// about 4/3 of the finest octave's work. With options.exact, bandpass_pixels_exact.
 void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions& options);
+
+/// The reference band-pass: the same bands from exact sampled Gaussians (blur_pixels) at full size.
+void bandpass_pixels_exact(std::vector<float>& px, int w, int h, const BandpassOptions& options);
 
 }  // namespace matgraph::nodes

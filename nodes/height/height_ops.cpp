@@ -16,35 +16,6 @@ namespace matgraph::nodes {
 
 namespace {
 
-// Float pixels of an image without a copy when the buffer already is contiguous local float memory.
-struct FloatView {
-    const float* data = nullptr;
-    std::vector<float> storage;
-};
-
-bool view_pixels(const OIIO::ImageBuf& img, FloatView& v, std::string& error, const char* what) {
-    const auto& s = img.spec();
-    if (!img.initialized() || s.width <= 0 || s.height <= 0 || s.nchannels <= 0) {
-        error = std::string(what) + ": the image is empty";
-        return false;
-    }
-    const size_t n = size_t(s.width) * s.height * s.nchannels;
-    if (s.format == OIIO::TypeDesc::FLOAT && img.localpixels() && img.storage() == OIIO::ImageBuf::LOCALBUFFER &&
-        img.pixel_stride() == OIIO::stride_t(sizeof(float) * s.nchannels) &&
-        img.scanline_stride() == OIIO::stride_t(sizeof(float) * s.nchannels * s.width) && s.x == 0 && s.y == 0 &&
-        s.depth == 1) {
-        v.data = static_cast<const float*>(img.localpixels());
-        return true;
-    }
-    v.storage.resize(n);
-    if (!img.get_pixels(img.roi(), OIIO::TypeDesc::FLOAT, v.storage.data())) {
-        error = std::string(what) + ": cannot read pixels: " + img.geterror();
-        return false;
-    }
-    v.data = v.storage.data();
-    return true;
-}
-
 OIIO::ImageBuf make_float_image(int w, int h, int c, const std::vector<float>& px,
                                 std::vector<std::string> names = {}) {
     OIIO::ImageSpec s(w, h, c, OIIO::TypeDesc::FLOAT);
@@ -95,6 +66,29 @@ void sobel_gradients(const float* hgt, int W, int H, Border border, std::vector<
 }
 
 }  // namespace
+
+bool view_pixels(const OIIO::ImageBuf& img, FloatView& v, std::string& error, const char* what) {
+    const auto& s = img.spec();
+    if (!img.initialized() || s.width <= 0 || s.height <= 0 || s.nchannels <= 0) {
+        error = std::string(what) + ": the image is empty";
+        return false;
+    }
+    const size_t n = size_t(s.width) * s.height * s.nchannels;
+    if (s.format == OIIO::TypeDesc::FLOAT && img.localpixels() && img.storage() == OIIO::ImageBuf::LOCALBUFFER &&
+        img.pixel_stride() == OIIO::stride_t(sizeof(float) * s.nchannels) &&
+        img.scanline_stride() == OIIO::stride_t(sizeof(float) * s.nchannels * s.width) && s.x == 0 && s.y == 0 &&
+        s.depth == 1) {
+        v.data = static_cast<const float*>(img.localpixels());
+        return true;
+    }
+    v.storage.resize(n);
+    if (!img.get_pixels(img.roi(), OIIO::TypeDesc::FLOAT, v.storage.data())) {
+        error = std::string(what) + ": cannot read pixels: " + img.geterror();
+        return false;
+    }
+    v.data = v.storage.data();
+    return true;
+}
 
 bool parse_normal_convention(const std::string& text, NormalConvention& out) {
     if (text == "opengl") out = NormalConvention::opengl;

@@ -20,6 +20,16 @@ inline const std::vector<std::pair<std::string, NormalConvention>> kNormalConven
 /// Parses "opengl" / "directx".
 bool parse_normal_convention(const std::string& text, NormalConvention& out);
 
+/// Float pixels of an image without a copy when its buffer already is contiguous local float memory (else
+/// `storage` holds a copy and `data` points to it).
+struct FloatView {
+    const float* data = nullptr;
+    std::vector<float> storage;
+};
+/// Fills `v` with the pixels of `img` (interleaved, width x height x nchannels); false with `error`
+/// ("<what>: ...") when the image is empty or unreadable.
+bool view_pixels(const OIIO::ImageBuf& img, FloatView& v, std::string& error, const char* what);
+
 /// Rescales values in place so that their `low_q` and `high_q` quantiles (e.g. 0.001, 0.999) map to 0 and 1
 /// (not clamped): min/max would let one highlight flatten everything. A constant input becomes 0.5.
 void normalize_percentiles(std::vector<float>& px, double low_q, double high_q);

@@ -115,20 +115,24 @@ std::vector<int> box_radii(float sigma) {
     return radii;
 }
 
+// The sampled Gaussian (radius 3 sigma, normalised) for sigma <= 8; larger ones are box passes.
+constexpr float kMaxExactSigma = 8.f;
+std::vector<float> gaussian_kernel(float sigma) {
+    const int r = std::max(1, int(std::ceil(3.f * sigma)));
+    std::vector<float> kernel(2 * r + 1);
+    double sum = 0.0;
+    for (int i = -r; i <= r; ++i) sum += kernel[i + r] = float(std::exp(-0.5 * i * i / (double(sigma) * sigma)));
+    for (float& v : kernel) v = float(v / sum);
+    return kernel;
+}
+
 // Blurs each row of a plane (w x h) in place.
 void blur_rows(std::vector<float>& plane, int w, int h, float sigma, Border border) {
     if (w <= 1) return;
     std::vector<float> kernel;
     std::vector<int> radii;
-    if (sigma <= 8.f) {
-        const int r = std::max(1, int(std::ceil(3.f * sigma)));
-        kernel.resize(2 * r + 1);
-        double sum = 0.0;
-        for (int i = -r; i <= r; ++i) sum += kernel[i + r] = float(std::exp(-0.5 * i * i / (double(sigma) * sigma)));
-        for (float& v : kernel) v = float(v / sum);
-    } else {
-        radii = box_radii(sigma);
-    }
+    if (sigma <= kMaxExactSigma) kernel = gaussian_kernel(sigma);
+    else radii = box_radii(sigma);
     tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rg) {
         std::vector<float> ext, tmp(w);
         std::vector<double> prefix;
@@ -145,6 +149,30 @@ void blur_rows(std::vector<float>& plane, int w, int h, float sigma, Border bord
             }
         }
     });
+}
+
+// The exact Gaussian down the columns, a whole output row at a time as a weighted sum of input rows: the
+// same products summed in the same order as gaussian_line on a transposed plane (so the same bits), without
+// the two transposes (which cost more than the filtering on power-of-two widths: their strided writes
+// alias in the cache).
+void gaussian_columns(std::vector<float>& plane, int w, int h, const std::vector<float>& k, Border border,
+                      std::vector<float>& out) {
+    const int r = int(k.size() / 2);
+    out.resize(plane.size());
+    tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rg) {
+        for (int y = rg.begin(); y < rg.end(); ++y) {
+            float* o = out.data() + size_t(y) * w;
+            std::fill(o, o + w, 0.f);
+            for (int j = 0; j <= 2 * r; ++j) {
+                const int i = y - r + j;
+                const int src = i >= 0 && i < h ? i : border == Border::wrap ? wrap_index(i, h) : (i < 0 ? 0 : h - 1);
+                const float* in = plane.data() + size_t(src) * w;
+                const float kj = k[size_t(j)];
+                for (int x = 0; x < w; ++x) o[x] += kj * in[x];
+            }
+        }
+    });
+    plane.swap(out);
 }
 
 // Tiled: a plain column-order write strides by a whole row per element and thrashes the cache (measured:
@@ -329,20 +357,22 @@ bool curves(const OIIO::ImageBuf& in, OIIO::ImageBuf& out, const Curve& curve, s
 void blur_pixels(std::vector<float>& px, int w, int h, int nc, float sigma, Border border) {
     if (!(sigma > 0.f) || w <= 0 || h <= 0 || nc <= 0) return;
     std::vector<float> tr;
-    if (nc == 1) {  // the common height/mask case: blur in place, one scratch buffer
-        blur_rows(px, w, h, sigma, border);
-        transpose(px, w, h, tr);
-        blur_rows(tr, h, w, sigma, border);
-        transpose(tr, h, w, px);
-        return;
-    }
+    auto blur_plane = [&](std::vector<float>& plane) {
+        blur_rows(plane, w, h, sigma, border);
+        if (h <= 1) return;
+        if (sigma <= kMaxExactSigma) {
+            gaussian_columns(plane, w, h, gaussian_kernel(sigma), border, tr);
+        } else {
+            transpose(plane, w, h, tr);
+            blur_rows(tr, h, w, sigma, border);
+            transpose(tr, h, w, plane);
+        }
+    };
+    if (nc == 1) return blur_plane(px);  // the common height/mask case: in place, one scratch buffer
     std::vector<float> plane(size_t(w) * h);
     for (int c = 0; c < nc; ++c) {
         for (size_t i = 0; i < plane.size(); ++i) plane[i] = px[i * nc + c];
-        blur_rows(plane, w, h, sigma, border);
-        transpose(plane, w, h, tr);
-        blur_rows(tr, h, w, sigma, border);
-        transpose(tr, h, w, plane);
+        blur_plane(plane);
         for (size_t i = 0; i < plane.size(); ++i) px[i * nc + c] = plane[i];
     }
 }

@@ -163,3 +163,36 @@ TEST(HeightFromPhoto, Node) {
         EXPECT_GT(corr_with(*h, bumps), 0.9) << method;
     }
 }
+
+// The pyramid band-pass against the reference from exact Gaussians, band by band, on noise (every scale
+// present) and on a 96 x 80 plane that halves only to 48 x 40 and 24 x 20 (the exact blurs take over below).
+TEST(HeightFromPhoto, PyramidBandsAgreeWithExactGaussians) {
+    for (const auto& [w, h] : {std::pair{128, 128}, std::pair{96, 80}}) {
+        std::vector<float> noise(size_t(w) * h);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) noise[size_t(y) * w + x] = hash01(x, y);
+        for (int k = 0; k < 6; ++k) {
+            BandpassOptions o;
+            o.bands = 6;
+            o.log_offset = 0.f;
+            o.weights.assign(6, 0.f);
+            o.weights[size_t(k)] = 1.f;
+            std::vector<float> fast = noise, exact = noise;
+            bandpass_pixels(fast, w, h, o);
+            o.exact = true;
+            bandpass_pixels(exact, w, h, o);
+            double diff = 0, energy = 0;
+            for (size_t i = 0; i < fast.size(); ++i)
+                diff += double(fast[i] - exact[i]) * (fast[i] - exact[i]), energy += double(exact[i]) * exact[i];
+            const double rel = std::sqrt(diff / energy);
+            EXPECT_LT(rel, 0.08) << w << "x" << h << " band " << k;
+            EXPECT_GT(pearson_correlation(fast, exact), 0.995) << w << "x" << h << " band " << k;
+        }
+        // All bands with weight 1 telescope to the signal minus its coarsest blur, constants vanish.
+        BandpassOptions all;
+        all.bands = 4, all.slope = 0.f, all.log_offset = 0.f;
+        std::vector<float> flat(size_t(w) * h, 0.7f);
+        bandpass_pixels(flat, w, h, all);
+        for (float v : flat) ASSERT_NEAR(v, 0.f, 1e-5f);
+    }
+}
