@@ -1,5 +1,6 @@
 #include "nodes/common.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace matgraph::nodes {
@@ -40,8 +41,14 @@ std::vector<float> read_pixels(const OIIO::ImageBuf& img) {
 }
 
 OIIO::ImageBuf image_from_pixels(int w, int h, int c, const std::vector<float>& pixels) {
-    OIIO::ImageBuf img(OIIO::ImageSpec(w, h, c, OIIO::TypeDesc::FLOAT));
-    img.set_pixels(img.roi(), OIIO::TypeDesc::FLOAT, pixels.data());
+    // Not zero-filled first, and copied straight into the local buffer: at 1024^2 the zero fill and
+    // set_pixels' iterator cost more than the filters that made the pixels.
+    OIIO::ImageBuf img(OIIO::ImageSpec(w, h, c, OIIO::TypeDesc::FLOAT), OIIO::InitializePixels::No);
+    if (auto* dst = static_cast<float*>(img.localpixels());
+        dst && pixels.size() == size_t(w) * size_t(h) * size_t(c))
+        std::copy(pixels.begin(), pixels.end(), dst);
+    else
+        img.set_pixels(img.roi(), OIIO::TypeDesc::FLOAT, pixels.data());
     return img;
 }
 

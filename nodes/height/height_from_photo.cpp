@@ -5,6 +5,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "nodes/common.h"
 #include "nodes/image/pyramid.h"
 
@@ -46,6 +49,14 @@ bool read_photo(const OIIO::ImageBuf& image, const char* what, std::vector<float
     return true;
 }
 
+// f(i) for i in [0, n), spread over TBB: for element-wise loops only (each i independent: deterministic).
+template <class F>
+void for_each_index(size_t n, F&& f) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i < r.end(); ++i) f(i);
+    });
+}
+
 float band_weight(const BandpassOptions& o, int k) {
     if (int(o.weights.size()) == o.bands) return o.weights[size_t(k)];
     return std::exp2(float(k) * o.slope);
@@ -81,7 +92,7 @@ OIIO::ImageBuf finish(std::vector<float>& px, int w, int h, bool invert) {
 // then an albedo change (shading keeps chromaticity) and is subtracted, the rest is kept.
 // Unless `exact` (or the window is under sqrt(3) px, or the size is odd), the fit runs a pyramid level down,
 // as He and Sun's fast guided filter: guide and signal reduced, the window means and coefficients computed
-// at a quarter of the pixels, the coefficients and the guide's means expanded back. The window variances
+// at a quarter of the pixels, the coefficients (a and b, as there) expanded back. The window variances
 // there count the reduce's and the expand's blurs, so the coefficients are smoothed by chroma_sigma in all.
 void remove_chroma_explained(std::vector<float>& logl, const std::vector<float>& r, const std::vector<float>& g,
                              int w, int h, const IntrinsicOptions& o, Border border, bool exact) {
@@ -105,15 +116,15 @@ void remove_chroma_explained(std::vector<float>& logl, const std::vector<float>&
     const size_t m = lr.size();
     // I_r, I_g, p, I_r p, I_g p, I_r I_r, I_r I_g, I_g I_g, each a plane, blurred into window means.
     std::vector<std::vector<float>> q(8, std::vector<float>(m));
-    for (size_t i = 0; i < m; ++i) {
+    for_each_index(m, [&](size_t i) {
         const float cr = lr[i], cg = lg[i], p = lp[i];
         q[0][i] = cr, q[1][i] = cg, q[2][i] = p, q[3][i] = cr * p, q[4][i] = cg * p;
         q[5][i] = cr * cr, q[6][i] = cr * cg, q[7][i] = cg * cg;
-    }
+    });
     for (auto& plane : q) blur_pixels(plane, lw, lh, 1, mean_sigma, border);
     const float eps = o.chroma_tolerance * o.chroma_tolerance;
     std::vector<float> ar(m), ag(m);
-    for (size_t i = 0; i < m; ++i) {
+    for_each_index(m, [&](size_t i) {
         const float mr = q[0][i], mg = q[1][i], mp = q[2][i];
         const float crp = q[3][i] - mr * mp, cgp = q[4][i] - mg * mp;
         const float srr = q[5][i] - mr * mr + eps, srg = q[6][i] - mr * mg, sgg = q[7][i] - mg * mg + eps;
@@ -121,7 +132,7 @@ void remove_chroma_explained(std::vector<float>& logl, const std::vector<float>&
         const float inv = det > 0.f ? 1.f / det : 0.f;
         ar[i] = (sgg * crp - srg * cgp) * inv;
         ag[i] = (srr * cgp - srg * crp) * inv;
-    }
+    });
     blur_pixels(ar, lw, lh, 1, coef_sigma, border);
     blur_pixels(ag, lw, lh, 1, coef_sigma, border);
     // Removed: a . (chroma - mean chroma) = a . chroma + c with c = -a . mean chroma, c formed where the
@@ -134,11 +145,11 @@ void remove_chroma_explained(std::vector<float>& logl, const std::vector<float>&
     }
     std::vector<float> up;
     pyramid_expand(ar, w, h, up, border);
-    for (size_t i = 0; i < n; ++i) logl[i] -= up[i] * r[i];
+    for_each_index(n, [&](size_t i) { logl[i] -= up[i] * r[i]; });
     pyramid_expand(ag, w, h, up, border);
-    for (size_t i = 0; i < n; ++i) logl[i] -= up[i] * g[i];
+    for_each_index(n, [&](size_t i) { logl[i] -= up[i] * g[i]; });
     pyramid_expand(c, w, h, up, border);
-    for (size_t i = 0; i < n; ++i) logl[i] -= up[i];
+    for_each_index(n, [&](size_t i) { logl[i] -= up[i]; });
 }
 
 }  // namespace
@@ -213,7 +224,7 @@ Octave next_octave(const Octave& a, int j, Border border) {
 void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions& o) {
     if (o.exact) return bandpass_pixels_exact(px, w, h, o);
     if (o.log_offset > 0.f)
-        for (float& v : px) v = std::log(std::max(v, 0.f) + o.log_offset);
+        for_each_index(px.size(), [&](size_t i) { px[i] = std::log(std::max(px[i], 0.f) + o.log_offset); });
     std::vector<Octave> g(size_t(o.bands));
     g[0].g = px, g[0].w = w, g[0].h = h, g[0].var = 1.0;
     blur_pixels(g[0].g, w, h, 1, 1.f, o.border);
@@ -224,15 +235,15 @@ void bandpass_pixels(std::vector<float>& px, int w, int h, const BandpassOptions
     for (int k = o.bands - 1; k >= 1; --k) {
         const Octave &fine = g[size_t(k - 1)], &coarse = g[size_t(k)];
         const float wk = band_weight(o, k);
-        for (size_t i = 0; i < r.size(); ++i) r[i] -= wk * coarse.g[i];
+        for_each_index(r.size(), [&](size_t i) { r[i] -= wk * coarse.g[i]; });
         if (coarse.level != fine.level) {
             pyramid_expand(r, fine.w, fine.h, up, o.border);
             r.swap(up);
         }
-        for (size_t i = 0; i < r.size(); ++i) r[i] += wk * fine.g[i];
+        for_each_index(r.size(), [&](size_t i) { r[i] += wk * fine.g[i]; });
     }
     const float w0 = band_weight(o, 0);
-    for (size_t i = 0; i < px.size(); ++i) px[i] = w0 * (px[i] - g[0].g[i]) + r[i];
+    for_each_index(px.size(), [&](size_t i) { px[i] = w0 * (px[i] - g[0].g[i]) + r[i]; });
 }
 
 bool bandpass_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const BandpassOptions& options,
@@ -256,7 +267,8 @@ bool intrinsic_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const
     int w = 0, h = 0;
     if (!read_photo(image, "intrinsic_height", lum, &chroma, w, h, error)) return false;
     // Shading multiplies the albedo: in log luminance the two add.
-    for (float& v : lum) v = std::log(std::max(v, 0.f) + in.log_offset);
+    for_each_index(lum.size(),
+                   [&](size_t i) { lum[i] = std::log(std::max(lum[i], 0.f) + in.log_offset); });
     if (!chroma[0].empty()) remove_chroma_explained(lum, chroma[0], chroma[1], w, h, in, bands.border, bands.exact);
     BandpassOptions o = bands;
     o.log_offset = 0.f;  // already in log
@@ -267,13 +279,22 @@ bool intrinsic_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const
 
 bool height_from_photo(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const PhotoHeightOptions& o,
                        std::string& error) {
-    switch (o.method) {
-        case PhotoHeightMethod::grayscale: return grayscale_to_height(image, height, o.grayscale, error);
-        case PhotoHeightMethod::bandpass: return bandpass_height(image, height, o.bandpass, o.invert, error);
-        case PhotoHeightMethod::intrinsic:
-            return intrinsic_height(image, height, o.intrinsic, o.bandpass, o.invert, error);
-    }
-    return error = "height_from_photo: unknown method", false;
+    if (o.method == PhotoHeightMethod::grayscale) return grayscale_to_height(image, height, o.grayscale, error);
+    if (!(o.blur >= 0.f) || !std::isfinite(o.blur) || !std::isfinite(o.brightness) || !(o.contrast >= -1.f) ||
+        !std::isfinite(o.contrast))
+        return error = "height_from_photo: blur must be >= 0, brightness finite and contrast >= -1", false;
+    const bool ok = o.method == PhotoHeightMethod::bandpass
+                        ? bandpass_height(image, height, o.bandpass, o.invert, error)
+                        : intrinsic_height(image, height, o.intrinsic, o.bandpass, o.invert, error);
+    if (!ok || (o.blur == 0.f && o.brightness == 0.f && o.contrast == 0.f)) return ok;
+    std::vector<float> px = read_pixels(height);
+    const int w = height.spec().width, h = height.spec().height;
+    blur_pixels(px, w, h, 1, o.blur, o.bandpass.border);
+    const float k = 1.f + o.contrast;
+    for (float& v : px) v = std::clamp((v - 0.5f) * k + 0.5f + o.brightness, 0.f, 1.f);
+    height = image_from_pixels(w, h, 1, px);
+    height.specmod().channelnames = {"Y"};
+    return true;
 }
 
 }  // namespace matgraph::nodes

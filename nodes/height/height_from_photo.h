@@ -64,6 +64,11 @@ struct PhotoHeightOptions {
     BandpassOptions bandpass;       ///< methods bandpass and intrinsic
     IntrinsicOptions intrinsic;     ///< method intrinsic
     bool invert = false;            ///< dark = high (bandpass and intrinsic; grayscale has its own)
+    /// Edits of the bandpass/intrinsic height as grayscale_to_height's (grayscale has its own in `grayscale`):
+    /// a Gaussian blur of `blur` px, then (h - 0.5) (1 + contrast) + 0.5 + brightness, clamped to 0..1.
+    float blur = 0.f;
+    float brightness = 0.f;
+    float contrast = 0.f;
 };
 
 /// Height (1 channel, 0..1) as a weighted sum of octave bands of the luminance (BandpassOptions), rescaled
@@ -81,7 +86,7 @@ bool bandpass_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const 
 bool intrinsic_height(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const IntrinsicOptions& intrinsic,
                       const BandpassOptions& bands, bool invert, std::string& error);
 
-/// Runs the chosen method.
+/// Runs the chosen method (then, for bandpass and intrinsic, the options' blur, brightness and contrast).
 bool height_from_photo(const OIIO::ImageBuf& image, OIIO::ImageBuf& height, const PhotoHeightOptions& options,
                        std::string& error);
 

@@ -165,7 +165,9 @@ void gaussian_columns(std::vector<float>& plane, int w, int h, const std::vector
             std::fill(o, o + w, 0.f);
             for (int j = 0; j <= 2 * r; ++j) {
                 const int i = y - r + j;
-                const int src = i >= 0 && i < h ? i : border == Border::wrap ? wrap_index(i, h) : (i < 0 ? 0 : h - 1);
+                const int src = i >= 0 && i < h            ? i
+                                : border == Border::wrap ? wrap_index(i, h)
+                                                         : (i < 0 ? 0 : h - 1);
                 const float* in = plane.data() + size_t(src) * w;
                 const float kj = k[size_t(j)];
                 for (int x = 0; x < w; ++x) o[x] += kj * in[x];

@@ -10,7 +10,7 @@ namespace matgraph::nodes {
 namespace {
 
 constexpr int kReduceRadius = 4;
-constexpr float kReduce[2 * kReduceRadius + 1] = {1.f / 256, 8.f / 256,  28.f / 256, 56.f / 256, 70.f / 256,
+constexpr float kReduce[2 * kReduceRadius + 1] = {1.f / 256,  8.f / 256,  28.f / 256, 56.f / 256, 70.f / 256,
                                                   56.f / 256, 28.f / 256, 8.f / 256,  1.f / 256};
 
 int border_index(int i, int n, Border border) {

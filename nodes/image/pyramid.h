@@ -1,8 +1,8 @@
 // matgraph — nodes/image/pyramid.h
-// The two steps of a Gaussian (Burt–Adelson) pyramid on one float plane: reduce (blur, keep every other row and
-// column) and expand (back up to twice the size, smoothly). Multi-scale filters (height_from_photo's octave
-// bands, its guided filter's window means) run their coarse scales on these at a quarter of the pixels per
-// octave, O(pixels) in all. Both are deterministic: TBB splits rows, every sample is one fixed sum.
+// The two steps of a Gaussian (Burt–Adelson) pyramid on one float plane: reduce (blur, keep every other row
+// and column) and expand (back up to twice the size, smoothly). Multi-scale filters (height_from_photo's
+// octave bands, its guided filter's window means) run their coarse scales on these at a quarter of the pixels
+// per octave, O(pixels) in all. Both are deterministic: TBB splits rows, every sample is one fixed sum.
 #pragma once
 
 #include <vector>
@@ -30,7 +30,8 @@ void pyramid_reduce(const std::vector<float>& in, int w, int h, std::vector<floa
 
 /// One level up: `in` ((w/2) x (h/2)) to `out` (w x h, both even) by zero insertion and the kernel
 /// (1 4 6 4 1) / 8 per axis (a sample keeps (1 6 1) / 8 of its neighbourhood, a new one between two takes
-/// their mean). Adds a blur of variance kPyramidExpandVariance; preserves constants and, with `wrap`, the mean.
+/// their mean). Adds a blur of variance kPyramidExpandVariance; preserves constants and, with `wrap`, the
+/// mean.
 void pyramid_expand(const std::vector<float>& in, int w, int h, std::vector<float>& out, Border border);
 
 }  // namespace matgraph::nodes

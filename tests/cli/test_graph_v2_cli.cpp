@@ -23,8 +23,8 @@ std::string flat_flow(const std::string& photo, double depth, const std::string&
     return R"({"matgraph_graph": 1, "nodes": {
     "photo": {"type": "load_image", "params": {"file": ")" + photo + R"(", "kind": "color"}},
     "diffuse": {"type": "levels", "inputs": {"image": "photo.image"}, "params": {"out_white": 0.85}},
-    "height": {"type": "grayscale_to_height", "inputs": {"image": "photo.image"},
-               "params": {"blur": 0.7, "highpass": true, "highpass_sigma": 24.0, "contrast": 0.2}},
+    "height": {"type": "height_from_photo", "inputs": {"image": "photo.image"},
+               "params": {"method": "bandpass", "bands": 7, "slope": -0.25}},
     "normal": {"type": "sobel_normal", "inputs": {"height": "height.height"}, "params": {"depth": )" + d + R"(}},
     "index": {"type": "segmentation_to_index", "inputs": {"diffuse": "diffuse.image"},
               "params": {"k": 2, "mode": "feathered", "feather": 8.0, "max_samples": 16384, "restarts": 3}},

@@ -207,7 +207,8 @@ def test_default_flow_loads_and_validates(repo):
     assert "material" in g.outputs and g.outputs["normal"] == "height.normal"
     assert g["height"].type == "graph:flow/height.json" and g["depth"].type == "value.float"
     assert g["height"].inputs["depth"] == "depth.value" and g["height"].depth == mg.Output("depth", "value")
-    assert g["height"].info.params["contrast"].default == pytest.approx(0.2)  # an interface parameter
+    assert g["height"].info.params["method"].default == "bandpass"  # an interface parameter
+    assert g["height"].info.params["contrast"].default == pytest.approx(0.0)
     assert g["specular"].info.graph_file.endswith("specular.json")
 
 
