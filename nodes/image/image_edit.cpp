@@ -83,11 +83,13 @@ void gaussian_line(const float* in, float* out, int n, const std::vector<float>&
     const int r = int(k.size() / 2);
     ext.resize(size_t(n) + 2 * r);
     pad_line(in, n, r, border, ext.data());
-    for (int i = 0; i < n; ++i) {
-        const float* e = ext.data() + i;
-        float s = 0.f;
-        for (size_t j = 0; j < k.size(); ++j) s += k[j] * e[j];
-        out[i] = s;
+    // Tap-major: vectorises across the line, and each out[i] still sums k[j] e[i + j] in ascending j from
+    // 0 (the same bits as one sum per sample).
+    std::fill(out, out + n, 0.f);
+    for (size_t j = 0; j < k.size(); ++j) {
+        const float kj = k[j];
+        const float* e = ext.data() + j;
+        for (int i = 0; i < n; ++i) out[i] += kj * e[i];
     }
 }
 

@@ -1,6 +1,7 @@
 // height_from_photo (nodes/height/height_from_photo.h): each estimator on synthetic photos the test makes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/math.h"
@@ -195,4 +196,26 @@ TEST(HeightFromPhoto, PyramidBandsAgreeWithExactGaussians) {
         bandpass_pixels(flat, w, h, all);
         for (float v : flat) ASSERT_NEAR(v, 0.f, 1e-5f);
     }
+}
+
+// blur, brightness and contrast edit the bandpass/intrinsic height as grayscale_to_height's edit its own.
+TEST(HeightFromPhoto, EditsApplyToEveryMethod) {
+    const auto photo = test::make_image(kSize, kSize, 3, [](int x, int y, int) { return 0.2f + 0.6f * bumps(x, y); });
+    PhotoHeightOptions o;
+    OIIO::ImageBuf plain, edited;
+    std::string e;
+    ASSERT_TRUE(height_from_photo(photo, plain, o, e)) << e;
+    o.contrast = 1.f, o.brightness = 0.1f;
+    ASSERT_TRUE(height_from_photo(photo, edited, o, e)) << e;
+    const auto a = read_pixels(plain), b = read_pixels(edited);
+    for (size_t i = 0; i < a.size(); ++i) ASSERT_FLOAT_EQ(b[i], std::clamp((a[i] - 0.5f) * 2.f + 0.5f + 0.1f, 0.f, 1.f));
+    o.contrast = o.brightness = 0.f;
+    o.blur = 2.f;
+    ASSERT_TRUE(height_from_photo(photo, edited, o, e)) << e;
+    std::vector<float> blurred = a;
+    blur_pixels(blurred, kSize, kSize, 1, 2.f, Border::wrap);
+    EXPECT_EQ(read_pixels(edited), blurred);
+    o.contrast = -2.f;
+    EXPECT_FALSE(height_from_photo(photo, edited, o, e));
+    EXPECT_NE(e.find("contrast"), std::string::npos) << e;
 }
