@@ -39,7 +39,7 @@ struct BandpassOptions {
     /// the same relief then weigh alike. 0 = linear luminance.
     float log_offset = 0.05f;
     Border border = Border::wrap;
-    /// The reference: every band from exact Gaussian blurs at full size (about 5x slower at 1024^2). The
+    /// The reference: every band from exact Gaussian blurs at full size (about 6x the CPU at 1024^2). The
     /// default runs the octaves on a Gaussian pyramid (bandpass_pixels); tests and bench_height compare them.
     bool exact = false;
 };
