@@ -1,6 +1,7 @@
 // height_from_photo (nodes/height/height_from_photo.h): each estimator on synthetic photos the test makes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/math.h"
@@ -162,4 +163,59 @@ TEST(HeightFromPhoto, Node) {
         ASSERT_NE(h, nullptr) << method;
         EXPECT_GT(corr_with(*h, bumps), 0.9) << method;
     }
+}
+
+// The pyramid band-pass against the reference from exact Gaussians, band by band, on noise (every scale
+// present) and on a 96 x 80 plane that halves only to 48 x 40 and 24 x 20 (the exact blurs take over below).
+TEST(HeightFromPhoto, PyramidBandsAgreeWithExactGaussians) {
+    for (const auto& [w, h] : {std::pair{128, 128}, std::pair{96, 80}}) {
+        std::vector<float> noise(size_t(w) * h);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) noise[size_t(y) * w + x] = hash01(x, y);
+        for (int k = 0; k < 6; ++k) {
+            BandpassOptions o;
+            o.bands = 6;
+            o.log_offset = 0.f;
+            o.weights.assign(6, 0.f);
+            o.weights[size_t(k)] = 1.f;
+            std::vector<float> fast = noise, exact = noise;
+            bandpass_pixels(fast, w, h, o);
+            o.exact = true;
+            bandpass_pixels(exact, w, h, o);
+            double diff = 0, energy = 0;
+            for (size_t i = 0; i < fast.size(); ++i)
+                diff += double(fast[i] - exact[i]) * (fast[i] - exact[i]), energy += double(exact[i]) * exact[i];
+            const double rel = std::sqrt(diff / energy);
+            EXPECT_LT(rel, 0.08) << w << "x" << h << " band " << k;
+            EXPECT_GT(pearson_correlation(fast, exact), 0.995) << w << "x" << h << " band " << k;
+        }
+        // All bands with weight 1 telescope to the signal minus its coarsest blur, constants vanish.
+        BandpassOptions all;
+        all.bands = 4, all.slope = 0.f, all.log_offset = 0.f;
+        std::vector<float> flat(size_t(w) * h, 0.7f);
+        bandpass_pixels(flat, w, h, all);
+        for (float v : flat) ASSERT_NEAR(v, 0.f, 1e-5f);
+    }
+}
+
+// blur, brightness and contrast edit the bandpass/intrinsic height as grayscale_to_height's edit its own.
+TEST(HeightFromPhoto, EditsApplyToEveryMethod) {
+    const auto photo = test::make_image(kSize, kSize, 3, [](int x, int y, int) { return 0.2f + 0.6f * bumps(x, y); });
+    PhotoHeightOptions o;
+    OIIO::ImageBuf plain, edited;
+    std::string e;
+    ASSERT_TRUE(height_from_photo(photo, plain, o, e)) << e;
+    o.contrast = 1.f, o.brightness = 0.1f;
+    ASSERT_TRUE(height_from_photo(photo, edited, o, e)) << e;
+    const auto a = read_pixels(plain), b = read_pixels(edited);
+    for (size_t i = 0; i < a.size(); ++i) ASSERT_FLOAT_EQ(b[i], std::clamp((a[i] - 0.5f) * 2.f + 0.5f + 0.1f, 0.f, 1.f));
+    o.contrast = o.brightness = 0.f;
+    o.blur = 2.f;
+    ASSERT_TRUE(height_from_photo(photo, edited, o, e)) << e;
+    std::vector<float> blurred = a;
+    blur_pixels(blurred, kSize, kSize, 1, 2.f, Border::wrap);
+    EXPECT_EQ(read_pixels(edited), blurred);
+    o.contrast = -2.f;
+    EXPECT_FALSE(height_from_photo(photo, edited, o, e));
+    EXPECT_NE(e.find("contrast"), std::string::npos) << e;
 }
