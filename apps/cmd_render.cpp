@@ -12,6 +12,7 @@
 #include "render/shading.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
+#include "render/trace/merge.h"
 #include "render/trace/scene.h"
 
 namespace matgraph::cli {
@@ -66,24 +67,6 @@ bool parse_ints(const std::string& s, char sep, size_t count, std::vector<int>& 
         start = end + 1;
     }
     return true;
-}
-
-// 64-bit FNV-1a over the bytes that decide a render's pixels: parts with different keys are not merged.
-uint64_t fnv1a(const std::string& bytes, uint64_t h = 1469598103934665603ull) {
-    for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
-    return h;
-}
-std::string render_key(const std::string& scene_path, const std::string& material_dir, const trace::RenderOptions& o) {
-    std::ifstream in(scene_path, std::ios::binary);
-    const std::string scene_bytes((std::istreambuf_iterator<char>(in)), {});
-    char settings[320];
-    std::snprintf(settings, sizeof settings, "|%dx%d|spp%d|d%d|seed%u|s%d|m%d|dl%d|te%.9g|min%d|mat:", o.width,
-                  o.height, o.spp, o.max_depth, o.seed, int(o.strategy), int(o.meso), o.displacement_level,
-                  double(o.target_error), o.target_error > 0.f ? o.min_spp : 0);
-    char hex[17];
-    std::snprintf(hex, sizeof hex, "%016llx",
-                  (unsigned long long)fnv1a(settings + material_dir, fnv1a(scene_bytes)));
-    return hex;
 }
 
 bool parse_int(const std::string& s, int lo, int hi, int& out) {
@@ -234,7 +217,11 @@ int run_render(const std::vector<std::string>& args) {
     std::signal(SIGINT, previous);
     if (!quiet) std::fprintf(stderr, "\n");
     if (!ok) return fail("render", error);
-    result.render_key = render_key(scene_path, material_dir, opt);
+    {
+        std::ifstream in(scene_path, std::ios::binary);
+        const std::string scene_bytes((std::istreambuf_iterator<char>(in)), {});
+        result.render_key = trace::render_key(scene_bytes, material_dir, opt);
+    }
     if (!trace::write_render(result, output, error)) return fail("render", error);
     if (!png.empty() && !trace::write_display(result, png, error)) return fail("render", error);
     if (!quiet) {

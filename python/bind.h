@@ -72,6 +72,7 @@ bool run_cancellable(const std::function<void(const std::atomic<bool>& cancel, P
 void bind_graph(py::module_& m);
 void bind_material(py::module_& m);
 void bind_render(py::module_& m);
+void bind_trace(py::module_& m);
 void bind_nodes(py::module_& m);
 void bind_python_nodes(py::module_& m);
 

@@ -115,6 +115,13 @@ public:
         const NodeDecl* d = find_decl(n.type);
         check_param_edit(editor_->set_param(node, param, param_json(d ? d->find_param(param) : nullptr, value, param)));
     }
+    // "node.param=value" with the value parsed per the parameter's declaration, as the CLI's --set does.
+    void set_from_string(const std::string& assignment) {
+        const EditResult r = editor_->modify([&](GraphDocument& d, std::string& error) {
+            return set_param_from_string(d, assignment, error);
+        });
+        if (!r.ok) raise(r.error.find("no node") != std::string::npos ? "GraphError" : "ParameterError", r.error);
+    }
     void reset_param(const std::string& node, const std::string& param) {
         check_param_edit(editor_->reset_param(node, param));
     }
@@ -327,6 +334,7 @@ void bind_graph(py::module_& m) {
         .def("add", &PyGraph::add, py::arg("type"), py::arg("id") = "", py::arg("params") = py::dict())
         .def("add_array", &PyGraph::add_array, py::arg("id"), py::arg("array"))
         .def("set_param", &PyGraph::set_param)
+        .def("set_from_string", &PyGraph::set_from_string, py::arg("assignment"))
         .def("reset_param", &PyGraph::reset_param)
         .def("get_param", &PyGraph::get_param)
         .def("connect", &PyGraph::connect, py::arg("source"), py::arg("node"), py::arg("port"),

@@ -1,16 +1,15 @@
-// matgraph — python/render_bind.cpp: the previews (render/preview) and the path tracer (render/trace) on a
-// matgraph.Material, returning float32 arrays. Every call runs through run_cancellable.
+// matgraph — python/render_bind.cpp: the previews (render/preview) of a matgraph.Material, returning float32
+// arrays, and their writer (the display transform of `matgraph preview`). Every render runs through
+// run_cancellable; the path tracer is in trace_bind.cpp.
 #include <cmath>
 
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
 #include "python/bind.h"
+#include "render/preview/display.h"
 #include "render/preview/preview.h"
 #include "render/shading.h"
-#include "render/trace/film.h"
-#include "render/trace/integrator.h"
-#include "render/trace/scene.h"
 
 namespace matgraph::pybind {
 namespace {
@@ -123,74 +122,15 @@ py::array object_preview(const Material& m, const std::string& shape, int size, 
     return finish_image(std::move(img));
 }
 
-py::array plane(const std::vector<float>& v, int w, int h, int c) {
-    py::array_t<float> a({h, w, c});
-    std::copy(v.begin(), v.end(), a.mutable_data());
-    a.attr("setflags")(py::arg("write") = false);
-    return a;
-}
-
-py::object render_scene(const std::filesystem::path& scene_file, const py::object& material, int spp, int width,
-                        int height, int max_depth, int seed, int threads, double time_limit, bool aovs,
-                        const py::object& progress, const py::object& cancel) {
-    namespace tr = render::trace;
-    tr::Scene scene;
+void write_preview(const py::handle& image, const std::filesystem::path& file) {
+    ImagePtr img = array_to_image(image, "write_preview: image");
     std::string error;
-    if (!tr::load_scene(scene_file, scene, error)) raise_classified("Error", "render: " + error);
-    if (!material.is_none()) {
-        if (!py::isinstance<Material>(material)) raise_type("render: material expects a matgraph.Material");
-        const Material& m = material.cast<const Material&>();
-        auto problems = m.validate();
-        if (!problems.empty()) raise_validation(problems, "render: the material is not valid:");
-        tr::MaterialSlot slot;
-        if (!tr::make_material_slot(m, "material", slot, error)) raise("ValidationError", "render: " + error);
-        if (scene.materials.empty()) scene.materials.push_back(slot);
-        else {
-            slot.name = scene.materials[0].name;
-            scene.materials[0] = slot;
-        }
+    bool ok;
+    {
+        py::gil_scoped_release release;
+        ok = render::write_preview_image(*img, file, error);
     }
-    tr::RenderOptions opt = tr::options_from_scene(scene);
-    auto positive = [](int v, int lo, int hi, const char* name) {
-        if (v != 0 && (v < lo || v > hi))
-            raise("ParameterError", std::string("render: ") + name + " lies in [" + std::to_string(lo) + ", " +
-                                        std::to_string(hi) + "] (0 = the scene's)");
-        return v;
-    };
-    if (positive(spp, 1, 1 << 20, "spp")) opt.spp = spp;
-    if (positive(width, 1, 16384, "width")) opt.width = width;
-    if (positive(height, 1, 16384, "height")) opt.height = height;
-    if (positive(max_depth, 1, 1024, "max_depth")) opt.max_depth = max_depth;
-    if (seed >= 0) opt.seed = uint32_t(seed);
-    if (threads < 0) raise("ParameterError", "render: threads must be >= 0");
-    if (!(time_limit >= 0.0)) raise("ParameterError", "render: time_limit must be >= 0");
-    opt.threads = threads;
-    opt.time_limit = time_limit;
-    tr::RenderResult result;
-    bool ok = false;
-    const bool cancelled = run_cancellable(
-        [&](const std::atomic<bool>& flag, Progress& p) {
-            opt.cancel = &flag;
-            opt.progress = [&p](double f) { p.report(int(std::lround(f * 1000.0)), 1000, "render"); };
-            ok = tr::render(scene, opt, result, error);
-        },
-        progress, cancel);
-    if (cancelled) raise("CancelledError", "render: cancelled");
-    if (!ok) raise("Error", "render: " + error);
-    const int w = result.width, h = result.height;
-    py::array beauty = plane(result.beauty, w, h, 3);
-    if (!aovs) return std::move(beauty);
-    py::dict d;
-    d["beauty"] = beauty;
-    d["albedo"] = plane(result.albedo, w, h, 3);
-    d["normal"] = plane(result.normal, w, h, 3);
-    d["depth"] = plane(result.depth, w, h, 1);
-    d["spp"] = plane(result.spp, w, h, 1);
-    d["variance"] = plane(result.variance, w, h, 1);
-    d["seconds"] = result.seconds;
-    d["samples"] = result.samples;
-    d["rays"] = result.rays;
-    return std::move(d);
+    if (!ok) raise_classified("Error", "write_preview: " + error);
 }
 
 }  // namespace
@@ -204,10 +144,7 @@ void bind_render(py::module_& m) {
           py::arg("light") = py::make_tuple(-35.0, 35.0), py::arg("uv_scale") = 0.f, py::arg("meso") = "pom",
           py::arg("min_layers") = 8, py::arg("max_layers") = 32, py::arg("self_shadow") = true,
           py::arg("intensity") = 3.14159265f, py::arg("progress") = py::none(), py::arg("cancel") = py::none());
-    m.def("render", &render_scene, py::arg("scene"), py::arg("material") = py::none(), py::arg("spp") = 0,
-          py::arg("width") = 0, py::arg("height") = 0, py::arg("max_depth") = 0, py::arg("seed") = -1,
-          py::arg("threads") = 0, py::arg("time_limit") = 0.0, py::arg("aovs") = false,
-          py::arg("progress") = py::none(), py::arg("cancel") = py::none());
+    m.def("write_preview", &write_preview, py::arg("image"), py::arg("file"));
 }
 
 }  // namespace matgraph::pybind

@@ -19,7 +19,7 @@ from __future__ import annotations
 import importlib as _importlib
 import os as _os
 import warnings as _warnings
-from typing import Any, Callable, Dict, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _matgraph
 from .errors import (ArrayTypeError, CancelledError, Error, GraphError, IOError, NodeError, NodeIOError,
@@ -75,17 +75,75 @@ def object_preview(material: Material, shape: str = "sphere", *, size: int = 512
                                     self_shadow, intensity, progress, cancel)
 
 
-def render(scene: PathLike, material: Optional[Material] = None, *, spp: int = 0, width: int = 0, height: int = 0,
-           max_depth: int = 0, seed: int = -1, threads: int = 0, time_limit: float = 0.0, aovs: bool = False,
-           progress: Optional[ProgressCallback] = None, cancel: Any = None) -> Any:
-    """Path traces a scene file (samples/scenes) with Embree; ``material`` replaces the scene's first material.
+Scene = _matgraph.Scene
+Film = _matgraph.Film
 
-    Zero settings keep the scene's own. Returns the beauty as a float32 (h, w, 3) linear RGB array, or with
-    ``aovs=True`` a dict: beauty, albedo, normal (h, w, 3), depth, spp, variance (h, w, 1), seconds, samples,
-    rays. Progress reports thousandths of the render; cancel stops between passes (CancelledError).
+
+def load_scene(scene: PathLike, material: Optional[Material] = None) -> Scene:
+    """Reads a scene file (samples/scenes) once, ``material`` replacing its first material, for several
+    :func:`render` calls (the tiles of one image, say) without reading it again. Read-only: renders on
+    several threads may share it."""
+    return _matgraph.load_scene(_os.fspath(scene), material)
+
+
+def render(scene: Union[PathLike, Scene], material: Optional[Material] = None, *, spp: int = 0, width: int = 0,
+           height: int = 0, max_depth: int = 0, seed: int = -1, threads: int = 0, time_limit: float = 0.0,
+           aovs: bool = False, tile: Optional[Tuple[int, int, int, int]] = None,
+           samples: Optional[Tuple[int, int]] = None, film: bool = False,
+           progress: Optional[ProgressCallback] = None, cancel: Any = None) -> Any:
+    """Path traces a scene file (samples/scenes) or a :func:`load_scene` Scene with Embree; ``material``
+    replaces the scene's first material (with a file; a Scene has its material already).
+
+    Zero settings keep the scene's own. ``tile=(x0, y0, x1, y1)`` renders only the pixels x0 <= x < x1,
+    y0 <= y < y1 of the full image and ``samples=(first, count)`` only those sample indices; every sample is
+    keyed on its pixel in the full image and its index, so a tile's pixels are the whole render's.
+
+    Returns the beauty as a float32 (h, w, 3) linear RGB array, or with ``aovs=True`` a dict: beauty, albedo,
+    normal (h, w, 3), depth, spp, variance (h, w, 1), seconds, samples, rays. With ``film=True`` it returns
+    the :class:`Film` instead: its arrays, statistics and placement, ``write(path)`` (an EXR with every channel
+    and metadata as ``matgraph render`` writes, or a display PNG by extension) and, for a tile or sample range,
+    the exact sample sums that :func:`merge_parts` adds up. Progress reports thousandths of the render; cancel
+    stops between passes (CancelledError).
     """
-    return _matgraph.render(_os.fspath(scene), material, spp, width, height, max_depth, seed, threads, time_limit,
-                            aovs, progress, cancel)
+    if isinstance(scene, Scene):
+        if material is not None:
+            raise TypeError("render: a Scene carries its material already (give it to load_scene)")
+    else:
+        scene = load_scene(scene, material)
+    f = _matgraph.render_film(scene, spp, width, height, max_depth, seed, threads, time_limit, tile, samples,
+                              progress, cancel)
+    if film:
+        return f
+    if not aovs:
+        return f.beauty
+    return {"beauty": f.beauty, "albedo": f.albedo, "normal": f.normal, "depth": f.depth, "spp": f.spp,
+            "variance": f.variance, "seconds": f.seconds, "samples": f.samples, "rays": f.rays}
+
+
+def merge_parts(parts: Sequence[Union[Film, PathLike]]) -> Film:
+    """Joins the parts of a split render (Films from ``render(..., tile=..., samples=..., film=True)`` or part
+    EXRs from ``matgraph render --tile/--samples``) into the whole :class:`Film`, bit-identical to rendering
+    it at once: the parts' fixed-point sums are added and resolved as the whole render resolves its own
+    (render/trace/merge.h, as ``matgraph merge``). Parts of different renders (size, spp, scene, material,
+    settings), overlapping parts and missing parts raise Error naming the part."""
+    return _matgraph.merge_parts([p if isinstance(p, Film) else _os.fspath(p) for p in parts])
+
+
+def write_preview(image: Any, path: PathLike) -> None:
+    """Writes a preview image (from :func:`preview_sheet` or :func:`object_preview`) as ``matgraph preview``
+    does: through the display view (OCIO, the sRGB curve without a config) as 8-bit for PNG/JPEG/TIFF,
+    linear for EXR; atomically (a temporary file, then rename)."""
+    _matgraph.write_preview(image, _os.fspath(path))
+
+
+def set_threads(n: int) -> None:
+    """Caps the threads every matgraph call of this process uses (graphs, previews, renders: TBB, and
+    OIIO's pool) at ``n``; 0 lifts the cap. A batch worker sharing a machine with others sets its share."""
+    _matgraph.set_threads(n)
+
+
+#: The version of the C++ core ("matgraph X.Y.Z"), as ``matgraph --version`` prints it.
+core_version: str = _matgraph.version
 
 
 def load_plugins(path: str) -> None:
@@ -113,6 +171,7 @@ for _e in _matgraph.plugin_errors:
 __all__ = ["Error", "GraphError", "ParameterError", "ValidationError", "NodeError", "NodeIOError", "IOError",
            "ArrayTypeError", "CancelledError", "Graph", "Node", "Output", "Material", "MaterialMaps", "MAP_NAMES",
            "NodeInfo", "ParamInfo", "PortInfo", "node", "node_info", "nodes", "run_node", "preview_sheet",
-           "object_preview", "render", "load_plugins", "load_material", "__version__"]
+           "object_preview", "render", "load_scene", "merge_parts", "write_preview", "set_threads", "Scene", "Film",
+           "core_version", "load_plugins", "load_material", "__version__"]
 
 _import_python_node_modules()

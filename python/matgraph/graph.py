@@ -232,6 +232,12 @@ class Graph:
         """Names an output of the graph (what ``evaluate()`` with no arguments and the CLI's ``run`` write)."""
         self._core.set_output(name, _ref(source))
 
+    def set_from_string(self, assignment: str) -> None:
+        """Applies ``"node.param=value"`` as the command line's ``--set`` does: the value is parsed per the
+        parameter's declaration ("2", "true", "1,0.5,0", an enum name). Raises GraphError for an unknown node,
+        ParameterError for an unknown parameter or a value that does not parse."""
+        self._core.set_from_string(assignment)
+
     def undo(self) -> List[str]:
         """Undoes the last edit (GraphError when there is none); returns the nodes whose results it changes."""
         return list(self._core.undo())

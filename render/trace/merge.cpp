@@ -2,6 +2,7 @@
 #include "render/trace/merge.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <numeric>
 
 #include <OpenImageIO/imageio.h>
@@ -112,7 +113,26 @@ bool same_render(const RenderPart& a, const RenderPart& b, std::string& error) {
     return false;
 }
 
+// 64-bit FNV-1a over the bytes that decide a render's pixels.
+uint64_t fnv1a(const std::string& bytes, uint64_t h = 1469598103934665603ull) {
+    for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+    return h;
+}
+
 }  // namespace
+
+std::string render_key(const std::string& scene_bytes, const std::string& material_id,
+                       const RenderOptions& o) {
+    char settings[320];
+    std::snprintf(settings, sizeof settings,
+                  "|%dx%d|spp%d|d%d|seed%u|s%d|m%d|dl%d|te%.9g|min%d|mat:", o.width, o.height, o.spp,
+                  o.max_depth, o.seed, int(o.strategy), int(o.meso), o.displacement_level,
+                  double(o.target_error), o.target_error > 0.f ? o.min_spp : 0);
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx",
+                  (unsigned long long)fnv1a(settings + material_id, fnv1a(scene_bytes)));
+    return hex;
+}
 
 bool read_render_part(const fs::path& file, RenderPart& part, std::string& error) {
     part = RenderPart();

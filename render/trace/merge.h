@@ -12,6 +12,13 @@
 
 namespace matgraph::render::trace {
 
+/// The key of a render: a hash of the scene file's bytes, of what replaced its first material (`material_id`:
+/// the folder as given, or a digest of an in-memory material; "" for none) and of the settings that decide
+/// pixels (size, spp, depth, seed, strategy, meso, displacement, adaptive sampling). Parts merge only when
+/// their keys are equal; tiles and sample ranges are not part of it.
+std::string render_key(const std::string& scene_bytes, const std::string& material_id,
+                       const RenderOptions& o);
+
 /// One part of a split render as read back from its EXR (written by write_exr with sums).
 struct RenderPart {
     std::filesystem::path file;

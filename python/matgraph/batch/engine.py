@@ -1,9 +1,11 @@
 """The batch on Dask distributed: a LocalCluster of worker processes by default, or a running scheduler.
 
 Each item is one Dask task (make the material, previews, render whole) or, with tiles, a chain: the material,
-one task per tile, then the merge, which also writes the hash. Failed tasks are retried by Dask (``retries``);
-the tasks of a worker that dies are rescheduled on the others. What an item does is item.py's, shared with
-the Slurm script.
+one task per tile, then the merge, which also writes the hash. The chain is driven from here: the tile tasks
+are submitted when the material is done, without a data dependency on it, so the scheduler sends them to
+whichever workers are free rather than to the one that made the material. Failed tasks are retried by Dask
+(``retries``); the tasks of a worker that dies are rescheduled on the others. What an item does is item.py's,
+in the worker process through the matgraph module, shared with the Slurm script.
 """
 from __future__ import annotations
 
@@ -17,12 +19,12 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from .item import (ItemError, Settings, attempts, finish, item_hash, is_done, make_material, render_tile,
-                   tile_rows, _photometric_graph, _write_atomic)
+                   tile_bands, _photometric_graph, _write_atomic)
 from .manifest import Item, ManifestError, load_items
 
 
 class BatchError(RuntimeError):
-    """A batch that cannot run (no CLI, no scheduler, bad settings)."""
+    """A batch that cannot run (no built-in flow, no scheduler, bad settings)."""
 
 
 def find_default_flow() -> Optional[str]:
@@ -79,22 +81,20 @@ def _whole_item(s: Settings, item: Item, digest: str) -> Dict[str, Any]:
 
 
 def _settings(out: str, graph: Optional[str], sets: Sequence[str], preview: bool, render: Optional[str], spp: int,
-              tiles: int, threads: int, cli: Optional[str]) -> Settings:
-    if cli is None:
-        from ..__main__ import cli_path
-        cli = cli_path()
-    if not cli or not os.access(cli, os.X_OK):
-        raise BatchError("the matgraph CLI was not found (build it, install it or set MATGRAPH_CLI)")
+              tiles: int, threads: int) -> Settings:
     if graph and not os.path.isfile(graph):
         raise ManifestError(f"--graph '{graph}' does not exist")
     if render and not os.path.isfile(render):
         raise ManifestError(f"--render '{render}' does not exist")
     if spp < 1 or tiles < 1:
         raise ManifestError("--spp and --tiles must be at least 1")
-    return Settings(out=os.path.abspath(out), cli=os.path.abspath(cli),
-                    graph=os.path.abspath(graph) if graph else None, sets=tuple(sets), preview=preview,
-                    scene=os.path.abspath(render) if render else None, spp=spp, tiles=tiles, threads=threads,
-                    default_flow=find_default_flow())
+    flow = find_default_flow()
+    if not graph and not flow:
+        raise BatchError("the built-in flow's file (samples/graphs/single_photo.json, installed with the package) "
+                         "was not found: set MATGRAPH_DEFAULT_FLOW or give --graph")
+    return Settings(out=os.path.abspath(out), graph=os.path.abspath(graph) if graph else None, sets=tuple(sets),
+                    preview=preview, scene=os.path.abspath(render) if render else None, spp=spp, tiles=tiles,
+                    threads=threads, default_flow=flow)
 
 
 def _client(workers: Optional[int], scheduler: Optional[str], n_items: int):
@@ -107,17 +107,17 @@ def _client(workers: Optional[int], scheduler: Optional[str], n_items: int):
             raise BatchError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
     cores = os.cpu_count() or 1
     n = max(1, min(workers or cores, max(1, n_items)))
-    # One task per worker process at a time; each matgraph command gets the cores that leave: workers x
-    # threads = cores, so the machine is not oversubscribed.
+    # One task per worker process at a time; each process caps matgraph at the cores that leave: workers x
+    # threads = cores, so the machine is not oversubscribed. The workers import matgraph as they start
+    # (preload), all at once, rather than in their first task.
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+                           silence_logs=logging.ERROR, preload=["matgraph.batch.item"])
     return Client(cluster), cluster, max(1, cores // n)
 
 
 def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[str] = (), preview: bool = False,
         render: Optional[str] = None, spp: int = 16, tiles: int = 1, workers: Optional[int] = None,
-        scheduler: Optional[str] = None, retries: int = 1, progress: bool = True,
-        cli: Optional[str] = None) -> Dict[str, Any]:
+        scheduler: Optional[str] = None, retries: int = 1, progress: bool = True) -> Dict[str, Any]:
     """Makes ``OUT/NAME.material`` for every item of ``source`` (a folder of photos or a JSON/CSV manifest),
     with ``preview`` its sheet and object preview, with ``render`` (a scene file) its EXR and PNG at ``spp``,
     split into ``tiles`` tasks merged bit-identically. Items already done (same hash) are skipped; a failing
@@ -127,7 +127,7 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     """
     t_start = time.time()
     items = load_items(source)
-    s = _settings(out, graph, sets, preview, render, spp, tiles, 0, cli)
+    s = _settings(out, graph, sets, preview, render, spp, tiles, 0)
     check_sets(s, items)
     os.makedirs(s.out, exist_ok=True)
     digests = {it.name: item_hash(s, it) for it in items}
@@ -144,7 +144,7 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     try:
         if pending:
             client, cluster, threads = _client(workers, scheduler, len(pending))
-            if threads == 0:  # a running cluster: one matgraph thread per Dask thread of the worker
+            if threads == 0:  # a running cluster: one matgraph thread per worker process
                 threads = 1
             s = Settings(**{**s.__dict__, "threads": threads})
             _submit_and_wait(client, s, pending, digests, retries, rows, progress, len(items) - len(pending))
@@ -162,36 +162,82 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     return _report(s, items, rows, time.time() - t_start, interrupted)
 
 
+class _Chain:
+    """One item's tasks with tiles: the material, then the tiles (submitted once it is done), then the merge."""
+
+    def __init__(self, item: Item) -> None:
+        self.item = item
+        self.material: Optional[Dict[str, Any]] = None
+        self.tiles: Dict[Any, Optional[Dict[str, Any]]] = {}
+
+
 def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str, str], retries: int,
                      rows: Dict[str, Dict[str, Any]], progress: bool, skipped: int) -> None:
     from distributed import as_completed
 
     run_id = uuid.uuid4().hex[:8]
-    final = {}
+    tiled = bool(s.scene and s.tiles > 1)
+    n_tiles = len(tile_bands(s)) if tiled else 0
+    step_of: Dict[Any, _Chain] = {}  # every outstanding future -> its item's chain
+    final: Dict[Any, Item] = {}  # futures whose result is the item's row
     for it in pending:
         key = f"{it.name}-{run_id}"
-        if s.scene and s.tiles > 1:
-            m = client.submit(make_material, s, it, key=f"material-{key}", retries=retries, pure=False)
-            parts = [client.submit(render_tile, s, it, k, m, key=f"tile{k}-{key}", retries=retries, pure=False)
-                     for k in range(len(tile_rows(s)))]
-            f = client.submit(finish, s, it, digests[it.name], m, *parts, key=f"merge-{key}", retries=retries,
-                              pure=False)
+        if tiled:
+            f = client.submit(make_material, s, it, key=f"material-{key}", retries=retries, pure=False)
+            step_of[f] = _Chain(it)
         else:
             f = client.submit(_whole_item, s, it, digests[it.name], key=f"item-{key}", retries=retries, pure=False)
-        final[f] = it
+            final[f] = it
     bar = _progress_bar(len(pending) + skipped, skipped, progress)
+    outstanding = as_completed(list(step_of) + list(final))
+
+    def fail(it: Item, e: BaseException) -> None:
+        rows[it.name] = {"status": "failed", "seconds": 0.0, "worker": "", "error": str(e) or repr(e)}
+        if bar:
+            bar.update(1)
+
     try:
-        for f in as_completed(list(final)):
-            it = final[f]
+        for f in outstanding:
+            if f in final:
+                it = final.pop(f)
+                try:
+                    r = f.result()
+                    rows[it.name] = {"status": "done", "seconds": r["seconds"], "worker": r["worker"], "error": ""}
+                    if bar:
+                        bar.update(1)
+                except Exception as e:  # the item's error, after Dask's retries
+                    fail(it, e)
+                continue
+            chain = step_of.pop(f, None)
+            if chain is None or chain.item.name in rows:  # a step of an item that failed already
+                continue
             try:
                 r = f.result()
-                rows[it.name] = {"status": "done", "seconds": r["seconds"], "worker": r["worker"], "error": ""}
-            except Exception as e:  # the item's error, after Dask's retries
-                rows[it.name] = {"status": "failed", "seconds": 0.0, "worker": "", "error": str(e) or repr(e)}
-            if bar:
-                bar.update(1)
+            except Exception as e:
+                for g in [g for g, c in step_of.items() if c is chain]:
+                    g.cancel()
+                    step_of.pop(g)
+                fail(chain.item, e)
+                continue
+            key = f"{chain.item.name}-{run_id}"
+            if chain.material is None:  # the material is done: its tiles go to whichever workers are free
+                chain.material = r
+                for k in range(n_tiles):
+                    g = client.submit(render_tile, s, chain.item, k, key=f"tile{k}-{key}", retries=retries,
+                                      pure=False, priority=1)
+                    chain.tiles[g.key] = None
+                    step_of[g] = chain
+                    outstanding.add(g)
+            else:
+                chain.tiles[f.key] = r
+                if all(v is not None for v in chain.tiles.values()):
+                    g = client.submit(finish, s, chain.item, digests[chain.item.name], chain.material,
+                                      *chain.tiles.values(), key=f"merge-{key}", retries=retries, pure=False,
+                                      priority=2)
+                    final[g] = chain.item
+                    outstanding.add(g)
     except KeyboardInterrupt:
-        client.cancel(list(final))
+        client.cancel(list(step_of) + list(final))
         raise
     finally:
         if bar:
@@ -226,15 +272,14 @@ def _report(s: Settings, items: Sequence[Item], rows: Dict[str, Dict[str, Any]],
 
 
 def run_one(source: str, out: str, index: int, *, graph: Optional[str] = None, sets: Sequence[str] = (),
-            preview: bool = False, render: Optional[str] = None, spp: int = 16, threads: int = 0,
-            cli: Optional[str] = None) -> Dict[str, Any]:
+            preview: bool = False, render: Optional[str] = None, spp: int = 16, threads: int = 0) -> Dict[str, Any]:
     """Item number ``index`` (0-based, in manifest order) in this process, without Dask: the Slurm array-job
     path (samples/slurm/). The same checks, hash and steps as :func:`run`; a tiled render is rendered whole
     (the image is the same). Writes and returns the item's report entry (OUT/.reports/NAME.json)."""
     items = load_items(source)
     if not 0 <= index < len(items):
         raise ManifestError(f"--index {index}: the batch has {len(items)} items (0..{len(items) - 1})")
-    s = _settings(out, graph, sets, preview, render, spp, 1, threads or (os.cpu_count() or 1), cli)
+    s = _settings(out, graph, sets, preview, render, spp, 1, threads or (os.cpu_count() or 1))
     item = items[index]
     check_sets(s, [item])
     os.makedirs(s.out, exist_ok=True)

@@ -1,9 +1,14 @@
 """One item's work, shared by the Dask engine and the Slurm array-job script (samples/slurm/).
 
+Every step runs in the calling process through the matgraph module (no CLI process per step): the creation
+flow or the photometric graph (Graph.evaluate, whose save_material node writes the folder atomically), the
+previews (written atomically through write_preview), renders and merges (render, merge_parts). A worker
+process keeps the loaded scene of its last renders, so the tiles of one image load it once per process.
+
 An item is done when its hash file ``OUT/NAME.hash`` holds the hash of everything that decides its outputs
 (photos, lights file, graph, overrides, preview and render settings, matgraph's version). The hash file is
-written last, after every output is in place (each output is written atomically by the matgraph CLI), and is
-removed before an item is redone: an interrupted item is never taken for a finished one.
+written last, after every output is in place (each output is written atomically), and is removed before an
+item is redone: an interrupted item is never taken for a finished one.
 
 Test hooks (environment, read by the process doing the work): ``MATGRAPH_BATCH_FAULT=NAME:N`` makes the first
 N attempts of item NAME fail; ``MATGRAPH_BATCH_SLOW=SECONDS`` sleeps that long at the start of every item.
@@ -15,12 +20,12 @@ import json
 import os
 import shutil
 import socket
-import subprocess
-import tempfile
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
-from functools import lru_cache
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
+
+import matgraph as mg
 
 from .manifest import Item
 
@@ -28,7 +33,7 @@ HASH_FORMAT = "matgraph.batch.1"
 
 
 class ItemError(RuntimeError):
-    """An item failed: the message names the item, the step and the CLI's error."""
+    """An item failed: the message names the item, the step and matgraph's error."""
 
 
 @dataclass(frozen=True)
@@ -36,14 +41,13 @@ class Settings:
     """What every item of a batch shares (picklable: it travels to the workers)."""
 
     out: str
-    cli: str
     graph: Optional[str] = None
     sets: Tuple[str, ...] = ()
     preview: bool = False
     scene: Optional[str] = None
     spp: int = 16
     tiles: int = 1
-    threads: int = 1  #: threads of each matgraph command (so workers x threads fit the machine)
+    threads: int = 1  #: matgraph threads of the process doing an item (so workers x threads fit the machine)
     default_flow: Optional[str] = None  #: the built-in flow's file, for the hash and the --set check
     extra: Dict[str, Any] = field(default_factory=dict)
 
@@ -73,15 +77,6 @@ def parts_dir(s: Settings, item: Item) -> str:
 
 
 # ---- the hash ----------------------------------------------------------------------------------------------
-@lru_cache(maxsize=8)
-def cli_version(cli: str) -> str:
-    try:
-        r = subprocess.run([cli, "--version"], capture_output=True, text=True, timeout=60)
-        return r.stdout.strip()
-    except OSError as e:
-        raise ItemError(f"cannot run the matgraph CLI '{cli}': {e}") from None
-
-
 def _file_digest(path: str) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -95,7 +90,7 @@ def item_hash(s: Settings, item: Item) -> str:
     graph = s.graph or s.default_flow
     doc = {
         "format": HASH_FORMAT,
-        "matgraph": cli_version(s.cli),
+        "matgraph": mg.core_version,
         "photos": [_file_digest(p) for p in item.photos],
         "lights": _file_digest(item.lights) if item.lights else None,
         "graph": _file_digest(graph) if graph and not item.lights else None,
@@ -127,11 +122,23 @@ def _write_atomic(path: str, text: str) -> None:
 
 
 # ---- steps -------------------------------------------------------------------------------------------------
-def _cli(s: Settings, item: Item, step: str, args: Sequence[str]) -> None:
-    r = subprocess.run([s.cli, *args], capture_output=True, text=True)
-    if r.returncode != 0:
-        tail = "\n".join((r.stderr or r.stdout).strip().splitlines()[-5:])
-        raise ItemError(f"item '{item.name}': {step} failed (exit {r.returncode}): {tail}")
+def _step(item: Item, step: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """Runs one matgraph call, turning its error into an ItemError naming the item and the step."""
+    try:
+        return fn(*args, **kwargs)
+    except (mg.Error, OSError, ValueError, TypeError) as e:
+        raise ItemError(f"item '{item.name}': {step} failed: {e}") from None
+
+
+_threads_now: Optional[int] = None
+
+
+def _use_threads(n: int) -> None:
+    """Caps this process's matgraph threads at n (once per change: it is process-wide)."""
+    global _threads_now
+    if n != _threads_now:
+        mg.set_threads(max(0, n))
+        _threads_now = n
 
 
 def _photometric_graph(item: Item, out_dir: str) -> Dict[str, Any]:
@@ -150,11 +157,33 @@ def _photometric_graph(item: Item, out_dir: str) -> Dict[str, Any]:
     return {"matgraph_graph": 1, "nodes": nodes, "outputs": {"saved": "save.dir"}}
 
 
-def _sets(s: Settings, item: Item) -> List[str]:
-    args: List[str] = []
-    for v in list(s.sets) + list(item.sets):
-        args += ["--set", v]
-    return args
+def _flow_graph(s: Settings, item: Item, mat: str) -> Tuple[str, "mg.Graph"]:
+    """The item's creation graph with its photo, output folder and overrides set (what `matgraph create`
+    or `matgraph run` of the photometric graph would run), and the step's name for errors."""
+    if item.lights:
+        step = "matgraph run (photometric stereo)"
+        doc = json.dumps(_photometric_graph(item, os.path.abspath(mat)))
+        g = _step(item, step, mg.Graph.from_json, doc, os.path.dirname(os.path.abspath(item.lights)))
+    else:
+        step = "matgraph create"
+        flow = s.graph or s.default_flow
+        if not flow:
+            raise ItemError(f"item '{item.name}': {step}: the built-in flow's file was not found")
+        g = _step(item, step, mg.Graph.load, flow)
+        if "photo" not in g or "save" not in g:
+            raise ItemError(f"item '{item.name}': {step}: the flow graph needs a 'photo' (load_image) and a "
+                            "'save' (save_material) node")
+        g.node("photo")["file"] = os.path.abspath(item.photos[0])
+        g.node("save")["dir"] = os.path.abspath(mat)
+    for text in list(s.sets) + list(item.sets):
+        _step(item, step, g.set_from_string, text)
+    return step, g
+
+
+def _write_previews(item: Item, mat: str, base: str) -> None:
+    m = _step(item, "matgraph preview", mg.load_material, mat)
+    _step(item, "matgraph preview", lambda: mg.write_preview(mg.preview_sheet(m), base + ".sheet.png"))
+    _step(item, "matgraph preview", lambda: mg.write_preview(mg.object_preview(m), base + ".object.png"))
 
 
 def _attempt(s: Settings, item: Item) -> int:
@@ -192,6 +221,7 @@ def make_material(s: Settings, item: Item) -> Dict[str, Any]:
     """The material (and with Settings.preview its sheet and object preview) of one item. Does not write the
     hash file: finish() does, once the render (if any) is in place too."""
     t0 = time.time()
+    _use_threads(s.threads)
     _attempt(s, item)
     try:
         os.remove(hash_file(s, item))
@@ -199,22 +229,32 @@ def make_material(s: Settings, item: Item) -> Dict[str, Any]:
         pass
     os.makedirs(s.out, exist_ok=True)
     mat = material_dir(s, item)
-    threads = ["--threads", str(s.threads)]
-    if item.lights:
-        with tempfile.TemporaryDirectory(prefix="matgraph-batch-") as tmp:
-            graph = os.path.join(tmp, "photometric.json")
-            with open(graph, "w", encoding="utf-8") as f:
-                json.dump(_photometric_graph(item, os.path.abspath(mat)), f)
-            _cli(s, item, "matgraph run (photometric stereo)",
-                 ["run", graph, "--output", "saved", "--quiet", *threads, *_sets(s, item)])
-    else:
-        graph_args = ["--graph", s.graph] if s.graph else []
-        _cli(s, item, "matgraph create", ["create", item.photos[0], "-o", mat, "--quiet", *graph_args, *threads,
-                                          *_sets(s, item)])
+    step, g = _flow_graph(s, item, mat)
+    _step(item, step, g.evaluate, "save.dir", threads=s.threads)
     if s.preview:
-        base = os.path.join(s.out, item.name)
-        _cli(s, item, "matgraph preview", ["preview", mat, "-o", base + ".sheet.png", "--object", base + ".object.png"])
+        _write_previews(item, mat, os.path.join(s.out, item.name))
     return {"seconds": time.time() - t0, "worker": worker_name()}
+
+
+# ---- renders -----------------------------------------------------------------------------------------------
+#: Bands of rows per tile task: a task renders every tiles-th band, so each task gets rows from the whole
+#: image (sky and ground, sphere and background) and the tasks cost about the same.
+BANDS_PER_TILE = 4
+
+_scenes: "OrderedDict[Tuple[Any, ...], Any]" = OrderedDict()
+
+
+def _scene(s: Settings, item: Item) -> Any:
+    """The item's scene with its material, loaded once per process and material (the last two kept)."""
+    mat = material_dir(s, item)
+    st = os.stat(os.path.join(mat, "material.json"))  # a material written again is a new file
+    key = (s.scene, _file_digest(s.scene), mat, st.st_ino, st.st_mtime_ns)
+    if key not in _scenes:
+        m = _step(item, "matgraph render (material)", mg.load_material, mat)
+        _scenes[key] = _step(item, "matgraph render (scene)", mg.load_scene, s.scene, m)
+        while len(_scenes) > 2:
+            _scenes.popitem(last=False)
+    return _scenes[key]
 
 
 def scene_size(scene: str) -> Tuple[int, int]:
@@ -225,40 +265,51 @@ def scene_size(scene: str) -> Tuple[int, int]:
     return int(im.get("width", 256)), int(im.get("height", 256))
 
 
-def tile_rows(s: Settings) -> List[Tuple[int, int, int, int]]:
-    """The tiles of a split render: Settings.tiles bands of rows (X0, Y0, X1, Y1)."""
+def tile_bands(s: Settings) -> List[List[Tuple[int, int, int, int]]]:
+    """The rectangles (X0, Y0, X1, Y1) each tile task renders: Settings.tiles tasks, each every tiles-th of
+    tiles x BANDS_PER_TILE bands of rows (fewer where the image has fewer rows)."""
     w, h = scene_size(s.scene)
     k = max(1, min(s.tiles, h))
-    return [(0, h * i // k, w, h * (i + 1) // k) for i in range(k)]
+    n = min(k * BANDS_PER_TILE, h)
+    bands = [(0, h * i // n, w, h * (i + 1) // n) for i in range(n)]
+    return [bands[t::k] for t in range(k)]
 
 
 def render_tile(s: Settings, item: Item, tile: int, *after: Any) -> Dict[str, Any]:
-    """Renders tile number `tile` of the item's render into OUT/.parts/NAME/ (`after`: the material step's
-    result, so Dask runs this once the material exists)."""
+    """Renders tile task number `tile` of the item's render into part EXRs in OUT/.parts/NAME/ (`after`: the
+    material step's result, when the caller orders the steps through it)."""
     t0 = time.time()
-    x0, y0, x1, y1 = tile_rows(s)[tile]
+    _use_threads(s.threads)
+    scene = _scene(s, item)
     os.makedirs(parts_dir(s, item), exist_ok=True)
-    part = os.path.join(parts_dir(s, item), f"tile_{tile}.exr")
-    _cli(s, item, f"matgraph render (tile {tile})",
-         ["render", s.scene, "--material", material_dir(s, item), "-o", part, "--spp", str(s.spp),
-          "--tile", f"{x0},{y0},{x1},{y1}", "--threads", str(s.threads), "--quiet"])
-    return {"seconds": time.time() - t0, "worker": worker_name(), "part": part}
+    parts = []
+    for b, rect in enumerate(tile_bands(s)[tile]):
+        step = f"matgraph render (tile {tile}, rows {rect[1]}..{rect[3] - 1})"
+        film = _step(item, step, mg.render, scene, spp=s.spp, tile=rect, threads=s.threads, film=True)
+        part = os.path.join(parts_dir(s, item), f"tile_{tile}_{b}.exr")
+        _step(item, step, film.write, part)
+        parts.append(part)
+    return {"seconds": time.time() - t0, "worker": worker_name(), "parts": parts}
 
 
 def finish(s: Settings, item: Item, digest: str, *steps: Dict[str, Any]) -> Dict[str, Any]:
     """The last step of an item: renders the whole image (no tiles) or merges the tiles' parts, then writes
     the hash file. `steps` are the earlier steps' results (their seconds are added up)."""
     t0 = time.time()
+    _use_threads(s.threads)
     base = os.path.join(s.out, item.name)
     if s.scene:
-        parts = [st["part"] for st in steps if "part" in st]
+        parts = [p for st in steps for p in st.get("parts", ())]
         if parts:
-            _cli(s, item, "matgraph merge", ["merge", *parts, "-o", base + ".exr", "--png", base + ".png", "--quiet"])
-            shutil.rmtree(parts_dir(s, item), ignore_errors=True)
+            film = _step(item, "matgraph merge", mg.merge_parts, parts)
+            step = "matgraph merge"
         else:
-            _cli(s, item, "matgraph render",
-                 ["render", s.scene, "--material", material_dir(s, item), "-o", base + ".exr", "--png", base + ".png",
-                  "--spp", str(s.spp), "--threads", str(s.threads), "--quiet"])
+            step = "matgraph render"
+            film = _step(item, step, mg.render, _scene(s, item), spp=s.spp, threads=s.threads, film=True)
+        _step(item, step, film.write, base + ".exr")
+        _step(item, step, film.write, base + ".png")
+        if parts:
+            shutil.rmtree(parts_dir(s, item), ignore_errors=True)
     missing = [p for p in outputs(s, item) if not os.path.exists(p)]
     if missing:
         raise ItemError(f"item '{item.name}': outputs missing after the run: {missing}")
