@@ -160,6 +160,70 @@ def test_tiled_render_is_bit_identical_and_bad_parts_are_refused(tmp_path, clust
     assert r.returncode == 1 and "a part is missing" in r.stderr
 
 
+def test_tile_tasks_cover_every_row_once_from_all_over_the_image(tmp_path):
+    sc = scene(tmp_path)
+    doc = dict(SCENE, image={"width": 40, "height": 64})
+    sc.write_text(json.dumps(doc))
+    s = batch.Settings(out=str(tmp_path), scene=str(sc), tiles=4)
+    tasks = batch.item.tile_bands(s)
+    assert len(tasks) == 4
+    rows = sorted(y for t in tasks for (_, y0, _, y1) in t for y in range(y0, y1))
+    assert rows == list(range(64))  # every row once
+    for t in tasks:  # each task has bands in the top and the bottom half (balanced work)
+        assert all(x0 == 0 and x1 == 40 for (x0, _, x1, _) in t)
+        assert min(b[1] for b in t) < 32 <= max(b[1] for b in t)
+    # Fewer rows than bands: still every row once, no empty band.
+    sc.write_text(json.dumps(dict(SCENE, image={"width": 8, "height": 6})))
+    tasks = batch.item.tile_bands(s)
+    bands = [b for t in tasks for b in t]
+    assert len(tasks) == 4 and sorted(b[1] for b in bands) == list(range(6)) and all(b[3] == b[1] + 1 for b in bands)
+
+
+def test_in_process_items_equal_the_cli_outputs(tmp_path):
+    """The Slurm path (one item in this process, --index) writes what `matgraph create`, `preview` and
+    `render` write: the same material files, previews byte for byte, the render's pixels bit for bit."""
+    src = photos(tmp_path / "in", ["p0", "p1"])
+    sc = scene(tmp_path)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--index", "1", "--preview",
+                        "--render", str(sc), "--spp", "3", "--set", "height.blur=2", "--threads", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "p1: done" in r.stderr, r.stderr
+    assert json.loads((out / ".reports" / "p1.json").read_text())["status"] == "done"
+    assert not (out / "p0.hash").exists() and (out / "p1.hash").exists()
+    cli = cli_path()
+    ref = tmp_path / "ref"
+    subprocess.run([cli, "create", str(src / "p1.png"), "-o", str(ref / "p1.material"), "--set", "height.blur=2",
+                    "--quiet"], check=True, timeout=120)
+    subprocess.run([cli, "preview", str(ref / "p1.material"), "-o", str(ref / "sheet.png"), "--object",
+                    str(ref / "object.png")], check=True, capture_output=True, timeout=120)
+    subprocess.run([cli, "render", str(sc), "--material", str(ref / "p1.material"), "-o", str(ref / "r.exr"),
+                    "--png", str(ref / "r.png"), "--spp", "3", "--quiet"], check=True, timeout=120)
+    ours = sorted(p.name for p in (out / "p1.material").iterdir())
+    assert ours == sorted(p.name for p in (ref / "p1.material").iterdir()) and "material.json" in ours
+    for name in ours:
+        a, b = out / "p1.material" / name, ref / "p1.material" / name
+        if name.endswith(".exr"):  # EXR headers carry the time of writing; the pixels must be equal
+            d = subprocess.run(["idiff", "-fail", "0", "-warn", "0", str(a), str(b)], capture_output=True, timeout=60)
+            assert d.returncode == 0, name
+        else:
+            assert a.read_bytes() == b.read_bytes(), name
+    assert (out / "p1.sheet.png").read_bytes() == (ref / "sheet.png").read_bytes()
+    assert (out / "p1.object.png").read_bytes() == (ref / "object.png").read_bytes()
+    d = subprocess.run(["idiff", "-fail", "0", "-warn", "0", str(ref / "r.exr"), str(out / "p1.exr")],
+                       capture_output=True, text=True, timeout=60)
+    assert d.returncode == 0, d.stdout
+    # Run again: skipped (the hash is unchanged), exit 0; a failing item exits 1 and names its step.
+    r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--index", "1", "--preview",
+                        "--render", str(sc), "--spp", "3", "--set", "height.blur=2"], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0 and "p1: skipped" in r.stderr, r.stderr
+    (src / "p0.png").write_bytes(b"not a png")
+    r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--index", "0"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and "item 'p0': matgraph create failed" in r.stderr and "p0.png" in r.stderr, r.stderr
+
+
 def test_killed_worker_items_finish_elsewhere_and_exit_codes(tmp_path):
     src = photos(tmp_path / "in", [f"k{i}" for i in range(4)])
     (src / "zz.png").write_bytes(b"broken")

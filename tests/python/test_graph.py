@@ -211,6 +211,23 @@ def test_default_flow_loads_and_validates(repo):
     assert g["specular"].info.graph_file.endswith("specular.json")
 
 
+def test_set_from_string_parses_as_the_command_line_does(repo):
+    g = mg.Graph.load(repo / "samples/graphs/single_photo.json")
+    g.set_from_string("depth.value=0.05")
+    g.set_from_string("photo.kind=data")
+    assert g["depth"]["value"] == pytest.approx(0.05) and g["photo"]["kind"] == "data"
+    assert g.can_undo  # one step of the history
+    with pytest.raises(mg.GraphError, match="no node 'nowhere'"):
+        g.set_from_string("nowhere.value=1")
+    with pytest.raises(mg.ParameterError, match="no parameter 'bogus'"):
+        g.set_from_string("depth.bogus=1")
+    with pytest.raises(mg.ParameterError, match="depth"):
+        g.set_from_string("depth.value=not-a-number")
+    with pytest.raises(mg.ParameterError, match="node.param=value"):
+        g.set_from_string("depth")
+    assert g["depth"]["value"] == pytest.approx(0.05)  # refused edits change nothing
+
+
 def test_progress_reports_every_node_on_the_calling_thread(rng):
     g, src, h, n = height_graph(rng)
     seen = []

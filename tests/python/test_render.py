@@ -91,3 +91,88 @@ def test_render_bad_inputs(tmp_path, material, repo):
         mg.render(repo / "samples/scenes/sphere_sky.json", spp=-3)
     with pytest.raises(TypeError, match="material"):
         mg.render(repo / "samples/scenes/sphere_sky.json", material="rust")
+
+
+CHANNELS = ("beauty", "albedo", "normal", "depth", "spp", "variance")
+
+
+def test_tiles_and_sample_ranges_merge_bit_identically(material, repo, tmp_path):
+    scene = mg.load_scene(repo / "samples/scenes/sphere_sky.json", material)
+    kw = dict(spp=6, width=20, height=14, threads=2)
+    whole = mg.render(scene, film=True, **kw)
+    assert not whole.is_part and (whole.width, whole.height) == (20, 14)
+    # Two tiles, the second split again into two sample ranges, one part through an EXR file.
+    top = mg.render(scene, tile=(0, 0, 20, 5), film=True, **kw)
+    low_a = mg.render(scene, tile=(0, 5, 20, 14), samples=(0, 4), film=True, **kw)
+    low_b = mg.render(scene, tile=(0, 5, 20, 14), samples=(4, 2), film=True, **kw)
+    assert top.is_part and (top.x, top.y, top.width, top.height) == (0, 0, 20, 5)
+    assert (low_b.sample_first, low_b.sample_count, low_b.spp_total) == (4, 2, 6)
+    assert top.render_key == low_b.render_key == whole.render_key
+    low_b.write(tmp_path / "low_b.exr")
+    merged = mg.merge_parts([low_a, tmp_path / "low_b.exr", top])
+    for c in CHANNELS:  # every float of every channel
+        assert np.array_equal(getattr(merged, c), getattr(whole, c)), c
+    # The arrays of a tile are the whole render's pixels.
+    tile = mg.render(repo / "samples/scenes/sphere_sky.json", material, tile=(3, 2, 9, 7), **kw)
+    assert np.array_equal(tile, whole.beauty[2:7, 3:9])
+
+
+def test_merge_parts_refuses_parts_that_do_not_fit(material, repo):
+    scene = mg.load_scene(repo / "samples/scenes/sphere_sky.json", material)
+    kw = dict(width=12, height=8, film=True)
+    a = mg.render(scene, spp=2, tile=(0, 0, 12, 4), **kw)
+    b = mg.render(scene, spp=2, tile=(0, 4, 12, 8), **kw)
+    with pytest.raises(mg.Error, match="missing"):
+        mg.merge_parts([a])
+    with pytest.raises(mg.Error, match="overlaps"):
+        mg.merge_parts([a, b, mg.render(scene, spp=2, tile=(0, 3, 12, 5), **kw)])
+    with pytest.raises(mg.Error, match="spp"):
+        mg.merge_parts([a, mg.render(scene, spp=3, tile=(0, 4, 12, 8), **kw)])
+    other = mg.load_scene(repo / "samples/scenes/sphere_sky.json", material.copy())
+    other_m = material.copy()
+    other_m.depth = 0.05  # another material: another render key
+    c = mg.render(mg.load_scene(repo / "samples/scenes/sphere_sky.json", other_m), spp=2, tile=(0, 4, 12, 8), **kw)
+    with pytest.raises(mg.Error, match="render key"):
+        mg.merge_parts([a, c])
+    # A copy of the same material is the same render.
+    assert mg.render(other, spp=2, tile=(0, 4, 12, 8), **kw).render_key == b.render_key
+    with pytest.raises(mg.Error, match="no sample sums"):
+        mg.merge_parts([a, mg.render(scene, spp=2, **kw)])
+    with pytest.raises(mg.ParameterError, match="tile"):
+        mg.render(scene, tile=(4, 0, 2, 8))
+    with pytest.raises(TypeError, match="tile"):
+        mg.render(scene, tile=(0, 0, 4))
+    with pytest.raises(mg.Error, match="outside"):
+        mg.render(scene, width=12, height=8, tile=(0, 0, 13, 8))
+    with pytest.raises(TypeError, match="Scene"):
+        mg.render(scene, material)
+
+
+def test_film_writes_exr_and_png(material, repo, tmp_path):
+    film = mg.render(repo / "samples/scenes/sphere_sky.json", material, spp=2, width=10, height=6, film=True)
+    film.write(tmp_path / "r.exr")
+    film.write(tmp_path / "r.png")
+    assert (tmp_path / "r.exr").stat().st_size > 0 and (tmp_path / "r.png").read_bytes()[:4] == b"\x89PNG"
+    assert not list(tmp_path.glob(".*"))  # no temporary files left
+    with pytest.raises(mg.IOError):
+        film.write(tmp_path / "r.png" / "r.exr")  # a file where the folder should be
+
+
+def test_set_threads_caps_the_process(material):
+    try:
+        mg.set_threads(1)
+        assert mg._matgraph.threads() == 1
+        one = mg.object_preview(material, size=32)
+    finally:
+        mg.set_threads(0)
+    assert mg._matgraph.threads() >= 1
+    assert np.array_equal(one, mg.object_preview(material, size=32))  # results do not depend on threads
+    with pytest.raises(mg.ParameterError):
+        mg.set_threads(-1)
+
+
+def test_write_preview_matches_the_cli_writer(material, tmp_path):
+    mg.write_preview(mg.object_preview(material, size=32), tmp_path / "o.png")
+    assert (tmp_path / "o.png").read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(mg.Error, match="write_preview"):
+        mg.write_preview(mg.object_preview(material, size=32), tmp_path / "o.unknownext")
