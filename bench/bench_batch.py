@@ -3,22 +3,27 @@
     PYTHONPATH=build/python /usr/bin/python3 bench/bench_batch.py [--items 24] [--size 128]
         [--csv bench/results/bench_batch.csv] [--chart docs/charts/bench_batch.png]
 
-1. Throughput: ``--items`` photos (``--size`` px, made here) through the default flow + preview, once with one
-   local worker process and once with two, each into a fresh output folder; the figure is the ratio of the
-   wall times (goal on a 2-core machine: >= 1.7).
+1. Throughput: ``--items`` photos (``--size`` px, made here) through the default flow + preview with one
+   local worker process and with two, each a fresh ``python3 -m matgraph.batch`` into a fresh output folder,
+   alternated ``--batch-repeats`` times; the figure is the ratio of the mean batch times (report.json's
+   seconds: cluster start to report; goal on a 2-core machine: >= 1.7).
 2. Dask's own cost per item: 200 empty tasks on the two-worker cluster (submit to result, per task), and, for
    the one-worker batch, wall time minus the items' own seconds, per item.
-3. A render (samples/scenes/sphere_sky.json at --render-size px, --render-spp) split in 4 bands of rows over
-   2 workers (one matgraph thread each, then `matgraph merge`) against the whole render on the same 2
-   threads; the merged image compared bit for bit (idiff, zero thresholds).
+3. A render (samples/scenes/sphere_sky.json at --render-size px, --render-spp) split in 4 tile tasks over
+   2 worker processes (one matgraph thread each, then the merge) against the whole render in one worker of
+   2 threads, through the batch's own steps in the workers; the merged image compared bit for bit with the
+   CLI's whole render (idiff, zero thresholds).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import json
+import logging
 import os
 import pathlib
+import shutil
+import statistics
 import struct
 import subprocess
 import sys
@@ -58,13 +63,17 @@ def make_photos(folder: pathlib.Path, n: int, size: int) -> None:
 
 
 def batch_wall(src: pathlib.Path, out: pathlib.Path, workers: int) -> Dict[str, float]:
-    from matgraph import batch
+    """One batch in a fresh `python3 -m matgraph.batch` process (each run starts its own cluster and worker
+    server, as a user's does): the batch's own time (report.json: from run() to the report, cluster start
+    included) and the process's (interpreter and import too)."""
     t0 = time.perf_counter()
-    rep = batch.run(str(src), str(out), preview=True, workers=workers, progress=False)
-    wall = time.perf_counter() - t0
-    if not rep["ok"]:
-        raise SystemExit(f"batch failed: {json.dumps(rep['items'][:3])}")
-    return {"wall": wall, "item_seconds": sum(e["seconds"] for e in rep["items"])}
+    r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--preview", "--workers",
+                        str(workers), "--no-progress"], capture_output=True, text=True)
+    process = time.perf_counter() - t0
+    rep = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {"ok": False}
+    if r.returncode != 0 or not rep["ok"]:
+        raise SystemExit(f"batch failed: {r.stderr[-2000:]}")
+    return {"wall": rep["seconds"], "process": process, "item_seconds": sum(e["seconds"] for e in rep["items"])}
 
 
 def dask_task_overhead_ms(n: int = 200) -> float:
@@ -77,16 +86,24 @@ def dask_task_overhead_ms(n: int = 200) -> float:
         return (time.perf_counter() - t0) / n * 1000.0
 
 
-def tiles_vs_whole(tmp: pathlib.Path, cli: str, size: int, spp: int) -> Dict[str, float]:
-    """One material rendered in samples/scenes/sphere_sky.json: whole on 2 threads vs 4 tiles on 2 workers."""
+def tiles_vs_whole(tmp: pathlib.Path, size: int, spp: int, repeats: int) -> Dict[str, float]:
+    """One material rendered in samples/scenes/sphere_sky.json through the batch's own steps (item.finish,
+    item.render_tile, in the worker processes): whole on one worker of 2 threads vs 4 tile tasks on 2
+    one-thread workers + the merge, both clusters started (matgraph imported) before the clock, the two
+    alternated `repeats` times; the medians. Also the whole render through the CLI, process start included."""
+    import matgraph as mg
     from distributed import Client, LocalCluster
     from matgraph.batch.item import Settings, render_tile, finish
     from matgraph.batch.manifest import Item
 
     photo = tmp / "render_in" / "photo_000.png"
     make_photos(photo.parent, 1, 128)
-    mat = tmp / "render_out" / "r.material"
-    subprocess.run([cli, "create", str(photo), "-o", str(mat), "--quiet"], check=True)
+    out = tmp / "render_out"
+    mat = tmp / "source.material"
+    g = mg.Graph.load(ROOT / "samples/graphs/single_photo.json")
+    g.node("photo")["file"] = str(photo)
+    g.node("save")["dir"] = str(mat)
+    g.evaluate("save.dir")
     scene = str(ROOT / "samples/scenes/sphere_sky.json")
     sc = tmp / "scene_small.json"
     doc = json.loads(pathlib.Path(scene).read_text())
@@ -95,58 +112,91 @@ def tiles_vs_whole(tmp: pathlib.Path, cli: str, size: int, spp: int) -> Dict[str
         if "mesh" in o and not os.path.isabs(o["mesh"]):
             o["mesh"] = str(pathlib.Path(scene).parent / o["mesh"])
     sc.write_text(json.dumps(doc))
-    whole = tmp / "whole.exr"
-    t0 = time.perf_counter()
-    subprocess.run([cli, "render", str(sc), "--material", str(mat), "-o", str(whole), "--spp", str(spp), "--threads",
-                    "2", "--quiet"], check=True)
-    t_whole = time.perf_counter() - t0
-    # The tiles through the batch's own steps (item.render_tile, item.finish) on two one-thread workers.
-    s = Settings(out=str(tmp / "render_out"), cli=cli, scene=str(sc), spp=spp, tiles=4, threads=1)
     item = Item("r", (str(photo),))
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c, Client(c) as cl:
-        cl.submit(abs, 0).result()
-        t0 = time.perf_counter()
-        parts = [cl.submit(render_tile, s, item, k, pure=False) for k in range(4)]
-        cl.submit(finish, s, item, "bench", *parts, pure=False).result()
-        t_tiles = time.perf_counter() - t0
-    same = subprocess.run(["idiff", "-fail", "0", "-warn", "0", str(whole), str(tmp / "render_out" / "r.exr")],
-                          capture_output=True).returncode == 0
-    return {"whole": t_whole, "tiles": t_tiles, "identical": float(same)}
+    whole_s = Settings(out=str(tmp / "whole_out"), scene=str(sc), spp=spp, threads=2)
+    tiles_s = Settings(out=str(out), scene=str(sc), spp=spp, tiles=4, threads=1)
+
+    def fresh_materials() -> None:  # a new material folder: the workers' scene cache misses, as for a new item
+        for d in (whole_s.out, tiles_s.out):
+            shutil.rmtree(pathlib.Path(d) / "r.material", ignore_errors=True)
+            shutil.copytree(mat, pathlib.Path(d) / "r.material")
+    t_whole, t_tiles = [], []
+    kw = dict(threads_per_worker=1, processes=True, dashboard_address=None, preload=["matgraph.batch.item"],
+              silence_logs=logging.ERROR)
+    with LocalCluster(n_workers=1, **kw) as c1, Client(c1) as one, LocalCluster(n_workers=2, **kw) as c2, \
+            Client(c2) as two:
+        for _ in range(repeats):
+            fresh_materials()
+            t0 = time.perf_counter()
+            one.submit(finish, whole_s, item, "bench", pure=False).result()
+            t_whole.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            parts = [two.submit(render_tile, tiles_s, item, k, pure=False) for k in range(4)]
+            two.submit(finish, tiles_s, item, "bench", *parts, pure=False).result()
+            t_tiles.append(time.perf_counter() - t0)
+    cli = cli_path()
+    t0 = time.perf_counter()
+    subprocess.run([cli, "render", str(sc), "--material", str(mat), "-o", str(tmp / "cli.exr"), "--spp", str(spp),
+                    "--threads", "2", "--quiet"], check=True)
+    t_cli = time.perf_counter() - t0
+    same = all(subprocess.run(["idiff", "-fail", "0", "-warn", "0", str(tmp / "cli.exr"), str(f)],
+                              capture_output=True).returncode == 0
+               for f in (out / "r.exr", pathlib.Path(whole_s.out) / "r.exr"))
+    return {"whole": statistics.median(t_whole), "tiles": statistics.median(t_tiles), "cli_whole": t_cli,
+            "identical": float(same), "ratios": [t / w for t, w in zip(t_tiles, t_whole)]}
+
+
+def cli_path():
+    from matgraph.__main__ import cli_path as find
+    return find()
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--items", type=int, default=24)
     ap.add_argument("--size", type=int, default=128)
+    ap.add_argument("--batch-repeats", type=int, default=2, help="1- and 2-worker batches, alternated")
     ap.add_argument("--render-size", type=int, default=320, help="render width and height (pixels)")
     ap.add_argument("--render-spp", type=int, default=64)
+    ap.add_argument("--render-repeats", type=int, default=3, help="whole and tiled renders, alternated")
     ap.add_argument("--csv", default=str(ROOT / "bench/results/bench_batch.csv"))
     ap.add_argument("--chart", default=str(ROOT / "docs/charts/bench_batch.png"))
     args = ap.parse_args()
-    from matgraph.__main__ import cli_path
-    cli = cli_path()
-    assert cli, "no matgraph CLI"
+    assert cli_path(), "no matgraph CLI"
+    load0 = os.getloadavg()[0]
     rows: List[Dict[str, object]] = []
     with tempfile.TemporaryDirectory(prefix="bench_batch-") as d:
         tmp = pathlib.Path(d)
         make_photos(tmp / "in", args.items, args.size)
-        one = batch_wall(tmp / "in", tmp / "out1", 1)
-        two = batch_wall(tmp / "in", tmp / "out2", 2)
+        runs: Dict[int, List[Dict[str, float]]] = {1: [], 2: []}
+        for rep in range(args.batch_repeats):  # alternated, so a change of the machine's load hits both
+            for w in (1, 2):
+                runs[w].append(batch_wall(tmp / "in", tmp / f"out{w}_{rep}", w))
+        one = {k: sum(r[k] for r in runs[1]) / len(runs[1]) for k in runs[1][0]}
+        two = {k: sum(r[k] for r in runs[2]) / len(runs[2]) for k in runs[2][0]}
         overhead = dask_task_overhead_ms()
         per_item_gap = (one["wall"] - one["item_seconds"]) / args.items * 1000.0
-        render = tiles_vs_whole(tmp, cli, args.render_size, args.render_spp)
+        render = tiles_vs_whole(tmp, args.render_size, args.render_spp, args.render_repeats)
     speedup = one["wall"] / two["wall"]
     rows += [
         {"metric": "batch_wall_1_worker_s", "value": round(one["wall"], 3)},
         {"metric": "batch_wall_2_workers_s", "value": round(two["wall"], 3)},
         {"metric": "speedup_2_vs_1", "value": round(speedup, 3)},
+        {"metric": "speedup_2_vs_1_per_run", "value": " ".join(f"{a['wall'] / b['wall']:.3f}"
+                                                                for a, b in zip(runs[1], runs[2]))},
+        {"metric": "batch_process_1_worker_s", "value": round(one["process"], 3)},
+        {"metric": "batch_process_2_workers_s", "value": round(two["process"], 3)},
         {"metric": "item_seconds_mean_s", "value": round(one["item_seconds"] / args.items, 4)},
         {"metric": "dask_empty_task_ms", "value": round(overhead, 3)},
         {"metric": "batch_overhead_per_item_ms", "value": round(per_item_gap, 2)},
+        {"metric": "render_whole_cli_2_threads_s", "value": round(render["cli_whole"], 3)},
         {"metric": "render_whole_2_threads_s", "value": round(render["whole"], 3)},
         {"metric": "render_4_tiles_2_workers_s", "value": round(render["tiles"], 3)},
         {"metric": "tiles_vs_whole_ratio", "value": round(render["tiles"] / render["whole"], 3)},
+        {"metric": "tiles_vs_whole_ratio_max", "value": round(max(render["ratios"]), 3)},
         {"metric": "merged_bit_identical", "value": int(render["identical"])},
+        {"metric": "load_average_start", "value": round(load0, 2)},
+        {"metric": "load_average_end", "value": round(os.getloadavg()[0], 2)},
     ]
     os.makedirs(os.path.dirname(args.csv), exist_ok=True)
     with open(args.csv, "w", newline="") as f:
@@ -165,8 +215,11 @@ def main() -> int:
         ax[0].bar(["1 worker", "2 workers"], [one["wall"], two["wall"]], color=["#888", "#2a7"])
         ax[0].set_ylabel("seconds")
         ax[0].set_title(f"{args.items} items, flow + preview ({speedup:.2f}x)")
-        ax[1].bar(["whole, 2 threads", "4 tiles, 2 workers"], [render["whole"], render["tiles"]], color=["#888", "#27a"])
-        ax[1].set_title("render: tiles vs whole" + (" (bit-identical)" if render["identical"] else ""))
+        ax[1].bar(["whole, 1 worker\nof 2 threads", "4 tiles + merge,\n2 workers"], [render["whole"], render["tiles"]],
+                  color=["#888", "#27a"])
+        ax[1].set_ylabel("seconds")
+        ax[1].set_title(f"render: tiles vs whole ({render['tiles'] / render['whole']:.2f}x"
+                        + (", bit-identical)" if render["identical"] else ")"))
         fig.tight_layout()
         os.makedirs(os.path.dirname(args.chart), exist_ok=True)
         fig.savefig(args.chart, dpi=110)

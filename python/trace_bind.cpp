@@ -203,6 +203,62 @@ std::shared_ptr<PyFilm> merge_parts(const py::sequence& parts) {
     return out;
 }
 
+// Pickling: a dict of the fields and the raw bytes of every buffer, so a part travels between processes (a
+// Dask result) with its sums exact.
+template <class T>
+py::bytes raw(const std::vector<T>& v) {
+    return py::bytes(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+template <class T>
+void unraw(const py::handle& b, size_t expected, std::vector<T>& v, const char* what) {
+    char* data = nullptr;
+    Py_ssize_t n = 0;
+    if (PyBytes_AsStringAndSize(b.ptr(), &data, &n) != 0) throw py::error_already_set();
+    if (size_t(n) != expected * sizeof(T))
+        raise("Error", std::string("Film: a pickled '") + what + "' has the wrong size");
+    v.resize(expected);
+    if (n) std::memcpy(v.data(), data, size_t(n));
+}
+
+py::dict film_state(const PyFilm& f) {
+    const tr::RenderResult& r = f.r;
+    py::dict d;
+    d["ints"] = py::make_tuple(r.width, r.height, r.x, r.y, r.full_width, r.full_height, r.sample_first,
+                               r.sample_count, r.spp_total, r.max_spp, r.seed, r.adaptive, r.stopped_early,
+                               r.sums.width, r.sums.height);
+    d["counts"] = py::make_tuple(r.samples, r.rays, r.rejected);
+    d["times"] = py::make_tuple(r.seconds, r.build_seconds);
+    d["strings"] = py::make_tuple(r.render_key, r.strategy);
+    d["beauty"] = raw(r.beauty), d["albedo"] = raw(r.albedo), d["normal"] = raw(r.normal);
+    d["depth"] = raw(r.depth), d["spp"] = raw(r.spp), d["variance"] = raw(r.variance);
+    d["sums"] = raw(r.sums.q), d["sum_counts"] = raw(r.sums.count);
+    return d;
+}
+
+std::shared_ptr<PyFilm> film_from_state(const py::dict& d) {
+    auto f = std::make_shared<PyFilm>();
+    tr::RenderResult& r = f->r;
+    auto i = d["ints"].cast<py::tuple>();
+    if (i.size() != 15) raise("Error", "Film: not a pickled film");
+    r.width = i[0].cast<int>(), r.height = i[1].cast<int>(), r.x = i[2].cast<int>(), r.y = i[3].cast<int>();
+    r.full_width = i[4].cast<int>(), r.full_height = i[5].cast<int>(), r.sample_first = i[6].cast<int>();
+    r.sample_count = i[7].cast<int>(), r.spp_total = i[8].cast<int>(), r.max_spp = i[9].cast<int>();
+    r.seed = i[10].cast<uint32_t>(), r.adaptive = i[11].cast<bool>(), r.stopped_early = i[12].cast<bool>();
+    r.sums.width = i[13].cast<int>(), r.sums.height = i[14].cast<int>();
+    std::tie(r.samples, r.rays, r.rejected) = d["counts"].cast<std::tuple<uint64_t, uint64_t, uint64_t>>();
+    std::tie(r.seconds, r.build_seconds) = d["times"].cast<std::pair<double, double>>();
+    std::tie(r.render_key, r.strategy) = d["strings"].cast<std::pair<std::string, std::string>>();
+    if (r.width < 0 || r.height < 0 || r.sums.width < 0 || r.sums.height < 0)
+        raise("Error", "Film: a pickled film has a negative size");
+    const size_t n = size_t(r.width) * size_t(r.height), ns = size_t(r.sums.width) * size_t(r.sums.height);
+    unraw(d["beauty"], n * 3, r.beauty, "beauty"), unraw(d["albedo"], n * 3, r.albedo, "albedo");
+    unraw(d["normal"], n * 3, r.normal, "normal"), unraw(d["depth"], n, r.depth, "depth");
+    unraw(d["spp"], n, r.spp, "spp"), unraw(d["variance"], n, r.variance, "variance");
+    unraw(d["sums"], ns * tr::kSumQuantities, r.sums.q, "sums");
+    unraw(d["sum_counts"], ns, r.sums.count, "sum_counts");
+    return f;
+}
+
 void write_film(const PyFilm& f, const std::filesystem::path& file) {
     std::string error;
     bool ok;
@@ -293,6 +349,7 @@ void bind_trace(py::module_& m) {
         .def_property_readonly(
             "variance", [](const PyFilm& f) { return plane(f.r.variance, f.r.width, f.r.height, 1); },
             "Variance of each pixel's mean luminance, float32 (h, w, 1).")
+        .def(py::pickle(&film_state, &film_from_state))
         .def("write", &write_film, py::arg("file"),
              "Writes the film by extension: .exr with every channel and metadata (and a part's sample sums), "
              "anything else (.png) display-encoded 8-bit; atomically.")

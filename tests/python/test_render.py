@@ -1,5 +1,6 @@
 """Previews and renders of a Material as float32 arrays; progress, cancel and bad inputs."""
 import json
+import pickle
 import threading
 
 import numpy as np
@@ -109,6 +110,8 @@ def test_tiles_and_sample_ranges_merge_bit_identically(material, repo, tmp_path)
     assert (low_b.sample_first, low_b.sample_count, low_b.spp_total) == (4, 2, 6)
     assert top.render_key == low_b.render_key == whole.render_key
     low_b.write(tmp_path / "low_b.exr")
+    top = pickle.loads(pickle.dumps(top))  # as a Dask result travels: the sums exactly
+    assert top.is_part and (top.x, top.y, top.width, top.height, top.render_key) == (0, 0, 20, 5, whole.render_key)
     merged = mg.merge_parts([low_a, tmp_path / "low_b.exr", top])
     for c in CHANNELS:  # every float of every channel
         assert np.array_equal(getattr(merged, c), getattr(whole, c)), c
@@ -146,6 +149,10 @@ def test_merge_parts_refuses_parts_that_do_not_fit(material, repo):
         mg.render(scene, width=12, height=8, tile=(0, 0, 13, 8))
     with pytest.raises(TypeError, match="Scene"):
         mg.render(scene, material)
+    state = a.__getstate__()
+    state["sums"] = state["sums"][:-16]  # a damaged pickle is refused, not read past its end
+    with pytest.raises(mg.Error, match="wrong size"):
+        mg.Film.__new__(mg.Film).__setstate__(state)
 
 
 def test_film_writes_exr_and_png(material, repo, tmp_path):

@@ -97,6 +97,22 @@ def _settings(out: str, graph: Optional[str], sets: Sequence[str], preview: bool
                     threads=threads, default_flow=flow)
 
 
+def _fork_workers_from_a_server() -> None:
+    """Local worker processes are forked from a server process that has imported distributed and matgraph
+    once, rather than spawned (a fresh interpreter importing both, ~269 shared libraries, per worker): a
+    worker starts in a fraction of a second. The server is single-threaded when it forks (nothing of
+    matgraph's runs there), so forking is safe."""
+    import multiprocessing
+
+    import dask
+    from distributed import utils
+
+    dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    ctx = utils.get_mp_context()  # sets distributed's own preload list the first time
+    ctx.set_forkserver_preload(["distributed", "numpy", "matgraph.batch.item"])
+    assert ctx is multiprocessing.get_context("forkserver")
+
+
 def _client(workers: Optional[int], scheduler: Optional[str], n_items: int):
     from distributed import Client, LocalCluster
 
@@ -107,6 +123,7 @@ def _client(workers: Optional[int], scheduler: Optional[str], n_items: int):
             raise BatchError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
     cores = os.cpu_count() or 1
     n = max(1, min(workers or cores, max(1, n_items)))
+    _fork_workers_from_a_server()
     # One task per worker process at a time; each process caps matgraph at the cores that leave: workers x
     # threads = cores, so the machine is not oversubscribed. The workers import matgraph as they start
     # (preload), all at once, rather than in their first task.
@@ -168,7 +185,8 @@ class _Chain:
     def __init__(self, item: Item) -> None:
         self.item = item
         self.material: Optional[Dict[str, Any]] = None
-        self.tiles: Dict[Any, Optional[Dict[str, Any]]] = {}
+        self.tiles: List[Any] = []  # the tile futures
+        self.tiles_done = 0
 
 
 def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str, str], retries: int,
@@ -211,31 +229,29 @@ def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str
             chain = step_of.pop(f, None)
             if chain is None or chain.item.name in rows:  # a step of an item that failed already
                 continue
-            try:
-                r = f.result()
-            except Exception as e:
+            if f.status != "finished":  # failed after its retries (or cancelled): the item fails
                 for g in [g for g, c in step_of.items() if c is chain]:
                     g.cancel()
                     step_of.pop(g)
-                fail(chain.item, e)
+                fail(chain.item, f.exception() if f.status == "error" else RuntimeError(f"{f.key}: {f.status}"))
                 continue
             key = f"{chain.item.name}-{run_id}"
             if chain.material is None:  # the material is done: its tiles go to whichever workers are free
-                chain.material = r
+                chain.material = f.result()
                 for k in range(n_tiles):
                     g = client.submit(render_tile, s, chain.item, k, key=f"tile{k}-{key}", retries=retries,
                                       pure=False, priority=1)
-                    chain.tiles[g.key] = None
+                    chain.tiles.append(g)
                     step_of[g] = chain
                     outstanding.add(g)
-            else:
-                chain.tiles[f.key] = r
-                if all(v is not None for v in chain.tiles.values()):
-                    g = client.submit(finish, s, chain.item, digests[chain.item.name], chain.material,
-                                      *chain.tiles.values(), key=f"merge-{key}", retries=retries, pure=False,
-                                      priority=2)
-                    final[g] = chain.item
-                    outstanding.add(g)
+                continue
+            chain.tiles_done += 1
+            if chain.tiles_done == len(chain.tiles):
+                # The merge gets the tile futures: the parts go from worker to worker, not through here.
+                g = client.submit(finish, s, chain.item, digests[chain.item.name], chain.material, *chain.tiles,
+                                  key=f"merge-{key}", retries=retries, pure=False, priority=2)
+                final[g] = chain.item
+                outstanding.add(g)
     except KeyboardInterrupt:
         client.cancel(list(step_of) + list(final))
         raise

@@ -18,7 +18,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 import socket
 import time
 from collections import OrderedDict
@@ -70,10 +69,6 @@ def outputs(s: Settings, item: Item) -> List[str]:
     if s.scene:
         out += [base + ".exr", base + ".png"]
     return out
-
-
-def parts_dir(s: Settings, item: Item) -> str:
-    return os.path.join(s.out, ".parts", item.name)
 
 
 # ---- the hash ----------------------------------------------------------------------------------------------
@@ -276,20 +271,17 @@ def tile_bands(s: Settings) -> List[List[Tuple[int, int, int, int]]]:
 
 
 def render_tile(s: Settings, item: Item, tile: int, *after: Any) -> Dict[str, Any]:
-    """Renders tile task number `tile` of the item's render into part EXRs in OUT/.parts/NAME/ (`after`: the
-    material step's result, when the caller orders the steps through it)."""
+    """Renders tile task number `tile` of the item's render: its bands as Films with their sample sums, which
+    Dask carries to the merge (pickled exactly). `after`: the material step's result, when the caller orders
+    the steps through it."""
     t0 = time.time()
     _use_threads(s.threads)
     scene = _scene(s, item)
-    os.makedirs(parts_dir(s, item), exist_ok=True)
-    parts = []
-    for b, rect in enumerate(tile_bands(s)[tile]):
+    films = []
+    for rect in tile_bands(s)[tile]:
         step = f"matgraph render (tile {tile}, rows {rect[1]}..{rect[3] - 1})"
-        film = _step(item, step, mg.render, scene, spp=s.spp, tile=rect, threads=s.threads, film=True)
-        part = os.path.join(parts_dir(s, item), f"tile_{tile}_{b}.exr")
-        _step(item, step, film.write, part)
-        parts.append(part)
-    return {"seconds": time.time() - t0, "worker": worker_name(), "parts": parts}
+        films.append(_step(item, step, mg.render, scene, spp=s.spp, tile=rect, threads=s.threads, film=True))
+    return {"seconds": time.time() - t0, "worker": worker_name(), "films": films}
 
 
 def finish(s: Settings, item: Item, digest: str, *steps: Dict[str, Any]) -> Dict[str, Any]:
@@ -299,7 +291,7 @@ def finish(s: Settings, item: Item, digest: str, *steps: Dict[str, Any]) -> Dict
     _use_threads(s.threads)
     base = os.path.join(s.out, item.name)
     if s.scene:
-        parts = [p for st in steps for p in st.get("parts", ())]
+        parts = [f for st in steps for f in st.get("films", ())]
         if parts:
             film = _step(item, "matgraph merge", mg.merge_parts, parts)
             step = "matgraph merge"
@@ -308,8 +300,6 @@ def finish(s: Settings, item: Item, digest: str, *steps: Dict[str, Any]) -> Dict
             film = _step(item, step, mg.render, _scene(s, item), spp=s.spp, threads=s.threads, film=True)
         _step(item, step, film.write, base + ".exr")
         _step(item, step, film.write, base + ".png")
-        if parts:
-            shutil.rmtree(parts_dir(s, item), ignore_errors=True)
     missing = [p for p in outputs(s, item) if not os.path.exists(p)]
     if missing:
         raise ItemError(f"item '{item.name}': outputs missing after the run: {missing}")
