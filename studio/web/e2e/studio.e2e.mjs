@@ -168,7 +168,13 @@ try {
   for (let i = 0; i <= 20; i += 1) await page.mouse.move(disc.x + disc.width * (0.3 + 0.4 * i / 20), disc.y + disc.height * 0.5);
   await page.mouse.up();
   await waitNewFrame(n);
-  const mapAfter = fs.readFileSync(specFile);
+  // The frame seen may be an earlier one still on its way (a loaded machine); the save follows the stroke's
+  // request, so wait for the file itself (up to 20 s) rather than read it once.
+  let mapAfter = fs.readFileSync(specFile);
+  for (let t = 0; t < 200 && mapBefore.equals(mapAfter); t += 1) {
+    await page.waitForTimeout(100);
+    mapAfter = fs.readFileSync(specFile);
+  }
   check(!mapBefore.equals(mapAfter), 'the stroke was saved into the specular map file');
   // The saved map holds green where the stroke went (decoded by the browser from the file's bytes).
   const green = await page.evaluate(async (b64) => {
