@@ -45,6 +45,10 @@ if command -v oiiotool >/dev/null 2>&1; then
 fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:allocator_may_return_null=1}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
+if [[ -z ${ASAN_SYMBOLIZER_PATH:-} ]] && command -v llvm-symbolizer >/dev/null 2>&1; then
+  export ASAN_SYMBOLIZER_PATH=$(command -v llvm-symbolizer)
+fi
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 summary="$dir/fuzz_summary.csv"
 echo "target,seconds,executions,exec_per_s,coverage,features,corpus,result" > "$summary"
@@ -55,8 +59,14 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus" "$crashes"
   log="$dir/$t.log"
   rc=0
+  # fuzz_image runs without leak checks: a corrupt PNG makes libpng longjmp out of OpenImageIO's error
+  # handler, past the destructor of the message string it was building (31 bytes inside OIIO 2.4 per bad
+  # file; found by this target, see docs/reliability.md). Every other target checks leaks on every input.
+  leaks=1
+  [[ $t == fuzz_image ]] && leaks=0
+  ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=$leaks" \
   "$dir/bin/$t" -max_total_time="$secs" -timeout=20 -rss_limit_mb=3072 -max_len=65536 -print_final_stats=1 \
-    -artifact_prefix="$crashes/" "$corpus" "$seeds/$t" >"$log" 2>&1 || rc=$?
+    -detect_leaks=$leaks -artifact_prefix="$crashes/" "$corpus" "$seeds/$t" >"$log" 2>&1 || rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | awk '{print $2}' | tail -1)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)
   cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
