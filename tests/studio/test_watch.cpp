@@ -77,8 +77,11 @@ TEST_F(StudioTest, MapRenamedIntoPlaceGivesANewSheet) {
     const auto f = spec_file(0);
     test::write_bytes(f.parent_path() / ".incoming.png", red_map_png());
     std::filesystem::rename(f.parent_path() / ".incoming.png", f);
+    // A newer frame alone is not enough: one already on its way when the test began (a fresh root's first
+    // frames) also counts up. The sheet itself must change.
     ASSERT_TRUE(wait_for([&] { return frame_number() > n0; }));
-    EXPECT_NE(get("/api/frame/sheet.png")->body, sheet0);
+    EXPECT_TRUE(wait_for([&] { return get("/api/frame/sheet.png")->body != sheet0; }))
+        << "the renamed map never showed in the sheet";
     EXPECT_TRUE(json::parse(get("/api/state")->body)["error"].is_null());
 }
 
