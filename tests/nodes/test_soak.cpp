@@ -57,7 +57,7 @@ TEST(Soak, DefaultFlowUnderRandomEditsKeepsMemoryFlat) {
 
     Evaluator ev;
     std::mt19937 rng(13);
-    size_t rss_after_warm_up = 0, rss_peak_after = 0;
+    test::ResidentGrowth rss_growth(warm_up);
     int failed_evaluations = 0;
     for (int i = 0; i < total; ++i) {
         test::ParamEdit edit;
@@ -72,19 +72,17 @@ TEST(Soak, DefaultFlowUnderRandomEditsKeepsMemoryFlat) {
             ADD_FAILURE() << "evaluation " << i << " after " << edit.node << "." << edit.param << " = "
                           << edit.value.dump() << ": " << rep.summary();
         }
-        const size_t rss = test::resident_bytes();
-        if (i + 1 == warm_up) rss_after_warm_up = rss;
-        if (i + 1 > warm_up) rss_peak_after = std::max(rss_peak_after, rss);
+        const size_t rss = rss_growth.sample(i);
         if (csv.is_open() && (i + 1) % 50 == 0) {
             const struct mallinfo2 mi = mallinfo2();  // what malloc hands out, beside what the kernel maps
-            csv << i + 1 << "," << double(rss) / 1048576.0 << "," << double(mi.uordblks + mi.hblkhd) / 1048576.0 << "," << double(mi.arena) / 1048576.0 << "," << double(mi.fordblks) / 1048576.0
-                << "\n";
+            constexpr double MB = 1048576.0;
+            csv << i + 1 << "," << double(rss) / MB << "," << double(mi.uordblks + mi.hblkhd) / MB << ","
+                << double(mi.arena) / MB << "," << double(mi.fordblks) / MB << "\n";
         }
     }
     EXPECT_EQ(failed_evaluations, 0);
-    const double growth_mb = (double(rss_peak_after) - double(rss_after_warm_up)) / 1048576.0;
-    std::printf("soak: %d evaluations, RSS %.1f MB after %d, peak %.1f MB after that (growth %.1f MB)\n", total,
-                double(rss_after_warm_up) / 1048576.0, warm_up, double(rss_peak_after) / 1048576.0, growth_mb);
+    const double growth_mb = rss_growth.growth_mb();
+    rss_growth.print("soak (evaluations)", total);
     if (!test::kAddressSanitizer) {
         // 4 MB over 1500 evaluations: a retention of 3 KB per evaluation fails (a fresh TBB arena per
         // evaluation kept 6 KB each, core/parallel.h).

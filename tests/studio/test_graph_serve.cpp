@@ -254,7 +254,7 @@ TEST_F(GraphStudioTest, ManyRandomEditsKeepMemoryFlat) {
     const int total = env && std::atoi(env) > 0 ? std::atoi(env) : 600;
     const int warm_up = total / 4;
     std::mt19937 rng(29);
-    size_t rss_after_warm_up = 0, rss_peak_after = 0;
+    test::ResidentGrowth rss_growth(warm_up);
     for (int i = 0; i < total; ++i) {
         test::ParamEdit edit;
         ASSERT_TRUE(test::random_param_edit(original, rng, edit));
@@ -264,13 +264,10 @@ TEST_F(GraphStudioTest, ManyRandomEditsKeepMemoryFlat) {
         ASSERT_EQ(r->status, 200) << "edit " << i << " " << edit.node << "." << edit.param << ": " << r->body;
         // Every tenth edit waits for its frame, so renders keep up instead of being dropped for newer ones.
         if (i % 10 == 9) ASSERT_TRUE(wait_for([&] { return frame_number() > before; })) << "edit " << i;
-        const size_t rss = test::resident_bytes();
-        if (i + 1 == warm_up) rss_after_warm_up = rss;
-        if (i + 1 > warm_up) rss_peak_after = std::max(rss_peak_after, rss);
+        rss_growth.sample(i);
     }
-    const double growth_mb = (double(rss_peak_after) - double(rss_after_warm_up)) / 1048576.0;
-    std::printf("studio soak: %d edits, RSS %.1f MB after %d, peak %.1f MB after that (growth %.1f MB)\n", total,
-                double(rss_after_warm_up) / 1048576.0, warm_up, double(rss_peak_after) / 1048576.0, growth_mb);
+    const double growth_mb = rss_growth.growth_mb();
+    rss_growth.print("studio soak (edits)", total);
     EXPECT_TRUE(state()["graph"].contains("document")) << "the server still answers";
     if (!test::kAddressSanitizer) {
         EXPECT_LT(growth_mb, 6.0) << "resident memory kept growing after the warm-up";

@@ -29,6 +29,30 @@ inline size_t resident_bytes() {
     return n == 2 ? size_t(pages_resident) * size_t(sysconf(_SC_PAGESIZE)) : 0;
 }
 
+/// Resident memory over a load test: the size once `warm_up` steps are done and the peak after them.
+class ResidentGrowth {
+public:
+    explicit ResidentGrowth(int warm_up) : warm_up_(warm_up) {}
+    /// Call after step `i` (from 0); returns the resident size it read.
+    size_t sample(int i) {
+        const size_t rss = resident_bytes();
+        if (i + 1 == warm_up_) after_warm_up_ = rss;
+        if (i + 1 > warm_up_) peak_after_ = std::max(peak_after_, rss);
+        return rss;
+    }
+    /// Peak after the warm-up minus the size at its end, in MB.
+    double growth_mb() const { return (double(peak_after_) - double(after_warm_up_)) / 1048576.0; }
+    /// "RSS A MB after W, peak P MB after that (growth G MB)", for the test's log.
+    void print(const char* what, int steps) const {
+        std::printf("%s: %d steps, RSS %.1f MB after %d, peak %.1f MB after that (growth %.1f MB)\n", what, steps,
+                    double(after_warm_up_) / 1048576.0, warm_up_, double(peak_after_) / 1048576.0, growth_mb());
+    }
+
+private:
+    int warm_up_;
+    size_t after_warm_up_ = 0, peak_after_ = 0;
+};
+
 /// One parameter edit: set `param` of `node` to `value`.
 struct ParamEdit {
     std::string node, param;
