@@ -7,7 +7,10 @@
 // from parameters that never saw it. The baseline is a flat normal (0, 0, 1); the artist's own height is the
 // reference the methods cannot beat by design. Times: each method's fold-tuned parameters on a 1024^2 photo.
 // Usage: bench_height [textures_dir (default /work/shared/textures)] [out_dir (default bench/results)] [--times]
-// --times: only the side-by-side times (pyramid against the exact-Gaussian reference), no grid.
+// --times: only the side-by-side times (pyramid against the exact-Gaussian reference), no grid; --only METHOD:
+// the times of that method's pyramid path alone (for a profiler). The allocator keeps freed memory as the
+// command line, the studio and the Python module have it (graph/memory.h); MATGRAPH_KEEP_FREED_MEMORY=0
+// measures without (every call then faults its planes in again: intrinsic about 3x slower).
 // Prints the tables and writes height_from_photo.csv (per set) and height_from_photo_summary.csv.
 #include <chrono>
 #include <ctime>
@@ -15,6 +18,7 @@
 #include <functional>
 
 #include "bench/texture_sets.h"
+#include "graph/memory.h"
 #include "nodes/height/height_from_photo.h"
 
 using namespace matgraph::nodes;
@@ -124,10 +128,13 @@ double now_ms() {
 int main(int argc, char** argv) {
     std::vector<std::string> args;
     bool times_only = false;
+    std::string only;  // --only METHOD: time that method alone (for a profiler), implies --times
     for (int i = 1; i < argc; ++i) {
         if (std::string(argv[i]) == "--times") times_only = true;
+        else if (std::string(argv[i]) == "--only" && i + 1 < argc) only = argv[++i], times_only = true;
         else args.push_back(argv[i]);
     }
+    const bool kept = matgraph::keep_freed_memory_for_reuse();
     const fs::path tex_dir = args.size() > 0 ? args[0] : "/work/shared/textures";
     const fs::path out_dir = args.size() > 1 ? args[1] : "bench/results";
     if (!fs::is_directory(tex_dir)) {
@@ -160,16 +167,6 @@ int main(int argc, char** argv) {
     std::vector<int> fold(S);
     for (size_t s = 0; s < S; ++s) fold[s] = int(s % 2);
 
-    std::vector<double> flat(S), artist(S);
-    for (size_t s = 0; s < S; ++s) {
-        std::vector<float> n;
-        SobelOptions o;
-        o.depth = 0.f;
-        sobel_normal_pixels(sets[s].heights.data(), sets[s].w, sets[s].h, o, n);
-        flat[s] = mean_angular_error(n, sets[s].normals, sets[s].mask);
-        artist[s] = best_depth(sets[s].heights, sets[s]).error;
-    }
-
     // A 1024^2 photo for the times: the first set's diffuse, upsampled.
     OIIO::ImageBuf big;
     {
@@ -182,7 +179,7 @@ int main(int argc, char** argv) {
         }
     }
     struct Time {
-        double wall, cpu;
+        double wall, cpu, first;
     };
     auto time_ms = [&](const Config& c) {
         std::vector<double> t, u;
@@ -194,20 +191,22 @@ int main(int argc, char** argv) {
             t.push_back(now_ms() - t0);
             u.push_back(cpu_ms() - c0);
         }
+        const double first = t[0];
         std::sort(t.begin(), t.end());
         std::sort(u.begin(), u.end());
-        return Time{t[t.size() / 2], u[u.size() / 2]};
+        return Time{t[t.size() / 2], u[u.size() / 2], first};
     };
 
     fs::create_directories(out_dir);
     // Side by side, one run: each estimator at its defaults on the pyramid and on the exact-Gaussian reference.
-    std::printf("1024^2 photo, defaults, median of 7 (wall ms / process cpu ms):\n");
+    std::printf("allocator keeps freed memory: %s\n", kept ? "yes" : "no");
+    std::printf("1024^2 photo, defaults, median of 7 (wall ms / process cpu ms), and the first call's wall ms:\n");
     {
         std::ofstream tcsv(out_dir / "height_from_photo_times.csv");
-        tcsv << "method,path,ms_1024,cpu_ms_1024\n";
+        tcsv << "method,path,ms_1024,cpu_ms_1024,first_call_ms_1024\n";
         for (const std::string m : {"grayscale", "bandpass", "intrinsic"})
             for (bool exact : {true, false}) {
-                if (m == "grayscale" && exact) continue;
+                if ((m == "grayscale" && exact) || (!only.empty() && (m != only || exact))) continue;
                 PhotoHeightOptions o;
                 parse_photo_height_method(m, o.method);
                 o.bandpass.exact = exact;
@@ -216,11 +215,21 @@ int main(int argc, char** argv) {
                                }};
                 const Time t = time_ms(c);
                 const char* path = m == "grayscale" ? "-" : exact ? "exact" : "pyramid";
-                std::printf("  %-10s %-8s %8.1f %8.1f\n", m.c_str(), path, t.wall, t.cpu);
-                tcsv << m << "," << path << "," << t.wall << "," << t.cpu << "\n";
+                std::printf("  %-10s %-8s %8.1f %8.1f %8.1f\n", m.c_str(), path, t.wall, t.cpu, t.first);
+                tcsv << m << "," << path << "," << t.wall << "," << t.cpu << "," << t.first << "\n";
             }
     }
     if (times_only) return 0;
+
+    std::vector<double> flat(S), artist(S);
+    for (size_t s = 0; s < S; ++s) {
+        std::vector<float> n;
+        SobelOptions o;
+        o.depth = 0.f;
+        sobel_normal_pixels(sets[s].heights.data(), sets[s].w, sets[s].h, o, n);
+        flat[s] = mean_angular_error(n, sets[s].normals, sets[s].mask);
+        artist[s] = best_depth(sets[s].heights, sets[s]).error;
+    }
 
     const std::vector<Config> cfg = configs();
     std::vector<std::vector<Result>> res(cfg.size(), std::vector<Result>(S));

@@ -5,6 +5,7 @@
 # images made from the sample photo. The growing corpus stays in build-fuzz/corpus/<target>/; crashes land
 # in build-fuzz/crashes/<target>/. Prints one line per target (executions, coverage, corpus) and writes them
 # to build-fuzz/fuzz_summary.csv. Exits non-zero when any target crashes, leaks or times out.
+# MATGRAPH_FUZZ_JOBS=N runs N targets at once (the long run: MATGRAPH_FUZZ_JOBS=2 scripts/fuzz.sh 1800).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-30}
@@ -51,32 +52,48 @@ if [[ -z ${ASAN_SYMBOLIZER_PATH:-} ]] && command -v llvm-symbolizer >/dev/null 2
 fi
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 summary="$dir/fuzz_summary.csv"
-echo "target,seconds,executions,exec_per_s,coverage,features,corpus,result" > "$summary"
-failed=0
-for t in "${targets[@]}"; do
-  corpus="$dir/corpus/$t"
-  crashes="$dir/crashes/$t"
+parallel=${MATGRAPH_FUZZ_JOBS:-1}
+
+# Runs one target for $secs and writes its summary line to $dir/<target>.result.
+run_target() {
+  local t=$1 corpus="$dir/corpus/$1" crashes="$dir/crashes/$1" log="$dir/$1.log" rc=0 leaks=1
   mkdir -p "$corpus" "$crashes"
-  log="$dir/$t.log"
-  rc=0
   # fuzz_image runs without leak checks: a corrupt PNG makes libpng longjmp out of OpenImageIO's error
   # handler, past the destructor of the message string it was building (31 bytes inside OIIO 2.4 per bad
   # file; found by this target, see docs/reliability.md). Every other target checks leaks on every input.
-  leaks=1
   [[ $t == fuzz_image ]] && leaks=0
   ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=$leaks" \
   "$dir/bin/$t" -max_total_time="$secs" -timeout=20 -rss_limit_mb=3072 -max_len=65536 -print_final_stats=1 \
     -detect_leaks=$leaks -artifact_prefix="$crashes/" "$corpus" "$seeds/$t" >"$log" 2>&1 || rc=$?
+  local execs last cov ft files result=ok rate
   execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | awk '{print $2}' | tail -1)
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)
   cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$last")
   ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$last")
   files=$(find "$corpus" -type f | wc -l)
-  result=ok
-  if (( rc != 0 )); then result="FAILED (rc $rc, see $log)"; failed=1; fi
+  (( rc != 0 )) && result="FAILED (rc $rc, see $log)"
   rate=$(( ${execs:-0} / (secs > 0 ? secs : 1) ))
-  echo "$t,$secs,${execs:-0},$rate,${cov:-0},${ft:-0},$files,$result" >> "$summary"
-  printf '%-20s %3ss  %9s execs  %6s/s  cov %5s  ft %6s  corpus %5s  %s\n' "$t" "$secs" "${execs:-0}" "$rate" \
-    "${cov:-0}" "${ft:-0}" "$files" "$result"
+  echo "$t,$secs,${execs:-0},$rate,${cov:-0},${ft:-0},$files,$result" > "$dir/$t.result"
+}
+
+# MATGRAPH_FUZZ_JOBS targets at a time (default one: each target then has a core to itself under CI).
+running=0
+for t in "${targets[@]}"; do
+  rm -f "$dir/$t.result"
+  run_target "$t" &
+  running=$((running + 1))
+  if (( running >= parallel )); then wait -n || true; running=$((running - 1)); fi
+done
+wait || true
+
+echo "target,seconds,executions,exec_per_s,coverage,features,corpus,result" > "$summary"
+failed=0
+for t in "${targets[@]}"; do
+  line=$(cat "$dir/$t.result" 2>/dev/null || echo "$t,$secs,0,0,0,0,0,FAILED (no result)")
+  echo "$line" >> "$summary"
+  IFS=, read -r name s execs rate cov ft files result <<<"$line"
+  [[ $result == ok ]] || failed=1
+  printf '%-20s %4ss  %10s execs  %6s/s  cov %5s  ft %6s  corpus %5s  %s\n' "$name" "$s" "$execs" "$rate" \
+    "$cov" "$ft" "$files" "$result"
 done
 exit $failed
