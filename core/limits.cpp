@@ -5,14 +5,22 @@
 
 namespace matgraph::core {
 
-std::uint64_t max_pixels() {
-    constexpr std::uint64_t fallback = std::uint64_t(1) << 28;
-    const char* env = std::getenv("MATGRAPH_MAX_PIXELS");
+namespace {
+
+// A positive integer from the environment, else `fallback`.
+std::uint64_t budget_from_env(const char* name, std::uint64_t fallback) {
+    const char* env = std::getenv(name);
     if (!env || !*env) return fallback;
     char* end = nullptr;
     const unsigned long long v = std::strtoull(env, &end, 10);
     return (*end == '\0' && v > 0) ? std::uint64_t(v) : fallback;
 }
+
+}  // namespace
+
+std::uint64_t max_pixels() { return budget_from_env("MATGRAPH_MAX_PIXELS", std::uint64_t(1) << 28); }
+
+std::uint64_t max_triangles() { return budget_from_env("MATGRAPH_MAX_TRIANGLES", std::uint64_t(1) << 26); }
 
 bool check_image_header(std::int64_t width, std::int64_t height, std::int64_t channels, int bytes_per_value,
                         std::uintmax_t file_bytes, const std::string& what, std::string& error) {

@@ -12,6 +12,10 @@ namespace matgraph::core {
 /// set to a positive integer, else 2^28 (16384 x 16384).
 std::uint64_t max_pixels();
 
+/// The most triangles one mesh may have, read from an OBJ file or built from a scene's shape:
+/// $MATGRAPH_MAX_TRIANGLES when set to a positive integer, else 2^26 (64 M; memory runs out first beyond).
+std::uint64_t max_triangles();
+
 /// Checks an image header before its pixels are read: width, height and channels positive, width x height
 /// within max_pixels(), at most 64 channels, and the pixel data it declares (`bytes_per_value` per channel
 /// value) plausible for a file of `file_bytes` bytes (no codec matgraph reads compresses beyond 16384:1;

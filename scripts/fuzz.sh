@@ -53,6 +53,9 @@ fi
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 summary="$dir/fuzz_summary.csv"
 parallel=${MATGRAPH_FUZZ_JOBS:-1}
+# Seconds one input may take before it counts as a hang. A long run at `nice 19` beside other work gets a
+# sliver of a core at times: give it MATGRAPH_FUZZ_TIMEOUT=120 or so.
+unit_timeout=${MATGRAPH_FUZZ_TIMEOUT:-20}
 
 # Runs one target for $secs and writes its summary line to $dir/<target>.result.
 run_target() {
@@ -63,7 +66,7 @@ run_target() {
   # file; found by this target, see docs/reliability.md). Every other target checks leaks on every input.
   [[ $t == fuzz_image ]] && leaks=0
   ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=$leaks" \
-  "$dir/bin/$t" -max_total_time="$secs" -timeout=20 -rss_limit_mb=3072 -max_len=65536 -print_final_stats=1 \
+  "$dir/bin/$t" -max_total_time="$secs" -timeout="$unit_timeout" -rss_limit_mb=3072 -max_len=65536 -print_final_stats=1 \
     -detect_leaks=$leaks -artifact_prefix="$crashes/" "$corpus" "$seeds/$t" >"$log" 2>&1 || rc=$?
   local execs last cov ft files result=ok rate
   execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | awk '{print $2}' | tail -1)

@@ -16,7 +16,6 @@
 namespace matgraph::render::trace {
 
 namespace {
-constexpr uint64_t kMaxTriangles = uint64_t(1) << 26;  // 64 M triangles: beyond that, memory runs out first
 
 glm::vec3 any_orthogonal(const glm::vec3& n) {
     const glm::vec3 a = std::abs(n.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
@@ -115,7 +114,7 @@ bool load_obj(const std::filesystem::path& file, TriMesh& out, std::string& erro
     }
     size_t corners = 0;
     for (const auto& shape : shapes) corners += shape.mesh.indices.size();
-    if (!core::check_count(corners / 3, kMaxTriangles, "mesh '" + file.string() + "'", "triangles", error)) return false;
+    if (!core::check_count(corners / 3, core::max_triangles(), "mesh '" + file.string() + "'", "triangles", error)) return false;
     if (attrib.texcoords.empty()) {
         error = "mesh '" + file.string() + "' has no texture coordinates (vt); the material needs UVs";
         return false;

@@ -16,6 +16,9 @@ namespace matgraph::render::trace {
 
 namespace {
 constexpr size_t kMaxSceneEntries = 100000;  // objects, lights or materials in one scene file
+// A built-in shape's "resolution" (quads per side): at most 4096 (33.5 M triangles for a plane or cloth), and
+// within core::max_triangles(). A cloth resolution the fuzzer tried made the parse itself run for minutes.
+constexpr int kMaxShapeResolution = 4096;
 
 using json = nlohmann::json;
 
@@ -265,6 +268,18 @@ bool parse_scene(const json& j, const std::filesystem::path& base_dir, const std
                 int res = 0;
                 r.number(o, "size", at, size);
                 r.integer(o, "resolution", at, res);
+                std::string limit_error;
+                if (res < 0 || res > kMaxShapeResolution) {
+                    errors.push_back(at + ".resolution: " + std::to_string(res) + " is outside 1.." +
+                                     std::to_string(kMaxShapeResolution));
+                    res = 0;
+                    ok = false;
+                } else if (!core::check_count(2 * uint64_t(res) * uint64_t(shape == "sphere" ? res / 2 + 2 : res),
+                                              core::max_triangles(), at, "triangles", limit_error)) {
+                    errors.push_back(limit_error + "; set MATGRAPH_MAX_TRIANGLES to allow more");
+                    res = 0;
+                    ok = false;
+                }
                 if (shape == "plane") mesh = make_plane(size, res > 0 ? res : 1);
                 else if (shape == "sphere") mesh = make_sphere(0.5f * size, res > 0 ? res : 64, res > 0 ? res / 2 + 2 : 32);
                 else if (shape == "cloth") mesh = make_cloth(size, res > 0 ? res : 96);

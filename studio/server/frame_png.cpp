@@ -52,12 +52,18 @@ bool to_display8(const OIIO::ImageBuf& linear, std::vector<unsigned char>& out, 
     }
     const auto& lut = srgb8_lut();
     const int nc = s.nchannels;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 15), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i < r.end(); ++i) {
-            float v = src[i];
-            v = std::isfinite(v) ? std::clamp(v, 0.f, 1.f) : 0.f;
-            out[i] = int(i % size_t(nc)) == 3 ? (unsigned char)std::lround(v * 255.f)  // alpha is coverage
-                                              : lut[size_t(v * kLutSize + 0.5f)];
+    const int colour = std::min(nc, 3);  // a fourth channel is alpha: coverage, not a colour
+    const size_t pixels = size_t(s.width) * s.height;
+    // By pixel, channels inside: an index modulo the channel count per value cost more than the table.
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, pixels, 1 << 13), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t p = r.begin(); p < r.end(); ++p) {
+            const float* in = src + p * size_t(nc);
+            unsigned char* o = out.data() + p * size_t(nc);
+            for (int c = 0; c < nc; ++c) {
+                float v = in[c];
+                v = std::isfinite(v) ? std::clamp(v, 0.f, 1.f) : 0.f;
+                o[c] = c < colour ? lut[size_t(v * kLutSize + 0.5f)] : (unsigned char)(v * 255.f + 0.5f);
+            }
         }
     });
     return true;

@@ -22,6 +22,8 @@ inline const std::filesystem::path& scratch() {
         // Budgets small enough that no input makes the fuzzer itself run out of memory.
         ::setenv("MATGRAPH_MAX_PIXELS", "65536", 1);  // 256^2: a few-byte header declaring the
         // budget otherwise costs a 64 MB clear per run, 7 runs a second
+        ::setenv("MATGRAPH_MAX_TRIANGLES", "200000", 1);  // a scene's cloth or an OBJ of 64 M triangles
+        // would take minutes under ASan: a timeout, not a bug
         return d;
     }();
     return dir;

@@ -95,7 +95,7 @@ try {
     const r = el.getBoundingClientRect();
     const at = (a) => ({ clientX: r.left + r.width * (0.5 + 0.35 * Math.cos(a)), clientY: r.top + r.height * (0.5 - 0.35 * Math.sin(a)),
       bubbles: true, pointerId: 1, pointerType: 'mouse', buttons: 1 });
-    const f0 = window.__studio.framesShown;
+    const f0 = window.__studio.framesShown, a0 = window.__studio.framesAnnounced;
     const t0 = performance.now();
     el.dispatchEvent(new PointerEvent('pointerdown', at(0)));
     let moves = 0;
@@ -110,12 +110,14 @@ try {
       setTimeout(step, 16);
     });
     el.dispatchEvent(new PointerEvent('pointerup', at(Math.PI * 2)));
-    return { frames: window.__studio.framesShown - f0, seconds: (performance.now() - t0) / 1000, moves };
+    return { frames: window.__studio.framesShown - f0, announced: window.__studio.framesAnnounced - a0,
+      seconds: (performance.now() - t0) / 1000, moves };
   }, 3000);
   const fps = drag.frames / drag.seconds;
   results.push(['light_drag_fps', fps.toFixed(1)], ['light_drag_frames', drag.frames],
-    ['light_drag_seconds', drag.seconds.toFixed(2)], ['light_drag_pointer_moves', drag.moves]);
-  console.log(`light drag: ${drag.frames} frames shown in ${drag.seconds.toFixed(2)} s (${drag.moves} pointer moves) = ${fps.toFixed(1)} frames/s`);
+    ['light_drag_seconds', drag.seconds.toFixed(2)], ['light_drag_pointer_moves', drag.moves],
+    ['light_drag_frames_announced', drag.announced]);
+  console.log(`light drag: ${drag.frames} frames shown in ${drag.seconds.toFixed(2)} s (${drag.moves} pointer moves, ${drag.announced} frames announced by the server) = ${fps.toFixed(1)} frames/s`);
   const dragFrames = drag.frames;
   await page.waitForTimeout(300);
   const after = await objectPixels();

@@ -7,15 +7,19 @@ import PaintPanel from './PaintPanel.jsx';
 import ParamField from './ParamField.jsx';
 
 // What the end-to-end test and the benchmark read: frames shown and when.
-const stats = (window.__studio = { framesShown: 0, lastFrame: 0, shownAt: [] });
+const stats = (window.__studio = { framesShown: 0, framesAnnounced: 0, lastFrame: 0, shownAt: [] });
 
-function loadImage(url) {
-  return new Promise((resolve, reject) => {
-    const img = new Image();
-    img.onload = () => resolve(img);
-    img.onerror = () => reject(new Error(`cannot load ${url}`));
-    img.src = url;
-  });
+// Fetched and decoded before it is shown: decode() runs off the main thread, where a decode at paint time
+// would hold up the next pointer event of a drag.
+async function loadImage(url) {
+  const img = new Image();
+  img.src = url;
+  try {
+    await img.decode();
+  } catch {
+    throw new Error(`cannot load ${url}`);
+  }
+  return img;
 }
 
 // Shows the newest frame: a frame announced while another is loading replaces any waiting one.
@@ -57,6 +61,7 @@ function useFrames() {
     es.addEventListener('error', () => setConnected(false));
     es.addEventListener('frame', (ev) => {
       const d = JSON.parse(ev.data);
+      stats.framesAnnounced += 1;
       if (d.frame > wanted.current) {
         wanted.current = d.frame;
         latest.current = { sheet: d.sheet, object: d.object };

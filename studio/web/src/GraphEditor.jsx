@@ -111,7 +111,7 @@ function GraphNode({ id, data }) {
 
 const nodeTypes = { graphNode: GraphNode };
 
-export default function GraphEditor({ graph, types, onEdit, onParam }) {
+function GraphEditor({ graph, types, onEdit, onParam }) {
   const doc = graph.document;
   const decls = useMemo(() => Object.fromEntries(types.map((t) => [t.type, t])), [types]);
   const onReset = useCallback((node, param) => onEdit({ op: 'reset_param', node, param }), [onEdit]);
@@ -217,3 +217,6 @@ export default function GraphEditor({ graph, types, onEdit, onParam }) {
     </div>
   );
 }
+
+// Memoised: a light drag re-renders the page at pointer rate, and this panel's props do not change then.
+export default React.memo(GraphEditor);

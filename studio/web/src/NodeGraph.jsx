@@ -23,7 +23,7 @@ function ParamNode({ data }) {
 const nodeTypes = { param: ParamNode };
 
 // The studio's nodes for a material folder: the folder's scalars feed the preview.
-export default function NodeGraph({ state, onParam }) {
+function NodeGraph({ state, onParam }) {
   const nodes = useMemo(
     () =>
       state.nodes.map((decl, i) => ({
@@ -48,3 +48,6 @@ export default function NodeGraph({ state, onParam }) {
     </div>
   );
 }
+
+// Memoised: a light drag re-renders the page at pointer rate, and this panel's props do not change then.
+export default React.memo(NodeGraph);

@@ -3,7 +3,7 @@ import React, { useEffect, useRef, useState } from 'react';
 // The brush on a specular map's disc. The disc (with the red dots: where each viewport's half vector lands)
 // is cut out of the current sheet frame, so the artist paints where a highlight will show. Positions are
 // sent as fractions of the map; the server paints the map and saves it (temporary file + rename).
-export default function PaintPanel({ state, sheet, onStroke }) {
+function PaintPanel({ state, sheet, onStroke }) {
   const canvas = useRef(null);
   const overlay = useRef(null);
   const [map, setMap] = useState(0);
@@ -79,3 +79,6 @@ export default function PaintPanel({ state, sheet, onStroke }) {
     </div>
   );
 }
+
+// Memoised: a light drag re-renders the page at pointer rate, and this panel's props do not change then.
+export default React.memo(PaintPanel);
