@@ -2,7 +2,8 @@
 // 170^2 viewports, 256^2 maps, POM + self-shadow).
 //   - a specular map saved (written to a temporary file, renamed into place) -> new sheet PNG received;
 //   - POST /api/light -> new object PNG received; POST /api/param -> new sheet PNG received;
-//   - each split into stages (event, decode, rebuild, render, encode, send) from the server's stage times
+//   - each split into stages (event, decode, rebuild, render, encode, send; means, which add up to the mean
+//     total) from the server's stage times
 //     (CLOCK_MONOTONIC, shared with this process), pushed over the event stream;
 //   - PNG encode time and size by zlib level for one sheet frame.
 // usage: bench_studio [RESULTS_DIR=bench/results] [REPEATS=40]
@@ -105,6 +106,18 @@ struct Events {
         cv.wait_for(lk, std::chrono::seconds(10), [&] { return newest > n; });
         return newest > n ? frames[newest] : json();
     }
+    // The first frame after frame n whose cause came at `since` or later (its event stamp): the frame this
+    // edit made, not one an earlier edit left on its way.
+    json wait_caused_after(uint64_t n, int64_t since) {
+        std::unique_lock<std::mutex> lk(mu);
+        json found;
+        cv.wait_for(lk, std::chrono::seconds(10), [&] {
+            for (auto it = frames.upper_bound(n); it != frames.end(); ++it)
+                if (it->second["stages"]["event_ns"].get<int64_t>() >= since) return found = it->second, true;
+            return false;
+        });
+        return found;
+    }
 };
 
 struct Sample {
@@ -135,7 +148,8 @@ int main(int argc, char** argv) {
     const int repeats = argc > 2 ? std::max(5, std::atoi(argv[2])) : 40;
     fs::create_directories(results);
     const fs::path dir = fs::temp_directory_path() / ("matgraph-bench-studio-" + std::to_string(::getpid()));
-    const fs::path mat = dir / "mat";
+    const fs::path mat = dir / "mat", staging = dir / "staging";
+    fs::create_directories(staging);
     std::string err;
     render::Material m = paper_material();
     if (!render::save_material(m, mat, err)) return std::cerr << err << "\n", 1;
@@ -180,13 +194,14 @@ int main(int argc, char** argv) {
         return studio::now_ns();
     };
     for (int i = 0; i < repeats + 3; ++i) {  // the first three warm up
-        // Map saved: write beside, rename into place.
+        // Map saved: written in a folder beside the material (the same file system), renamed into place. A
+        // temporary inside the watched folder would make a frame of its own, before the rename.
         const uint64_t before = events.newest;
-        const fs::path tmp = spec_file.parent_path() / ".bench.png";
+        const fs::path tmp = staging / "spec.png";
         { std::ofstream(tmp, std::ios::binary) << variants[i % 2]; }
         const int64_t t0 = studio::now_ns();
         fs::rename(tmp, spec_file);
-        json f = events.wait_after(before);
+        json f = events.wait_caused_after(before, t0);
         const int64_t t1 = fetch("/api/frame/sheet.png");
         if (i >= 3 && !f.is_null()) runs["file"].push_back(split(f, t0, t1));
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -196,7 +211,7 @@ int main(int argc, char** argv) {
         int64_t s0 = studio::now_ns();
         c.Post("/api/light", auth, json{{"azimuth", -40 + 10 * (i % 8)}, {"elevation", 30 + (i % 3) * 10}}.dump(),
                "application/json");
-        f = events.wait_after(b2);
+        f = events.wait_caused_after(b2, s0);
         int64_t s1 = fetch("/api/frame/object.png");
         if (i >= 3 && !f.is_null()) runs["light"].push_back(split(f, s0, s1));
 
@@ -205,15 +220,15 @@ int main(int argc, char** argv) {
         s0 = studio::now_ns();
         c.Post("/api/param", auth, json{{"node", "material"}, {"param", "specular_scale"}, {"value", 1.0 + (i % 5) * 0.25}}.dump(),
                "application/json");
-        f = events.wait_after(b2);
+        f = events.wait_caused_after(b2, s0);
         s1 = fetch("/api/frame/sheet.png");
         if (i >= 3 && !f.is_null()) runs["param"].push_back(split(f, s0, s1));
     }
 
     std::ofstream csv(results / "studio_latency.csv");
-    csv << "edit,samples,median_ms,p95_ms,event_ms,decode_ms,rebuild_ms,render_ms,encode_ms,send_ms\n";
-    std::printf("%-6s %4s %9s %8s | median per stage (ms): %6s %6s %7s %6s %6s %6s\n", "edit", "n", "median", "p95",
-                "event", "decode", "rebuild", "render", "encode", "send");
+    csv << "edit,samples,median_ms,p95_ms,mean_ms,event_ms,decode_ms,rebuild_ms,render_ms,encode_ms,send_ms\n";
+    std::printf("%-6s %4s %9s %8s %8s | mean per stage (ms): %6s %6s %7s %6s %6s %6s\n", "edit", "n", "median", "p95",
+                "mean", "event", "decode", "rebuild", "render", "encode", "send");
     for (const char* kind : {"file", "light", "param"}) {
         const auto& v = runs[kind];
         auto col = [&](double Sample::*f) {
@@ -222,17 +237,24 @@ int main(int argc, char** argv) {
             return x;
         };
         const double med = pct(col(&Sample::total_ms), 0.5), p95 = pct(col(&Sample::total_ms), 0.95);
-        const double st[6] = {pct(col(&Sample::event), 0.5),  pct(col(&Sample::decode), 0.5),
-                              pct(col(&Sample::rebuild), 0.5), pct(col(&Sample::render), 0.5),
-                              pct(col(&Sample::encode), 0.5), pct(col(&Sample::send), 0.5)};
-        std::printf("%-6s %4zu %7.1fms %6.1fms | %28.1f %6.1f %7.1f %6.1f %6.1f %6.1f\n", kind, v.size(), med, p95, st[0],
-                    st[1], st[2], st[3], st[4], st[5]);
-        csv << kind << "," << v.size() << "," << med << "," << p95;
+        // Stages as means: the six stages of a sample add up to its total, so their means add up to the mean
+        // total and the chart's stacked bars are the measured time (medians of stages would not add up).
+        auto mean = [](const std::vector<double>& x) {
+            double sum = 0;
+            for (double e : x) sum += e;
+            return x.empty() ? 0.0 : sum / double(x.size());
+        };
+        const double st[6] = {mean(col(&Sample::event)),  mean(col(&Sample::decode)), mean(col(&Sample::rebuild)),
+                              mean(col(&Sample::render)), mean(col(&Sample::encode)), mean(col(&Sample::send))};
+        const double avg = mean(col(&Sample::total_ms));
+        std::printf("%-6s %4zu %7.1fms %6.1fms %6.1fms | %21.1f %6.1f %7.1f %6.1f %6.1f %6.1f\n", kind, v.size(), med, p95,
+                    avg, st[0], st[1], st[2], st[3], st[4], st[5]);
+        csv << kind << "," << v.size() << "," << med << "," << p95 << "," << avg;
         for (double s : st) csv << "," << s;
         csv << "\n";
     }
 
-    // PNG encode: one sheet frame at each zlib level (the studio uses level 1).
+    // PNG encode: one sheet frame at each zlib level (the studio uses 0 on loopback, 1 elsewhere).
     {
         auto sm = render::ShadingMaterial::build(m, err);
         OIIO::ImageBuf sheet;

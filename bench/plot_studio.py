@@ -37,7 +37,7 @@ def main():
         ax.plot([GOALS[r["edit"]]], [i], "rv", ms=8, label="goal (median)" if i == 0 else None)
     ax.set_yticks(range(len(rows)), [LABELS.get(n, n) for n in names])
     ax.invert_yaxis()
-    ax.set_xlabel("milliseconds (median per stage, stacked)")
+    ax.set_xlabel("milliseconds (mean per stage, stacked: the bar ends at the mean total)")
     ax.set_title("matgraph serve: edit -> new frame received over HTTP (512² object + nine 170² viewports, 256² maps, POM + shadow)",
                  fontsize=9)
     ax.legend(fontsize=8, ncol=3, loc="lower right")

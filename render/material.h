@@ -84,8 +84,32 @@ struct SaveOptions {
 /// the old material is untouched. Returns false with a message naming the map and file.
 bool save_material(const Material& m, const std::filesystem::path& dir, std::string& error,
                    const SaveOptions& options = {});
+/// The decoded map files of earlier load_material calls, so that loading a folder again reads only the files
+/// that changed: a file is taken from the cache while its identity (inode, size, modification and change
+/// times, from one stat) is the one it had when it was decoded. A map saved by renaming a new file into place
+/// has a new inode; one rewritten in place a new modification time. The studio keeps one per session: a
+/// repainted map then costs its own decode, not the folder's (bench_studio: the whole folder took 36 ms).
+/// Holds at most `max_files` files (the oldest dropped first). Thread-safe.
+class MaterialFileCache {
+public:
+    explicit MaterialFileCache(size_t max_files = 64);
+    ~MaterialFileCache();
+    MaterialFileCache(const MaterialFileCache&) = delete;
+    MaterialFileCache& operator=(const MaterialFileCache&) = delete;
+    /// Files read from disk / taken from the cache since construction.
+    size_t reads() const;
+    size_t hits() const;
+    struct Impl;
+
+private:
+    std::unique_ptr<Impl> impl_;
+    friend struct MaterialFileCacheAccess;
+};
+
 /// Reads a material folder. Colour maps are converted to linear, data maps untouched, rotation decoded from
 /// hue. Load then save round-trips every map exactly. False with a message naming the file on failure.
-bool load_material(const std::filesystem::path& dir, Material& out, std::string& error);
+/// With a `cache`, unchanged map files are not decoded again (MaterialFileCache).
+bool load_material(const std::filesystem::path& dir, Material& out, std::string& error,
+                   MaterialFileCache* cache = nullptr);
 
 }  // namespace matgraph::render

@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <sstream>
+
+#include <sys/stat.h>
 
 #include <OpenImageIO/imageio.h>
 
@@ -91,6 +95,117 @@ bool read_image(const fs::path& file, Pixels& p, std::string& error) {
         }
     return true;
 }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------------------
+// MaterialFileCache
+
+struct MaterialFileCache::Impl {
+    struct Identity {
+        dev_t dev = 0;
+        ino_t ino = 0;
+        off_t size = 0;
+        int64_t mtime_ns = 0, ctime_ns = 0;
+        bool operator==(const Identity& o) const {
+            return dev == o.dev && ino == o.ino && size == o.size && mtime_ns == o.mtime_ns && ctime_ns == o.ctime_ns;
+        }
+    };
+    struct Entry {
+        Identity id;
+        Pixels pixels;
+        uint64_t used = 0;
+    };
+    std::mutex mutex;
+    std::map<std::string, Entry> files;
+    size_t max_files;
+    uint64_t clock = 0;
+    size_t reads = 0, hits = 0;
+
+    static bool identify(const fs::path& f, Identity& id) {
+        struct stat st {};
+        if (::stat(f.c_str(), &st) != 0) return false;
+        id = {st.st_dev, st.st_ino, st.st_size, int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec,
+              int64_t(st.st_ctim.tv_sec) * 1000000000 + st.st_ctim.tv_nsec};
+        return true;
+    }
+
+    // Decoded and converted maps (kind and encoding in `recipe`), by file: the usual case, which then skips
+    // the conversions too (sRGB decode, hue to angle) and shares the immutable image.
+    struct MapEntry {
+        Identity id;
+        std::string recipe;
+        Map map;
+        uint64_t used = 0;
+    };
+    std::map<std::string, MapEntry> maps;
+
+    template <class Table>
+    void make_room(Table& table, const std::string& key) {
+        if (table.size() < max_files || table.count(key)) return;
+        auto oldest = std::min_element(table.begin(), table.end(),
+                                       [](const auto& a, const auto& b) { return a.second.used < b.second.used; });
+        table.erase(oldest);
+    }
+
+    // True with the map when `f`, made by `recipe`, is cached and unchanged; `id` gets the file's identity now
+    // (`known` false when it cannot be had) for keep_map.
+    bool cached_map(const fs::path& f, const std::string& recipe, Map& out, Identity& id, bool& known) {
+        known = identify(f, id);
+        if (!known) return false;
+        std::lock_guard<std::mutex> lock(mutex);
+        auto it = maps.find(f.string());
+        if (it == maps.end() || !(it->second.id == id) || it->second.recipe != recipe) return false;
+        it->second.used = ++clock;
+        out = it->second.map;
+        ++hits;
+        return true;
+    }
+    void keep_map(const fs::path& f, const Identity& id, const std::string& recipe, const Map& m) {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++reads;
+        make_room(maps, f.string());
+        maps[f.string()] = MapEntry{id, recipe, m, ++clock};
+    }
+
+    // The file's pixels, from the cache or read (and then kept).
+    bool read(const fs::path& f, Pixels& p, std::string& error) {
+        Identity id;
+        const bool known = identify(f, id);  // before the read: a file changed meanwhile is read again next time
+        if (known) {
+            std::lock_guard<std::mutex> lock(mutex);
+            auto it = files.find(f.string());
+            if (it != files.end() && it->second.id == id) {
+                it->second.used = ++clock;
+                p = it->second.pixels;
+                ++hits;
+                return true;
+            }
+        }
+        if (!read_image(f, p, error)) return false;
+        std::lock_guard<std::mutex> lock(mutex);
+        ++reads;
+        if (!known) return true;
+        make_room(files, f.string());
+        files[f.string()] = Entry{id, p, ++clock};
+        return true;
+    }
+};
+
+MaterialFileCache::MaterialFileCache(size_t max_files) : impl_(std::make_unique<Impl>()) {
+    impl_->max_files = std::max<size_t>(1, max_files);
+}
+MaterialFileCache::~MaterialFileCache() = default;
+size_t MaterialFileCache::reads() const {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    return impl_->reads;
+}
+size_t MaterialFileCache::hits() const {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    return impl_->hits;
+}
+
+namespace {
 
 // Channel subset / expansion: first `c` channels; a grey (or grey + alpha) image fills every channel.
 Pixels take_channels(const Pixels& in, int c) {
@@ -198,6 +313,7 @@ json tilt_json(const TiltCurve& t) {
 struct Reader {
     fs::path dir;
     std::string error;
+    MaterialFileCache::Impl* cache = nullptr;
 
     bool fail(const std::string& what, const std::string& msg) {
         error = (dir / "material.json").string() + ": " + what + ": " + msg;
@@ -218,24 +334,37 @@ struct Reader {
         return true;
     }
 
-    bool file(const json& e, const std::string& what, Pixels& p, std::string& encoding) {
+    // `pooled`: through the cache's decoded pixels (index maps; the other maps cache their converted Map).
+    bool file(const json& e, const std::string& what, Pixels& p, std::string& encoding, bool pooled = true) {
         if (!e.contains("file") || !e["file"].is_string()) return fail(what, "needs 'file' or 'constant'");
         encoding = e.value("encoding", std::string("data"));
         const fs::path f = dir / e["file"].get<std::string>();
-        if (!read_image(f, p, error)) {
+        if (!(cache && pooled ? cache->read(f, p, error) : read_image(f, p, error))) {
             error = what + ": " + error;
             return false;
         }
         return true;
     }
 
-    // Colour (3 channels), data (1 channel) and hue maps.
+    // Colour (3 channels), data (1 channel) and hue maps; file maps through the cache when there is one.
     bool map(const json& e, const std::string& what, Kind kind, Map& out) {
         if (!e.is_object()) return fail(what, "entry is not an object");
         if (e.contains("constant")) return constant(e, what, kind == Kind::colour ? 3 : 1, out);
+        if (!cache || !e.contains("file") || !e["file"].is_string()) return decode_map(e, what, kind, out);
+        const fs::path f = dir / e["file"].get<std::string>();
+        const std::string recipe = std::to_string(int(kind)) + "/" + e.value("encoding", std::string("data"));
+        MaterialFileCache::Impl::Identity id;
+        bool known = false;
+        if (cache->cached_map(f, recipe, out, id, known)) return true;
+        if (!decode_map(e, what, kind, out)) return false;
+        if (known) cache->keep_map(f, id, recipe, out);
+        return true;
+    }
+
+    bool decode_map(const json& e, const std::string& what, Kind kind, Map& out) {
         Pixels p;
         std::string enc;
-        if (!file(e, what, p, enc)) return false;
+        if (!file(e, what, p, enc, false)) return false;
         if (kind == Kind::hue || enc == "hue") {
             if (enc != "hue" && enc != "radians") return fail(what, "encoding '" + enc + "' for the rotation map");
             Pixels a;
@@ -358,7 +487,11 @@ bool save_material(const Material& m, const fs::path& dir_in, std::string& error
     return ok;
 }
 
-bool load_material(const fs::path& dir, Material& out, std::string& error) {
+struct MaterialFileCacheAccess {
+    static MaterialFileCache::Impl* impl(MaterialFileCache* c) { return c ? c->impl_.get() : nullptr; }
+};
+
+bool load_material(const fs::path& dir, Material& out, std::string& error, MaterialFileCache* cache) {
     const fs::path mj = dir / "material.json";
     std::ifstream f(mj);
     if (!f) {
@@ -384,7 +517,7 @@ bool load_material(const fs::path& dir, Material& out, std::string& error) {
         return false;
     }
     Material m;
-    Reader r{dir, {}};
+    Reader r{dir, {}, MaterialFileCacheAccess::impl(cache)};
     try {
         const json maps = doc.value("maps", json::object());
         if (!maps.is_object()) return error = "load_material: '" + mj.string() + "': 'maps' is not an object", false;

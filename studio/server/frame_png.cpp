@@ -78,6 +78,10 @@ bool encode_frame_png(const OIIO::ImageBuf& linear, std::string& out, std::strin
     if (!to_display8(linear, px, error)) return false;
     OIIO::ImageSpec spec(s.width, s.height, s.nchannels, OIIO::TypeDesc::UINT8);
     spec.attribute("png:compressionLevel", std::clamp(zlib_level, 0, 9));
+    // Stored (level 0) frames skip the row filters too: they only help compression, and libpng's default for
+    // 8-bit RGB tries all five on every row (PNG_NO_FILTERS means "choose"), which cost more than the rest of
+    // the encode. 8 is PNG_FILTER_NONE.
+    if (zlib_level <= 0) spec.attribute("png:filter", 8);
     std::vector<unsigned char> bytes;
     OIIO::Filesystem::IOVecOutput proxy(bytes);
     auto png = OIIO::ImageOutput::create("png");

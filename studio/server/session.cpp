@@ -147,7 +147,7 @@ void Session::stop() {
 
 bool Session::load_from_disk(int64_t event_ns, std::string& error) {
     auto m = std::make_shared<render::Material>();
-    if (!render::load_material(opt_.material_dir, *m, error)) return false;
+    if (!render::load_material(opt_.material_dir, *m, error, &file_cache_)) return false;
     std::shared_ptr<const render::Material> previous;
     {
         std::lock_guard<std::mutex> lk(mu_);

@@ -117,6 +117,7 @@ private:
     mutable std::mutex mu_;
     mutable std::condition_variable work_cv_, frame_cv_;
     std::shared_ptr<const render::Material> material_;  // last good material from disk (or the brush)
+    render::MaterialFileCache file_cache_;  // a saved map re-decodes that map only
     uint64_t material_version_ = 0;
     std::unique_ptr<GraphSource> graph_;  // graph mode
     uint64_t inputs_version_ = 0;         // graph mode: bumped when a watched file changes

@@ -163,6 +163,47 @@ TEST(Material, SaveLoadRoundTrip) {
     for (int k = 0; k < 4; ++k) EXPECT_EQ(max_diff(l.specular_maps[k], l2.specular_maps[k]), 0.f);
 }
 
+TEST(Material, FileCacheRereadsOnlyChangedMaps) {
+    test::TempDir tmp("matgraph-material");
+    const Material m = full_material();
+    std::string err;
+    ASSERT_TRUE(save_material(m, tmp / "a", err)) << err;
+    MaterialFileCache cache;
+    Material first, again, plain;
+    ASSERT_TRUE(load_material(tmp / "a", first, err, &cache)) << err;
+    const size_t files = cache.reads();
+    EXPECT_GE(files, 8u);
+    EXPECT_EQ(cache.hits(), 0u);
+    ASSERT_TRUE(load_material(tmp / "a", again, err, &cache)) << err;
+    EXPECT_EQ(cache.reads(), files);  // nothing changed: nothing read
+    EXPECT_EQ(cache.hits(), files);
+    EXPECT_EQ(max_diff(first.diffuse, again.diffuse), 0.f);
+    EXPECT_EQ(max_diff(first.specular_maps[1], again.specular_maps[1]), 0.f);
+
+    // A specular map repainted and renamed into place (new inode) is read again, alone, and its new pixels
+    // arrive; an untouched map still comes from the cache.
+    const fs::path spec = tmp / "a" / "specular_1.png", painted = tmp / "painted.png";
+    {
+        auto in = OIIO::ImageInput::open(spec.string());
+        ASSERT_TRUE(in);
+        OIIO::ImageSpec s = in->spec();
+        std::vector<uint16_t> px(size_t(s.width) * s.height * s.nchannels, 65535);
+        in->close();
+        auto out = OIIO::ImageOutput::create(painted.string());
+        s.set_format(OIIO::TypeDesc::UINT16);
+        ASSERT_TRUE(out && out->open(painted.string(), s) && out->write_image(OIIO::TypeDesc::UINT16, px.data()));
+        out->close();
+    }
+    fs::rename(painted, spec);
+    Material after;
+    ASSERT_TRUE(load_material(tmp / "a", after, err, &cache)) << err;
+    EXPECT_EQ(cache.reads(), files + 1);
+    ASSERT_TRUE(load_material(tmp / "a", plain, err)) << err;  // the same folder without a cache
+    EXPECT_EQ(max_diff(after.specular_maps[1], plain.specular_maps[1]), 0.f);
+    EXPECT_GT(max_diff(after.specular_maps[1], first.specular_maps[1]), 0.1f);
+    EXPECT_EQ(max_diff(after.diffuse, plain.diffuse), 0.f);
+}
+
 TEST(Material, EightBitRoundTripAndOddIndexCounts) {
     test::TempDir tmp("matgraph-material");
     for (int K : {1, 2, 5}) {

@@ -96,6 +96,7 @@ try {
     const at = (a) => ({ clientX: r.left + r.width * (0.5 + 0.35 * Math.cos(a)), clientY: r.top + r.height * (0.5 - 0.35 * Math.sin(a)),
       bubbles: true, pointerId: 1, pointerType: 'mouse', buttons: 1 });
     const f0 = window.__studio.framesShown, a0 = window.__studio.framesAnnounced;
+    const s0 = (window.__studio.serverMs || []).length;
     const t0 = performance.now();
     el.dispatchEvent(new PointerEvent('pointerdown', at(0)));
     let moves = 0;
@@ -110,14 +111,18 @@ try {
       setTimeout(step, 16);
     });
     el.dispatchEvent(new PointerEvent('pointerup', at(Math.PI * 2)));
+    const median = (v) => (v.length ? v.slice().sort((x, y) => x - y)[Math.floor(v.length / 2)] : 0);
+    const server = (window.__studio.serverMs || []).slice(s0);
     return { frames: window.__studio.framesShown - f0, announced: window.__studio.framesAnnounced - a0,
-      seconds: (performance.now() - t0) / 1000, moves };
+      seconds: (performance.now() - t0) / 1000, moves,
+      renderMs: median(server.map((x) => x[0])), encodeMs: median(server.map((x) => x[1])) };
   }, 3000);
   const fps = drag.frames / drag.seconds;
   results.push(['light_drag_fps', fps.toFixed(1)], ['light_drag_frames', drag.frames],
     ['light_drag_seconds', drag.seconds.toFixed(2)], ['light_drag_pointer_moves', drag.moves],
-    ['light_drag_frames_announced', drag.announced]);
-  console.log(`light drag: ${drag.frames} frames shown in ${drag.seconds.toFixed(2)} s (${drag.moves} pointer moves, ${drag.announced} frames announced by the server) = ${fps.toFixed(1)} frames/s`);
+    ['light_drag_frames_announced', drag.announced], ['light_drag_server_render_ms', drag.renderMs.toFixed(1)],
+    ['light_drag_server_encode_ms', drag.encodeMs.toFixed(1)]);
+  console.log(`light drag: ${drag.frames} frames shown in ${drag.seconds.toFixed(2)} s (${drag.moves} pointer moves, ${drag.announced} frames announced by the server, median render ${drag.renderMs.toFixed(1)} ms + encode ${drag.encodeMs.toFixed(1)} ms) = ${fps.toFixed(1)} frames/s`);
   const dragFrames = drag.frames;
   await page.waitForTimeout(300);
   const after = await objectPixels();

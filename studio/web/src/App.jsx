@@ -22,39 +22,45 @@ async function loadImage(url) {
   return img;
 }
 
-// Shows the newest frame: a frame announced while another is loading replaces any waiting one.
+// Shows the newest frame. Two frames load at once at most: while one is decoded the next is already on its
+// way (one at a time, a drag showed a frame per fetch-and-decode round trip); a frame announced while both
+// are loading replaces any waiting one, and a load that ends after a newer frame was shown is dropped.
 function useFrames() {
   const [frame, setFrame] = useState({ n: 0, sheet: null, object: null });
   const wanted = useRef(0);
+  const requested = useRef(0);
+  const inFlight = useRef(0);
   const latest = useRef({ sheet: 0, object: 0 });
-  const shownImages = useRef({ sheet: null, sheetN: 0, object: null, objectN: 0 });
-  const loading = useRef(false);
+  // The newest image loads by the frame number of the image (unchanged images are not fetched again).
+  const images = useRef({ sheetN: 0, sheet: null, objectN: 0, object: null });
   const [connected, setConnected] = useState(false);
   useEffect(() => {
-    const pump = async () => {
-      if (loading.current) return;
-      loading.current = true;
-      while (wanted.current > stats.lastFrame) {
+    const pump = () => {
+      while (inFlight.current < 2 && wanted.current > requested.current) {
         const n = wanted.current;
+        requested.current = n;
         const { sheet: sn, object: on } = latest.current;
-        const have = shownImages.current;
-        try {
-          // An image that did not change in this frame (the sheet while the light moves) is not fetched.
-          const [sheet, object] = await Promise.all([
-            sn && sn === have.sheetN ? have.sheet : loadImage(frameUrl('sheet', n)),
-            on && on === have.objectN ? have.object : loadImage(frameUrl('object', n)),
-          ]);
-          shownImages.current = { sheet, sheetN: sn, object, objectN: on };
-          stats.lastFrame = n;
-          stats.framesShown += 1;
-          stats.shownAt.push(performance.now());
-          if (stats.shownAt.length > 600) stats.shownAt.shift();
-          setFrame({ n, sheet, object });
-        } catch {
-          break;
-        }
+        const im = images.current;
+        if (!(sn && sn === im.sheetN)) Object.assign(im, { sheetN: sn, sheet: loadImage(frameUrl('sheet', n)) });
+        if (!(on && on === im.objectN)) Object.assign(im, { objectN: on, object: loadImage(frameUrl('object', n)) });
+        inFlight.current += 1;
+        Promise.all([im.sheet, im.object])
+          .then(([sheet, object]) => {
+            if (n <= stats.lastFrame) return;
+            stats.lastFrame = n;
+            stats.framesShown += 1;
+            stats.shownAt.push(performance.now());
+            if (stats.shownAt.length > 600) stats.shownAt.shift();
+            setFrame({ n, sheet, object });
+          })
+          .catch(() => {
+            images.current = { sheetN: 0, sheet: null, objectN: 0, object: null };  // the next frame fetches both
+          })
+          .finally(() => {
+            inFlight.current -= 1;
+            pump();
+          });
       }
-      loading.current = false;
     };
     const es = new EventSource(eventsUrl());
     es.addEventListener('open', () => setConnected(true));
@@ -62,6 +68,9 @@ function useFrames() {
     es.addEventListener('frame', (ev) => {
       const d = JSON.parse(ev.data);
       stats.framesAnnounced += 1;
+      stats.serverMs = stats.serverMs || [];
+      stats.serverMs.push([d.render_ms, d.encode_ms]);
+      if (stats.serverMs.length > 600) stats.serverMs.shift();
       if (d.frame > wanted.current) {
         wanted.current = d.frame;
         latest.current = { sheet: d.sheet, object: d.object };
@@ -154,7 +163,7 @@ export default function App() {
           <h3>Object</h3>
           <div className="object-view" {...objectDrag} data-testid="object-view">
             {frame.object && <img src={frame.object.src} data-testid="object" alt="object preview" draggable={false} />}
-            <div className="light-dot" style={{ left: `${(dot.x + 1) * 50}%`, top: `${(1 - dot.y) * 50}%` }} />
+            <div className="light-dot" style={{ transform: `translate(${(dot.x + 1) * 192}px, ${(1 - dot.y) * 192}px)` }} />
           </div>
           <HemisphereWidget light={light} onLight={moveLight} />
         </section>
