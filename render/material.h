@@ -89,7 +89,7 @@ bool save_material(const Material& m, const std::filesystem::path& dir, std::str
 /// times, from one stat) is the one it had when it was decoded. A map saved by renaming a new file into place
 /// has a new inode; one rewritten in place a new modification time. The studio keeps one per session: a
 /// repainted map then costs its own decode, not the folder's (bench_studio: the whole folder took 36 ms).
-/// Holds at most `max_files` files (the oldest dropped first). Thread-safe.
+/// Holds at most `max_files` files (the least recently used dropped first). Thread-safe.
 class MaterialFileCache {
 public:
     explicit MaterialFileCache(size_t max_files = 64);

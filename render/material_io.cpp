@@ -6,6 +6,7 @@
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <variant>
 
 #include <sys/stat.h>
 
@@ -111,14 +112,18 @@ struct MaterialFileCache::Impl {
             return dev == o.dev && ino == o.ino && size == o.size && mtime_ns == o.mtime_ns && ctime_ns == o.ctime_ns;
         }
     };
+    // What a file was made into: its decoded pixels (index maps, merged after) or, for every other map, the
+    // converted Map, which then skips the conversions too (sRGB decode, hue to angle) and shares the
+    // immutable image. Keyed by what and file, so one file read both ways keeps both.
+    using Value = std::variant<Pixels, Map>;
     struct Entry {
         Identity id;
-        Pixels pixels;
+        Value value;
         uint64_t used = 0;
     };
     std::mutex mutex;
-    std::map<std::string, Entry> files;
-    size_t max_files;
+    std::map<std::string, Entry> entries;
+    size_t max_entries;
     uint64_t clock = 0;
     size_t reads = 0, hits = 0;
 
@@ -130,70 +135,38 @@ struct MaterialFileCache::Impl {
         return true;
     }
 
-    // Decoded and converted maps (kind and encoding in `recipe`), by file: the usual case, which then skips
-    // the conversions too (sRGB decode, hue to angle) and shares the immutable image.
-    struct MapEntry {
+    // `f` made into a T by `recipe`: from the cache while the file is unchanged, else by `make`, and then
+    // kept. The identity is taken before `make` reads the file, so a file changed meanwhile is read again.
+    template <class T, class Make>
+    bool get(const fs::path& f, const std::string& recipe, T& out, Make&& make) {
+        const std::string key = recipe + "\n" + f.string();
         Identity id;
-        std::string recipe;
-        Map map;
-        uint64_t used = 0;
-    };
-    std::map<std::string, MapEntry> maps;
-
-    template <class Table>
-    void make_room(Table& table, const std::string& key) {
-        if (table.size() < max_files || table.count(key)) return;
-        auto oldest = std::min_element(table.begin(), table.end(),
-                                       [](const auto& a, const auto& b) { return a.second.used < b.second.used; });
-        table.erase(oldest);
-    }
-
-    // True with the map when `f`, made by `recipe`, is cached and unchanged; `id` gets the file's identity now
-    // (`known` false when it cannot be had) for keep_map.
-    bool cached_map(const fs::path& f, const std::string& recipe, Map& out, Identity& id, bool& known) {
-        known = identify(f, id);
-        if (!known) return false;
-        std::lock_guard<std::mutex> lock(mutex);
-        auto it = maps.find(f.string());
-        if (it == maps.end() || !(it->second.id == id) || it->second.recipe != recipe) return false;
-        it->second.used = ++clock;
-        out = it->second.map;
-        ++hits;
-        return true;
-    }
-    void keep_map(const fs::path& f, const Identity& id, const std::string& recipe, const Map& m) {
-        std::lock_guard<std::mutex> lock(mutex);
-        ++reads;
-        make_room(maps, f.string());
-        maps[f.string()] = MapEntry{id, recipe, m, ++clock};
-    }
-
-    // The file's pixels, from the cache or read (and then kept).
-    bool read(const fs::path& f, Pixels& p, std::string& error) {
-        Identity id;
-        const bool known = identify(f, id);  // before the read: a file changed meanwhile is read again next time
+        const bool known = identify(f, id);
         if (known) {
             std::lock_guard<std::mutex> lock(mutex);
-            auto it = files.find(f.string());
-            if (it != files.end() && it->second.id == id) {
+            auto it = entries.find(key);
+            if (it != entries.end() && it->second.id == id) {
                 it->second.used = ++clock;
-                p = it->second.pixels;
+                out = std::get<T>(it->second.value);
                 ++hits;
                 return true;
             }
         }
-        if (!read_image(f, p, error)) return false;
+        if (!make(out)) return false;
         std::lock_guard<std::mutex> lock(mutex);
         ++reads;
         if (!known) return true;
-        make_room(files, f.string());
-        files[f.string()] = Entry{id, p, ++clock};
+        if (entries.size() >= max_entries && !entries.count(key))
+            entries.erase(std::min_element(entries.begin(), entries.end(), [](const auto& a, const auto& b) {
+                return a.second.used < b.second.used;
+            }));
+        entries[key] = Entry{id, out, ++clock};
         return true;
     }
 };
 
 MaterialFileCache::MaterialFileCache(size_t max_files) : impl_(std::make_unique<Impl>()) {
-    impl_->max_files = std::max<size_t>(1, max_files);
+    impl_->max_entries = std::max<size_t>(1, max_files);
 }
 MaterialFileCache::~MaterialFileCache() = default;
 size_t MaterialFileCache::reads() const {
@@ -339,7 +312,8 @@ struct Reader {
         if (!e.contains("file") || !e["file"].is_string()) return fail(what, "needs 'file' or 'constant'");
         encoding = e.value("encoding", std::string("data"));
         const fs::path f = dir / e["file"].get<std::string>();
-        if (!(cache && pooled ? cache->read(f, p, error) : read_image(f, p, error))) {
+        const auto read = [&](Pixels& into) { return read_image(f, into, error); };
+        if (!(cache && pooled ? cache->get(f, "pixels", p, read) : read(p))) {
             error = what + ": " + error;
             return false;
         }
@@ -351,14 +325,9 @@ struct Reader {
         if (!e.is_object()) return fail(what, "entry is not an object");
         if (e.contains("constant")) return constant(e, what, kind == Kind::colour ? 3 : 1, out);
         if (!cache || !e.contains("file") || !e["file"].is_string()) return decode_map(e, what, kind, out);
-        const fs::path f = dir / e["file"].get<std::string>();
-        const std::string recipe = std::to_string(int(kind)) + "/" + e.value("encoding", std::string("data"));
-        MaterialFileCache::Impl::Identity id;
-        bool known = false;
-        if (cache->cached_map(f, recipe, out, id, known)) return true;
-        if (!decode_map(e, what, kind, out)) return false;
-        if (known) cache->keep_map(f, id, recipe, out);
-        return true;
+        const std::string recipe = "map " + std::to_string(int(kind)) + " " + e.value("encoding", std::string("data"));
+        return cache->get(dir / e["file"].get<std::string>(), recipe, out,
+                          [&](Map& into) { return decode_map(e, what, kind, into); });
     }
 
     bool decode_map(const json& e, const std::string& what, Kind kind, Map& out) {

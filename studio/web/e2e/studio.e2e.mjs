@@ -96,7 +96,7 @@ try {
     const at = (a) => ({ clientX: r.left + r.width * (0.5 + 0.35 * Math.cos(a)), clientY: r.top + r.height * (0.5 - 0.35 * Math.sin(a)),
       bubbles: true, pointerId: 1, pointerType: 'mouse', buttons: 1 });
     const f0 = window.__studio.framesShown, a0 = window.__studio.framesAnnounced;
-    const s0 = (window.__studio.serverMs || []).length;
+    const s0 = window.__studio.serverMs.length;
     const t0 = performance.now();
     el.dispatchEvent(new PointerEvent('pointerdown', at(0)));
     let moves = 0;
@@ -112,7 +112,7 @@ try {
     });
     el.dispatchEvent(new PointerEvent('pointerup', at(Math.PI * 2)));
     const median = (v) => (v.length ? v.slice().sort((x, y) => x - y)[Math.floor(v.length / 2)] : 0);
-    const server = (window.__studio.serverMs || []).slice(s0);
+    const server = window.__studio.serverMs.slice(s0);
     return { frames: window.__studio.framesShown - f0, announced: window.__studio.framesAnnounced - a0,
       seconds: (performance.now() - t0) / 1000, moves,
       renderMs: median(server.map((x) => x[0])), encodeMs: median(server.map((x) => x[1])) };

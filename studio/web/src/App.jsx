@@ -7,7 +7,12 @@ import PaintPanel from './PaintPanel.jsx';
 import ParamField from './ParamField.jsx';
 
 // What the end-to-end test and the benchmark read: frames shown and when.
-const stats = (window.__studio = { framesShown: 0, framesAnnounced: 0, lastFrame: 0, shownAt: [] });
+// serverMs: [render, encode] ms of each frame announced.
+const stats = (window.__studio = { framesShown: 0, framesAnnounced: 0, lastFrame: 0, shownAt: [], serverMs: [] });
+const keepLast = (list, value) => {
+  list.push(value);
+  if (list.length > 600) list.shift();
+};
 
 // Fetched and decoded before it is shown: decode() runs off the main thread, where a decode at paint time
 // would hold up the next pointer event of a drag.
@@ -49,8 +54,7 @@ function useFrames() {
             if (n <= stats.lastFrame) return;
             stats.lastFrame = n;
             stats.framesShown += 1;
-            stats.shownAt.push(performance.now());
-            if (stats.shownAt.length > 600) stats.shownAt.shift();
+            keepLast(stats.shownAt, performance.now());
             setFrame({ n, sheet, object });
           })
           .catch(() => {
@@ -68,9 +72,7 @@ function useFrames() {
     es.addEventListener('frame', (ev) => {
       const d = JSON.parse(ev.data);
       stats.framesAnnounced += 1;
-      stats.serverMs = stats.serverMs || [];
-      stats.serverMs.push([d.render_ms, d.encode_ms]);
-      if (stats.serverMs.length > 600) stats.serverMs.shift();
+      keepLast(stats.serverMs, [d.render_ms, d.encode_ms]);
       if (d.frame > wanted.current) {
         wanted.current = d.frame;
         latest.current = { sheet: d.sheet, object: d.object };
