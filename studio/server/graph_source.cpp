@@ -51,8 +51,10 @@ std::string fresh_id(const GraphDocument& doc, const std::string& type) {
 }
 
 // The evaluation's report for the page. A node the evaluation did not visit (its consumer's result was
-// cached) keeps its last entry, marked cached: the page shows every node's latest known state.
-json report_json(const EvalReport& r, const json& previous, const GraphDocument& doc) {
+// cached) keeps its last entry, marked cached: the page shows every node's latest known state. `last_run`
+// is the number of the evaluation that last ran the node's kernel: one save of a file may come as two
+// bursts of events, and the second evaluation finds the first one's result cached.
+json report_json(const EvalReport& r, const json& previous, const GraphDocument& doc, uint64_t number) {
     json nodes = json::object();
     for (const auto& [id, e] : previous.items()) {
         const std::string top = id.substr(0, id.find('/'));
@@ -62,12 +64,14 @@ json report_json(const EvalReport& r, const json& previous, const GraphDocument&
         nodes[id].erase("error");
     }
     for (const auto& n : r.nodes) {
-        json e = {{"seconds", n.cache_hit && nodes.contains(n.id) ? nodes[n.id].value("seconds", 0.0) : n.seconds},
-                  {"cache_hit", n.cache_hit}};
+        const bool known = n.cache_hit && nodes.contains(n.id);
+        json e = {{"seconds", known ? nodes[n.id].value("seconds", 0.0) : n.seconds},
+                  {"cache_hit", n.cache_hit},
+                  {"last_run", known ? nodes[n.id].value("last_run", uint64_t(0)) : number}};
         if (!n.error.empty()) e["error"] = n.error;
         nodes[n.id] = e;
     }
-    return {{"ok", r.ok}, {"seconds", r.seconds}, {"kernel_calls", r.kernel_calls}, {"cache_hits", r.cache_hits},
+    return {{"number", number}, {"ok", r.ok}, {"seconds", r.seconds}, {"kernel_calls", r.kernel_calls}, {"cache_hits", r.cache_hits},
             {"errors", r.errors}, {"nodes", nodes}};
 }
 
@@ -221,7 +225,7 @@ bool GraphSource::evaluate(const GraphDocument& doc, const std::atomic<bool>* ca
     const EvalReport rep = evaluator_.evaluate(doc, {want}, results, eo);
     {
         std::lock_guard<std::mutex> lk(mu_);
-        last_report_ = report_json(rep, last_report_.value("nodes", json::object()), doc);
+        last_report_ = report_json(rep, last_report_.value("nodes", json::object()), doc, ++evaluations_);
         last_report_["output"] = want;
     }
     if (rep.cancelled) return (error = "cancelled"), false;

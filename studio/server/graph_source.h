@@ -74,6 +74,7 @@ private:
     std::string file_error_;
     Evaluator evaluator_;     // the render thread's alone
     nlohmann::json last_report_ = nlohmann::json::object();
+    uint64_t evaluations_ = 0;
 };
 
 }  // namespace matgraph::studio

@@ -183,14 +183,17 @@ TEST_F(GraphStudioTest, GraphEditsUndoRedoAndSave) {
 }
 
 TEST_F(GraphStudioTest, OutsideEditsOfTheGraphAndItsInputsShow) {
-    // The photo repainted: a new frame, the photo node run again.
-    uint64_t before = 0;
+    // The photo repainted: a new frame, the photo node run again. Its temporary file and its rename may
+    // come as two evaluations, the second finding the photo cached: ask when it last ran, not whether the
+    // last evaluation ran it.
+    const uint64_t evaluations_before = state()["graph"]["evaluation"]["number"].get<uint64_t>();
     const std::string old_object = *session_.newest_frame()->object_png;
     write_photo(dir_ / "photos" / "rusty_metal.png", 0.5f);
     EXPECT_TRUE(object_changes_from(old_object));
     ASSERT_TRUE(wait_for([&] {
-        return ran(state()["graph"]["evaluation"], "photo");
-    }));
+        const json e = state()["graph"]["evaluation"];
+        return e["nodes"].contains("photo") && e["nodes"]["photo"]["last_run"].get<uint64_t>() > evaluations_before;
+    })) << state()["graph"]["evaluation"].dump();
     // The graph file rewritten in a text editor: taken as one undoable step.
     json doc = json::parse(test::read_text(graph_file()));
     doc["nodes"]["depth"]["params"]["value"] = 0.05;
@@ -198,7 +201,7 @@ TEST_F(GraphStudioTest, OutsideEditsOfTheGraphAndItsInputsShow) {
     ASSERT_TRUE(wait_for([&] { return state()["graph"]["document"]["nodes"]["depth"]["params"]["value"] == 0.05; }));
     EXPECT_TRUE(state()["graph"]["can_undo"].get<bool>());
     // A half-written graph file leaves the last good document, and says why.
-    before = frame_number();
+    const uint64_t before = frame_number();
     test::write_bytes(graph_file(), "{\"matgraph_graph\": 1, \"nodes\": {");
     ASSERT_TRUE(wait_for([&] { return !state()["error"].is_null(); })) << state().dump();
     EXPECT_NE(state()["error"].get<std::string>().find("single_photo.json"), std::string::npos);
@@ -263,7 +266,9 @@ TEST_F(GraphStudioTest, ManyRandomEditsKeepMemoryFlat) {
         ASSERT_TRUE(r) << "edit " << i << ": no answer";
         ASSERT_EQ(r->status, 200) << "edit " << i << " " << edit.node << "." << edit.param << ": " << r->body;
         // Every tenth edit waits for its frame, so renders keep up instead of being dropped for newer ones.
-        if (i % 10 == 9) ASSERT_TRUE(wait_for([&] { return frame_number() > before; })) << "edit " << i;
+        if (i % 10 == 9) {
+            ASSERT_TRUE(wait_for([&] { return frame_number() > before; })) << "edit " << i;
+        }
         rss_growth.sample(i);
     }
     const double growth_mb = rss_growth.growth_mb();
