@@ -22,6 +22,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include "core/color.h"
+#include "graph/memory.h"
 #include "render/material.h"
 #include "render/shading.h"
 #include "studio/server/frame_png.h"
@@ -146,6 +147,10 @@ Sample split(const json& f, int64_t start, int64_t got) {
 int main(int argc, char** argv) {
     const fs::path results = argc > 1 ? argv[1] : "bench/results";
     const int repeats = argc > 2 ? std::max(5, std::atoi(argv[2])) : 40;
+    // As `matgraph serve` runs (apps/main.cpp): frames' buffers freed and made again are reused, not
+    // returned to the kernel and faulted in anew on every frame.
+    const bool kept = keep_freed_memory_for_reuse();
+    std::printf("allocator keeps freed memory: %s\n", kept ? "yes" : "no");
     fs::create_directories(results);
     const fs::path dir = fs::temp_directory_path() / ("matgraph-bench-studio-" + std::to_string(::getpid()));
     const fs::path mat = dir / "mat", staging = dir / "staging";

@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <mutex>
 
 #include <OpenImageIO/imagebufalgo.h>
 #include <tbb/blocked_range.h>
@@ -15,6 +17,56 @@
 namespace matgraph::render {
 
 namespace {
+
+// A label's coverage, rasterised by FreeType once per text and size. OIIO's render_text loads the face and
+// rasterises on every call; the sheet's 36 labels that way cost more than shading all nine viewports.
+struct LabelMask {
+    int x0 = 0, y0 = 0, width = 0, height = 0;  // the box relative to the text's origin (baseline left)
+    std::vector<float> coverage;
+};
+
+std::shared_ptr<const LabelMask> label_mask(const std::string& text, int font_size) {
+    static std::mutex mu;
+    static std::map<std::pair<std::string, int>, std::shared_ptr<const LabelMask>> cache;
+    std::lock_guard<std::mutex> lk(mu);
+    auto& slot = cache[{text, font_size}];
+    if (slot) return slot;
+    auto m = std::make_shared<LabelMask>();
+    const OIIO::ROI box = OIIO::ImageBufAlgo::text_size(text, font_size, "DejaVuSans");
+    if (box.defined() && box.width() > 0 && box.height() > 0) {
+        OIIO::ImageBuf mask(OIIO::ImageSpec(box.width(), box.height(), 1, OIIO::TypeDesc::FLOAT));
+        OIIO::ImageBufAlgo::zero(mask);
+        const float white = 1.f;
+        if (OIIO::ImageBufAlgo::render_text(mask, -box.xbegin, -box.ybegin, text, font_size, "DejaVuSans",
+                                            OIIO::cspan<float>(&white, 1))) {
+            m->x0 = box.xbegin, m->y0 = box.ybegin, m->width = box.width(), m->height = box.height();
+            m->coverage.resize(size_t(m->width) * m->height);
+            mask.get_pixels(mask.roi(), OIIO::TypeDesc::FLOAT, m->coverage.data());
+        }
+        (void)mask.geterror();
+    }
+    // No font: no labels, as before. Layouts are few; a bound keeps an odd caller from growing this forever.
+    (void)OIIO::geterror();
+    if (cache.size() > 512) cache.clear();
+    return cache[{text, font_size}] = m;
+}
+
+// Draws `text` with its baseline's left end at (x, y) over an RGB float image, blending by coverage.
+void draw_label(float* px, int width, int height, int x, int y, const std::string& text, int font_size,
+                const glm::vec3& colour) {
+    const auto m = label_mask(text, font_size);
+    for (int j = 0; j < m->height; ++j) {
+        const int py = y + m->y0 + j;
+        if (py < 0 || py >= height) continue;
+        for (int i = 0; i < m->width; ++i) {
+            const int qx = x + m->x0 + i;
+            const float a = m->coverage[size_t(j) * m->width + i];
+            if (qx < 0 || qx >= width || a <= 0.f) continue;
+            float* d = px + (size_t(py) * width + qx) * 3;
+            for (int c = 0; c < 3; ++c) d[c] = d[c] * (1.f - a) + colour[c] * a;
+        }
+    }
+}
 
 glm::vec3 spherical(float theta, float phi) {
     return {std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)};
@@ -259,6 +311,7 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
     });
     // Red dots where each viewport's half vector lands, with a dark ring so they read on white maps too.
     const float dot_r = std::max(2.f, float(ds) / 40.f);
+    const glm::vec3 label_colour(1.f, 1.f, 0.3f);
     for (int k = 0; k < nspec; ++k) {
         const glm::ivec2 org = sheet_disc_origin(layout, k);
         for (int v = 0; v < nvp; ++v) {
@@ -274,18 +327,16 @@ bool render_design_sheet(const ShadingMaterial& sm, const SheetLayout& layout, O
                     else if (d <= dot_r + 1.2f) put(px + y * stride + 3 * x, {0.f, 0.f, 0.f});
                 }
             if (layout.labels)
-                OIIO::ImageBufAlgo::render_text(out, int(cx + dot_r + 2), int(cy + dot_r), std::to_string(v + 1),
-                                                std::max(9, ds / 14), "DejaVuSans", {1.f, 1.f, 0.3f});
+                draw_label(px, size.x, size.y, int(cx + dot_r + 2), int(cy + dot_r), std::to_string(v + 1),
+                           std::max(9, ds / 14), label_colour);
         }
     }
     if (layout.labels)
         for (int v = 0; v < nvp; ++v) {
             const glm::ivec2 org = sheet_viewport_origin(layout, v);
-            OIIO::ImageBufAlgo::render_text(out, org.x + 4, org.y + std::max(10, vs / 11), std::to_string(v + 1),
-                                            std::max(9, vs / 12), "DejaVuSans", {1.f, 1.f, 0.3f});
+            draw_label(px, size.x, size.y, org.x + 4, org.y + std::max(10, vs / 11), std::to_string(v + 1),
+                       std::max(9, vs / 12), label_colour);
         }
-    // Text rendering failing (no font) only loses the labels; clear OIIO's pending error.
-    (void)out.geterror();
     return true;
 }
 

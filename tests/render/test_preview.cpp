@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <OpenImageIO/imagebufalgo.h>
 
 #include "core/color.h"
 #include "render/brdf.h"
@@ -109,6 +110,45 @@ TEST(PreviewSheet, CentrePixelEqualsEq3ForConstantMaterial) {
         const glm::vec3 got = pixel(sheet, org.x + 16, org.y + 16);
         for (int c = 0; c < 3; ++c) EXPECT_NEAR(got[c], expect[c], 2e-4f * std::max(1.f, expect[c])) << "viewport " << k;
     }
+}
+
+// The labels are drawn from glyphs rasterised once: the same pixels as OIIO's render_text drawing each label
+// on every frame (or, with no font installed, no labels at all in both).
+TEST(PreviewSheet, LabelsMatchTheFontsTextDrawnOverTheUnlabelledSheet) {
+    Material m;
+    m.diffuse = Map(std::vector<float>{0.3f, 0.3f, 0.35f});
+    m.specular_maps.push_back(Map(std::vector<float>{0.5f, 0.5f, 0.5f}));
+    auto sm = build(m);
+    ASSERT_TRUE(sm);
+    SheetLayout l = test_layout();
+    l.viewport_size = 120;
+    OIIO::ImageBuf plain, labelled;
+    std::string err;
+    ASSERT_TRUE(render_design_sheet(*sm, l, plain, err)) << err;
+    l.labels = true;
+    for (int frame = 0; frame < 2; ++frame)  // the second frame draws from the cached glyphs
+        ASSERT_TRUE(render_design_sheet(*sm, l, labelled, err)) << err;
+    OIIO::ImageBuf reference;
+    reference.copy(plain);
+    const int vs = l.viewport_size;
+    for (int v = 0; v < int(l.viewports.size()); ++v) {
+        const glm::ivec2 org = sheet_viewport_origin(l, v);
+        OIIO::ImageBufAlgo::render_text(reference, org.x + 4, org.y + std::max(10, vs / 11), std::to_string(v + 1),
+                                        std::max(9, vs / 12), "DejaVuSans", {1.f, 1.f, 0.3f});
+    }
+    (void)reference.geterror();
+    int differing_from_plain = 0;
+    for (int v = 0; v < int(l.viewports.size()); ++v) {
+        const glm::ivec2 org = sheet_viewport_origin(l, v);
+        for (int y = org.y; y < org.y + vs; ++y)
+            for (int x = org.x; x < org.x + vs; ++x) {
+                const glm::vec3 got = pixel(labelled, x, y), want = pixel(reference, x, y);
+                for (int c = 0; c < 3; ++c) ASSERT_NEAR(got[c], want[c], 1e-5f) << "viewport " << v << " at " << x << "," << y;
+                differing_from_plain += glm::length(got - pixel(plain, x, y)) > 1e-3f;
+            }
+    }
+    const bool font = OIIO::ImageBufAlgo::text_size("1", 12, "DejaVuSans").defined();
+    if (font) EXPECT_GT(differing_from_plain, 9 * 10) << "each viewport shows its number";
 }
 
 // Textured maps and normal mapping: the centre pixel is Eq. 3 evaluated at the centre's uv in the frame of N'.
