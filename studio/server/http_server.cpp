@@ -199,9 +199,12 @@ void StudioServer::routes() {
         const auto num = [&](const char* k) { return j.contains(k) && j[k].is_number(); };
         if (!num("azimuth") || !num("elevation"))
             return send_error(res, 400, "light: expected {\"azimuth\": degrees, \"elevation\": degrees}");
+        if (j.contains("draft") && !j["draft"].is_boolean())
+            return send_error(res, 400, "light: \"draft\" must be true or false");
         const uint64_t before = session_.newest_frame() ? session_.newest_frame()->number : 0;
         std::string error;
-        if (!session_.set_light(j["azimuth"].get<double>(), j["elevation"].get<double>(), error))
+        if (!session_.set_light(j["azimuth"].get<double>(), j["elevation"].get<double>(), error,
+                                j.value("draft", false)))
             return send_error(res, 400, error);
         send_json(res, 200, {{"ok", true}, {"frame", before}});
     });
@@ -255,7 +258,7 @@ void StudioServer::routes() {
                 *last = f->number;
                 *quiet = 0;
                 const json d = {{"frame", f->number}, {"sheet", f->sheet_number}, {"object", f->object_number},
-                                {"stages", f->stages.to_json()}, {"render_ms", f->render_ms},
+                                {"object_draft", f->object_draft}, {"stages", f->stages.to_json()}, {"render_ms", f->render_ms},
                                 {"encode_ms", f->encode_ms}, {"sent_ns", now_ns()}};
                 msg = "event: frame\ndata: " + d.dump() + "\n\n";
             } else if (++*quiet % 8 == 0) {

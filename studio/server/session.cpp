@@ -176,6 +176,7 @@ void Session::request(bool sheet, bool object, int64_t event_ns, int64_t decoded
         if (decoded_ns) pending_.decoded = decoded_ns;
         want_sheet_ |= sheet;
         want_object_ |= object;
+        if (sheet) object_draft_ = false;  // an edit of the material: show it whole
     }
     work_cv_.notify_one();
 }
@@ -186,10 +187,11 @@ void Session::render_loop() {
     OIIO::ImageBuf sheet_img, object_img;
     std::shared_ptr<const std::string> sheet_png, object_png;
     uint64_t number = 0, sheet_number = 0, object_number = 0;
+    bool object_draft = false;
     for (;;) {
         std::shared_ptr<const render::Material> mat;
         json params;
-        bool do_sheet, do_object;
+        bool do_sheet, do_object, draft;
         uint64_t mver, pver, inputs;
         float az, el;
         FrameStages st;
@@ -200,6 +202,7 @@ void Session::render_loop() {
             mat = material_, params = params_, mver = material_version_, pver = params_version_;
             inputs = inputs_version_;
             az = azimuth_, el = elevation_;
+            draft = object_draft_;
             do_sheet = want_sheet_ || !sheet_png, do_object = want_object_ || !object_png;
             want_sheet_ = want_object_ = false;
             st = pending_;
@@ -214,7 +217,7 @@ void Session::render_loop() {
         render::PreviewOptions shading;
         render::ObjectPreviewOptions object;
         apply_params(params, m, shading, object);
-        object.size = opt_.object_size;
+        object.size = draft ? std::max(64, opt_.object_size / 2) : opt_.object_size;
         object.light_azimuth_deg = az;
         object.light_elevation_deg = el;
         object.shading = shading;
@@ -259,6 +262,8 @@ void Session::render_loop() {
         if (do_object) object_number = number;
         f->sheet_number = sheet_number, f->object_number = object_number;
         f->sheet_png = sheet_png, f->object_png = object_png;
+        if (do_object) object_draft = draft;
+        f->object_draft = object_draft;
         f->stages = st;
         f->render_ms = double(st.rendered - t0) * 1e-6;
         f->encode_ms = double(st.encoded - st.rendered) * 1e-6;
@@ -401,7 +406,7 @@ void Session::watch_loop() {
     }
 }
 
-bool Session::set_light(double az, double el, std::string& error) {
+bool Session::set_light(double az, double el, std::string& error, bool draft) {
     if (!std::isfinite(az) || az < -360 || az > 360)
         return (error = "light: azimuth must be in [-360, 360] degrees, got " + json(az).dump()), false;
     if (!std::isfinite(el) || el < -90 || el > 90)
@@ -409,6 +414,7 @@ bool Session::set_light(double az, double el, std::string& error) {
     {
         std::lock_guard<std::mutex> lk(mu_);
         azimuth_ = float(az), elevation_ = float(el);
+        object_draft_ = draft;
     }
     request(false, true, now_ns(), 0);
     return true;
@@ -531,6 +537,7 @@ json Session::state_json() const {
     if (!error.empty()) j["error"] = error;
     if (frame_) {
         j["stages"] = frame_->stages.to_json();
+        j["object_draft"] = frame_->object_draft;
         j["render_ms"] = frame_->render_ms;
         j["encode_ms"] = frame_->encode_ms;
     }

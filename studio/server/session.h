@@ -42,6 +42,7 @@ struct Frame {
     uint64_t sheet_number = 0, object_number = 0;  ///< the frames whose sheet / object these are (unchanged
                                                    ///< images are shared, and the page need not fetch them)
     std::shared_ptr<const std::string> sheet_png, object_png;
+    bool object_draft = false;  ///< the object at half size, for a light being dragged (see set_light)
     FrameStages stages;
     double render_ms = 0, encode_ms = 0;
 };
@@ -75,8 +76,10 @@ public:
     void stop();
 
     /// Each edit validates first and returns false with a message (the state untouched), else schedules a
-    /// frame. Light: azimuth in [-360, 360], elevation in [-90, 90] degrees.
-    bool set_light(double azimuth_deg, double elevation_deg, std::string& error);
+    /// frame. Light: azimuth in [-360, 360], elevation in [-90, 90] degrees. A `draft` light (one the page
+    /// is dragging) renders the object at half size, so frames keep up with the pointer; the light set
+    /// without `draft` when the drag ends, or any other edit, renders it whole again.
+    bool set_light(double azimuth_deg, double elevation_deg, std::string& error, bool draft = false);
     bool set_param(const std::string& node, const std::string& param, const nlohmann::json& value,
                    std::string& error);
     /// One graph edit (see GraphSource::apply); refused when no graph is served. `invalidated`: the nodes
@@ -126,6 +129,7 @@ private:
     uint64_t params_version_ = 0;
     float azimuth_ = -35.f, elevation_ = 35.f;
     bool want_sheet_ = false, want_object_ = false;
+    bool object_draft_ = false;  // the newest light is a dragged one
     FrameStages pending_;
     std::string load_error_;
     std::shared_ptr<const Frame> frame_;

@@ -119,6 +119,27 @@ TEST_F(StudioTest, LightMovesTheObjectNotTheSheet) {
     EXPECT_FLOAT_EQ(s["light"]["azimuth"].get<float>(), 60.f);
 }
 
+// A dragged light renders the object at half size (this fixture's 96 px object: the 64 px floor); the light
+// let go, or an edit of the material, renders it whole again.
+TEST_F(StudioTest, DraggedLightIsAHalfSizeDraftUntilLetGo) {
+    // Whether, after the edit, the object comes to be `size` px with the draft flag `draft` (frames already
+    // on their way may show the state before).
+    const auto object_becomes = [&](const char* path, const char* body, int size, bool draft) {
+        auto r = post(path, body);
+        EXPECT_EQ(r->status, 200) << r->body;
+        return wait_for([&] {
+            const json s = json::parse(get("/api/state")->body);
+            return s.value("object_draft", !draft) == draft &&
+                   png_size(get("/api/frame/object.png")->body) == std::make_pair(size, size);
+        });
+    };
+    EXPECT_TRUE(object_becomes("/api/light", R"({"azimuth": 30, "elevation": 20, "draft": true})", 64, true));
+    EXPECT_TRUE(object_becomes("/api/light", R"({"azimuth": 31, "elevation": 20})", 96, false));
+    EXPECT_TRUE(object_becomes("/api/light", R"({"azimuth": 32, "elevation": 20, "draft": true})", 64, true));
+    EXPECT_TRUE(object_becomes("/api/param", R"({"node": "material", "param": "specular_scale", "value": 2.0})", 96,
+                               false));
+}
+
 TEST_F(StudioTest, ParamChangesTheSheet) {
     const uint64_t n0 = frame_number();
     const std::string sheet0 = get("/api/frame/sheet.png")->body;
@@ -144,6 +165,7 @@ TEST_F(StudioTest, BadInputIs400WithTheMessageAndTheServerGoesOn) {
         {"/api/light", R"({"azimuth": 10, "elevation": 120})", "elevation must be in [-90, 90]"},
         {"/api/light", R"({"azimuth": 1e9, "elevation": 10})", "azimuth must be in"},
         {"/api/light", R"({"azimuth": "east", "elevation": 10})", "expected"},
+        {"/api/light", R"({"azimuth": 10, "elevation": 10, "draft": 1})", "draft"},
         {"/api/param", R"({"node": "material", "param": "depth", "value": -1})", "material.depth"},
         {"/api/param", R"({"node": "material", "param": "depth", "value": "deep"})", "material.depth"},
         {"/api/param", R"({"node": "nope", "param": "depth", "value": 1})", "unknown node 'nope'"},

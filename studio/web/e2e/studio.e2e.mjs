@@ -100,11 +100,14 @@ try {
     const t0 = performance.now();
     el.dispatchEvent(new PointerEvent('pointerdown', at(0)));
     let moves = 0;
+    let draftWidth = 0;  // the object image's width while dragging (a draft is half size)
     await new Promise((done) => {
       const step = () => {
         const t = performance.now() - t0;
         el.dispatchEvent(new PointerEvent('pointermove', at((t / ms) * Math.PI * 2)));
         moves += 1;
+        const img = document.querySelector('[data-testid=object]');
+        if (img && t > ms / 2) draftWidth = draftWidth || img.naturalWidth;
         if (t < ms) setTimeout(step, 16);
         else done();
       };
@@ -114,7 +117,7 @@ try {
     const median = (v) => (v.length ? v.slice().sort((x, y) => x - y)[Math.floor(v.length / 2)] : 0);
     const server = window.__studio.serverMs.slice(s0);
     return { frames: window.__studio.framesShown - f0, announced: window.__studio.framesAnnounced - a0,
-      seconds: (performance.now() - t0) / 1000, moves,
+      seconds: (performance.now() - t0) / 1000, moves, draftWidth,
       renderMs: median(server.map((x) => x[0])), encodeMs: median(server.map((x) => x[1])) };
   }, 3000);
   const fps = drag.frames / drag.seconds;
@@ -128,6 +131,10 @@ try {
   const after = await objectPixels();
   check(!before.equals(after), 'dragging the light changes the object');
   check(dragFrames > 5, `the drag delivered frames (${dragFrames})`);
+  check(drag.draftWidth > 0 && drag.draftWidth < 512, `frames while dragging are drafts (object ${drag.draftWidth} px)`);
+  const whole = await page.waitForFunction(() => document.querySelector('[data-testid=object]').naturalWidth >= 512,
+    null, { timeout: 10000 }).then(() => true, () => false);
+  check(whole, 'letting go of the light renders the object whole again (512 px)');
 
   // The hemisphere widget moves the light too.
   let n = await shown();

@@ -123,9 +123,9 @@ export default function App() {
 
   const sendLight = useMemo(() => latestOnly((l) => api('/api/light', l)), []);
   const sendParam = useMemo(() => latestOnly((p) => api('/api/param', p).then(() => setError(''))), []);
-  const moveLight = useCallback((l) => {
+  const moveLight = useCallback((l, draft = false) => {
     setLight(l);
-    sendLight(l);
+    sendLight({ ...l, draft });
   }, [sendLight]);
   const onParam = useCallback((node, param, value) => {
     setState((s) => {

@@ -21,14 +21,21 @@ export function discToLight(x, y) {
   return { azimuth, elevation };
 }
 
-// Drag on an element to move the light: the element's square is the disc.
+// Drag on an element to move the light: the element's square is the disc. While the pointer is down the
+// light is a draft (the server renders the object at half size to keep up); letting go sends it final.
 export function useLightDrag(onLight) {
   const dragging = useRef(false);
-  const at = (ev) => {
+  const last = useRef(null);
+  const at = (ev, draft) => {
     const r = ev.currentTarget.getBoundingClientRect();
     const x = ((ev.clientX - r.left) / r.width) * 2 - 1;
     const y = 1 - ((ev.clientY - r.top) / r.height) * 2;
-    onLight(discToLight(x, y));
+    last.current = discToLight(x, y);
+    onLight(last.current, draft);
+  };
+  const finish = () => {
+    if (dragging.current && last.current) onLight(last.current, false);
+    dragging.current = false;
   };
   return {
     onPointerDown: (ev) => {
@@ -38,10 +45,11 @@ export function useLightDrag(onLight) {
       } catch {
         // synthetic pointers (tests) cannot be captured
       }
-      at(ev);
+      at(ev, true);
     },
-    onPointerMove: (ev) => dragging.current && at(ev),
-    onPointerUp: () => (dragging.current = false),
+    onPointerMove: (ev) => dragging.current && at(ev, true),
+    onPointerUp: () => finish(),
+    onPointerCancel: () => finish(),
   };
 }
 
