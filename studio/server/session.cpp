@@ -5,6 +5,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <fstream>
@@ -84,6 +85,31 @@ void apply_params(const json& params, render::Material& m, render::PreviewOption
     render::parse_meso_mode(pp.value("meso", std::string("pom")), shading.meso.mode);
     shading.light_intensity = pp.value("intensity", 3.14159265);
     shading.meso.self_shadow = pp.value("self_shadow", true);
+}
+
+// Makes `watchers` (and their poll entries) watch exactly the folders `want`, keeping the watches of
+// folders still wanted. A folder that cannot be watched is left out, with the message in `error`.
+void watch_exactly(const std::vector<fs::path>& want, std::vector<fs::path>& folders,
+                   std::vector<std::unique_ptr<FolderWatcher>>& watchers, std::vector<pollfd>& fds,
+                   std::string& error) {
+    std::vector<fs::path> kept_folders;
+    std::vector<std::unique_ptr<FolderWatcher>> kept;
+    for (const auto& f : want) {
+        auto it = std::find(folders.begin(), folders.end(), f);
+        std::unique_ptr<FolderWatcher> w;
+        if (it != folders.end()) {
+            w = std::move(watchers[size_t(it - folders.begin())]);
+        } else {
+            w = std::make_unique<FolderWatcher>();
+            if (!w->open(f, error)) continue;
+        }
+        kept.push_back(std::move(w));
+        kept_folders.push_back(f);
+    }
+    folders = std::move(kept_folders);
+    watchers = std::move(kept);
+    fds.clear();
+    for (const auto& w : watchers) fds.push_back({w->fd(), POLLIN, 0});
 }
 
 }  // namespace
@@ -315,26 +341,25 @@ void Session::on_folder_events(const fs::path& folder, const std::vector<FolderE
 }
 
 // Graph mode: the graph's own folder and the folders of the files it reads, each watched recursively; a
-// change re-evaluates once the files being written are closed.
+// change re-evaluates once the files being written are closed. An edit that points a path parameter at
+// another folder adds that folder's watch (and drops the ones no longer read) before the next wait.
 void Session::watch_graph_loop() {
-    std::vector<fs::path> folders = graph_->watched_folders();
+    std::vector<fs::path> folders;
     std::vector<std::unique_ptr<FolderWatcher>> watchers;
     std::vector<pollfd> fds;
-    std::string error;
-    for (const auto& f : folders) {
-        auto w = std::make_unique<FolderWatcher>();
-        if (!w->open(f, error)) {
-            std::lock_guard<std::mutex> lk(mu_);
-            load_error_ = error;
-            continue;
-        }
-        fds.push_back({w->fd(), POLLIN, 0});
-        watchers.push_back(std::move(w));
-    }
+    uint64_t watched_version = ~uint64_t(0);
     std::vector<FolderEvent> events;
     std::vector<std::pair<fs::path, std::vector<FolderEvent>>> pending;
     int64_t quiet_since = 0;
     while (!stop_) {
+        if (graph_->version() != watched_version) {
+            watched_version = graph_->version();
+            std::string error;
+            watch_exactly(graph_->watched_folders(), folders, watchers, fds, error);
+            std::lock_guard<std::mutex> lk(mu_);
+            if (!error.empty()) load_error_ = error;
+            watching_ = folders;
+        }
         for (auto& p : fds) p.revents = 0;
         const int n = ::poll(fds.data(), fds.size(), pending.empty() ? 200 : opt_.retry_ms);
         if (n < 0 && errno != EINTR) return;
@@ -363,6 +388,10 @@ void Session::watch_loop() {
         std::lock_guard<std::mutex> lk(mu_);
         load_error_ = error;
         return;
+    }
+    {
+        std::lock_guard<std::mutex> lk(mu_);
+        watching_ = {fs::absolute(opt_.material_dir).lexically_normal()};
     }
     std::vector<FolderEvent> events;
     std::set<fs::path> writing;  // modified or created, not yet closed
@@ -532,7 +561,9 @@ json Session::state_json() const {
               {"sheet", {{"width", size.x}, {"height", size.y}, {"discs", discs}}},
               {"specular_maps", maps},
               {"graph", graph_ ? graph_->to_json() : json(nullptr)},
+              {"watching", json::array()},
               {"error", nullptr}};
+    for (const auto& f : watching_) j["watching"].push_back(f.string());
     const std::string error = !load_error_.empty() ? load_error_ : graph_ ? graph_->file_error() : "";
     if (!error.empty()) j["error"] = error;
     if (frame_) {

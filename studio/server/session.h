@@ -130,6 +130,7 @@ private:
     float azimuth_ = -35.f, elevation_ = 35.f;
     bool want_sheet_ = false, want_object_ = false;
     bool object_draft_ = false;  // the newest light is a dragged one
+    std::vector<std::filesystem::path> watching_;  // the folders watched now
     FrameStages pending_;
     std::string load_error_;
     std::shared_ptr<const Frame> frame_;

@@ -210,6 +210,36 @@ TEST_F(GraphStudioTest, OutsideEditsOfTheGraphAndItsInputsShow) {
     EXPECT_TRUE(wait_for([&] { return frame_number() > before; })) << "the studio keeps rendering";
 }
 
+// A path parameter pointed at a folder the graph did not read when the studio started: that folder is watched
+// from then on, and the one no longer read is dropped.
+TEST_F(GraphStudioTest, AFolderAPathParameterMovesToIsWatchedFromThen) {
+    const fs::path elsewhere = fs::absolute(dir_ / "elsewhere").lexically_normal();
+    const auto watching = [&](const fs::path& f) {
+        const json s = state();
+        for (const auto& w : s["watching"])
+            if (w.get<std::string>() == f.string()) return true;
+        return false;
+    };
+    ASSERT_TRUE(wait_for([&] { return watching(fs::absolute(dir_ / "photos").lexically_normal()); }))
+        << state()["watching"].dump();
+    fs::create_directories(elsewhere);
+    write_photo(elsewhere / "tiles.png", 0.8f);
+    const auto photo_last_run = [&] {
+        const json e = state()["graph"]["evaluation"];
+        return e["nodes"].contains("photo") ? e["nodes"]["photo"]["last_run"].get<uint64_t>() : uint64_t(0);
+    };
+    const uint64_t before_edit = state()["graph"]["evaluation"]["number"].get<uint64_t>();
+    auto r = post("/api/param", {{"node", "photo"}, {"param", "file"}, {"value", (elsewhere / "tiles.png").string()}});
+    ASSERT_EQ(r->status, 200) << r->body;
+    ASSERT_TRUE(wait_for([&] { return watching(elsewhere); })) << state()["watching"].dump();
+    EXPECT_FALSE(watching(fs::absolute(dir_ / "photos").lexically_normal())) << state()["watching"].dump();
+    // The edit's own evaluation reads the new photo; after it, only a change of the file runs the node again.
+    ASSERT_TRUE(wait_for([&] { return photo_last_run() > before_edit; })) << state()["graph"]["evaluation"].dump();
+    const uint64_t edit_run = photo_last_run();
+    write_photo(elsewhere / "tiles.png", 0.3f);
+    EXPECT_TRUE(wait_for([&] { return photo_last_run() > edit_run; })) << state()["graph"]["evaluation"].dump();
+}
+
 TEST_F(GraphStudioTest, PaintIsRefusedAndNodeErrorsAreShown) {
     auto r = post("/api/paint", {{"map", 0}, {"points", {{0.5, 0.5}}}, {"radius", 0.1}, {"opacity", 1.0}, {"color", {1, 1, 1}}});
     EXPECT_EQ(r->status, 400);
