@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "nodes/common.h"
+#include "nodes/specular/tilt_curve.h"
 #include "render/rotation.h"
 #include "render/shading.h"
 
@@ -48,22 +49,6 @@ ImagePtr first_channels(const ImagePtr& img, int c) {
 }
 
 }  // namespace
-
-render::TiltCurve tilt_from_curve(const Curve& c) {
-    render::TiltCurve t;
-    t.points.clear();
-    for (const auto& p : c.points) t.points.emplace_back(p.x, p.y);
-    t.linear = c.interpolation == "linear";
-    return t;
-}
-
-Curve curve_from_tilt(const render::TiltCurve& t) {
-    Curve c;
-    c.points.clear();
-    for (const auto& [x, y] : t.points) c.points.push_back({x, y});
-    c.interpolation = t.linear ? "linear" : "monotone";
-    return c;
-}
 
 OIIO::ImageBuf default_specular_map(int size) {
     size = std::max(size, 2);
@@ -144,7 +129,7 @@ bool assemble_material(const AssembleInputs& in, render::Material& out, std::str
                false;
     }
 
-    if (in.tilt) m.tilt = tilt_from_curve(*in.tilt);
+    if (in.tilt) m.tilt = to_tilt_curve(*in.tilt);
     m.depth = in.depth;
     m.specular_scale = in.specular_scale;
     m.tiling_u = in.tiling_u;

@@ -42,10 +42,6 @@ bool assemble_material(const AssembleInputs& in, render::Material& out, std::str
 /// direction), size x size, sigma 0.12 in disc units (about 14 degrees of half-vector inclination).
 OIIO::ImageBuf default_specular_map(int size = 64);
 
-/// The graph's curve as the render library's tilt curve.
-render::TiltCurve tilt_from_curve(const Curve& c);
-/// The render library's tilt curve as the graph's curve.
-Curve curve_from_tilt(const render::TiltCurve& t);
 
 /// One map of a material as an image: a constant is expanded to `width` x `height` (1x1 when either is 0).
 OIIO::ImageBuf map_to_image(const render::Map& m, int width, int height);
