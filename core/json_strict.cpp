@@ -11,8 +11,6 @@ namespace matgraph::core {
 
 namespace {
 
-using json = nlohmann::json;
-
 // An input iterator over the text that publishes how far the parser has read, so that an event (which
 // nlohmann's SAX interface reports without a position) can be located.
 struct TrackingIterator {
@@ -47,9 +45,12 @@ std::string line_column(std::string_view text, size_t offset) {
     return "line " + std::to_string(line) + ", column " + std::to_string(col);
 }
 
-// Builds the DOM like json::parse, keeping per open object the keys seen so far.
+// Builds the DOM like json::parse, keeping per open object the keys seen so far. `Json` is nlohmann::json or
+// nlohmann::ordered_json (graph files keep their key order).
+template <class Json>
 class StrictBuilder {
 public:
+    using json = Json;
     StrictBuilder(std::string_view text, const char** read_to, const JsonLimits& limits, json& root)
         : text_(text), read_to_(read_to), limits_(limits), root_(root) {}
 
@@ -141,9 +142,9 @@ private:
     std::string key_;
 };
 
-}  // namespace
 
-bool parse_json_strict(std::string_view text, json& out, std::string& error, const JsonLimits& limits) {
+template <class Json>
+bool parse_strict(std::string_view text, Json& out, std::string& error, const JsonLimits& limits) {
     if (text.size() > limits.max_bytes) {
         error = std::to_string(text.size()) + " bytes, more than the " + std::to_string(limits.max_bytes) +
                 "-byte limit of a JSON file";
@@ -151,15 +152,26 @@ bool parse_json_strict(std::string_view text, json& out, std::string& error, con
     }
     const char* read_to = text.data();
     TrackingIterator first{text.data(), &read_to}, last{text.data() + text.size(), &read_to};
-    out = json();
-    StrictBuilder builder(text, &read_to, limits, out);
-    const bool ok = json::sax_parse(first, last, &builder, nlohmann::json::input_format_t::json, true,
+    out = Json();
+    StrictBuilder<Json> builder(text, &read_to, limits, out);
+    const bool ok = Json::sax_parse(first, last, &builder, nlohmann::json::input_format_t::json, true,
                                     limits.allow_comments);
     if (!ok) error = builder.error.empty() ? "invalid JSON" : builder.error;
     return ok;
 }
 
-bool read_json_file_strict(const std::filesystem::path& file, json& out, std::string& error,
+}  // namespace
+
+bool parse_json_strict(std::string_view text, nlohmann::json& out, std::string& error, const JsonLimits& limits) {
+    return parse_strict(text, out, error, limits);
+}
+
+bool parse_json_strict(std::string_view text, nlohmann::ordered_json& out, std::string& error,
+                       const JsonLimits& limits) {
+    return parse_strict(text, out, error, limits);
+}
+
+bool read_json_file_strict(const std::filesystem::path& file, nlohmann::json& out, std::string& error,
                            const JsonLimits& limits) {
     const std::string name = "'" + file.string() + "'";
     std::error_code ec;

@@ -23,6 +23,9 @@ struct JsonLimits {
 /// appears twice in one object (the second occurrence is located), nesting deeper than the limit, or a
 /// text larger than the limit. `out` is unspecified on failure.
 bool parse_json_strict(std::string_view text, nlohmann::json& out, std::string& error, const JsonLimits& limits = {});
+/// The same into an ordered_json, which keeps the keys in the order of the text.
+bool parse_json_strict(std::string_view text, nlohmann::ordered_json& out, std::string& error,
+                       const JsonLimits& limits = {});
 
 /// Reads and parses `file` with parse_json_strict. False with `error` = "'FILE': ..." when the file cannot
 /// be read, is larger than the limit, or does not parse.

@@ -233,22 +233,13 @@ void load_local_types(GraphDocument& doc, const Registry& reg, const std::vector
 bool parse_graph_impl(const std::string& text, const std::filesystem::path& base_dir, GraphDocument& out,
                       std::string& error, const std::string& source_name, const Registry& reg,
                       const std::vector<std::string>& chain) {
-    {
-        // The strict parser rejects what nlohmann's would silently resolve: a key given twice in one object.
-        json strict;
-        core::JsonLimits limits;
-        limits.allow_comments = true;
-        std::string why;
-        if (!core::parse_json_strict(text, strict, why, limits)) {
-            error = source_name + ": malformed JSON: " + why;
-            return false;
-        }
-    }
+    // The strict parser rejects what nlohmann's would silently resolve: a key given twice in one object.
     ordered_json j;
-    try {
-        j = ordered_json::parse(text, nullptr, true, /*ignore_comments=*/true);
-    } catch (const ordered_json::parse_error& e) {
-        error = source_name + ": malformed JSON: " + e.what();
+    core::JsonLimits limits;
+    limits.allow_comments = true;
+    std::string why;
+    if (!core::parse_json_strict(text, j, why, limits)) {
+        error = source_name + ": malformed JSON: " + why;
         return false;
     }
     GraphDocument doc;
