@@ -77,6 +77,9 @@ bool write_preview_image(const OIIO::ImageBuf& linear, const std::filesystem::pa
         std::string how;
         if (!encode_for_display(linear, img, o, how, error)) return (error = file.string() + ": " + error), false;
         img.specmod().attribute("Software", "matgraph preview");
+        // A preview is looked at and made again, not archived: zlib level 3 encodes a sheet in less than half
+        // the time of the default 6 for 4 % more bytes (bench_studio's level table).
+        img.specmod().attribute("png:compressionLevel", 3);
         img.set_write_format(OIIO::TypeDesc::UINT8);
     }
     const OIIO::TypeDesc format = ext == ".exr" ? OIIO::TypeDesc::HALF : OIIO::TypeDesc::UINT8;
