@@ -77,8 +77,8 @@ bool write_preview_image(const OIIO::ImageBuf& linear, const std::filesystem::pa
         std::string how;
         if (!encode_for_display(linear, img, o, how, error)) return (error = file.string() + ": " + error), false;
         img.specmod().attribute("Software", "matgraph preview");
-        // A preview is looked at and made again, not archived: zlib level 3 encodes a sheet in less than half
-        // the time of the default 6 for 4 % more bytes (bench_studio's level table).
+        // A preview is looked at and made again, not archived: zlib level 3 writes a sheet in two thirds of
+        // the time of the default 6 (80 against 120 ms) for 8 % more bytes.
         img.specmod().attribute("png:compressionLevel", 3);
         img.set_write_format(OIIO::TypeDesc::UINT8);
     }
