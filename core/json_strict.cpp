@@ -142,7 +142,6 @@ private:
     std::string key_;
 };
 
-
 template <class Json>
 bool parse_strict(std::string_view text, Json& out, std::string& error, const JsonLimits& limits) {
     if (text.size() > limits.max_bytes) {

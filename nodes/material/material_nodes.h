@@ -42,7 +42,6 @@ bool assemble_material(const AssembleInputs& in, render::Material& out, std::str
 /// direction), size x size, sigma 0.12 in disc units (about 14 degrees of half-vector inclination).
 OIIO::ImageBuf default_specular_map(int size = 64);
 
-
 /// One map of a material as an image: a constant is expanded to `width` x `height` (1x1 when either is 0).
 OIIO::ImageBuf map_to_image(const render::Map& m, int width, int height);
 /// Width and height shared by the material's spatial images (0, 0 when all of them are constants).

@@ -29,8 +29,8 @@ std::shared_ptr<const LabelMask> label_mask(const std::string& text, int font_si
     static std::mutex mu;
     static std::map<std::pair<std::string, int>, std::shared_ptr<const LabelMask>> cache;
     std::lock_guard<std::mutex> lk(mu);
-    auto& slot = cache[{text, font_size}];
-    if (slot) return slot;
+    const auto key = std::make_pair(text, font_size);
+    if (auto it = cache.find(key); it != cache.end()) return it->second;
     auto m = std::make_shared<LabelMask>();
     const OIIO::ROI box = OIIO::ImageBufAlgo::text_size(text, font_size, "DejaVuSans");
     if (box.defined() && box.width() > 0 && box.height() > 0) {
@@ -47,8 +47,9 @@ std::shared_ptr<const LabelMask> label_mask(const std::string& text, int font_si
     }
     // No font: no labels, as before. Layouts are few; a bound keeps an odd caller from growing this forever.
     (void)OIIO::geterror();
-    if (cache.size() > 512) cache.clear();
-    return cache[{text, font_size}] = m;
+    if (cache.size() >= 512) cache.clear();
+    cache.emplace(key, m);
+    return m;
 }
 
 // Draws `text` with its baseline's left end at (x, y) over an RGB float image, blending by coverage.

@@ -71,8 +71,13 @@ json report_json(const EvalReport& r, const json& previous, const GraphDocument&
         if (!n.error.empty()) e["error"] = n.error;
         nodes[n.id] = e;
     }
-    return {{"number", number}, {"ok", r.ok}, {"seconds", r.seconds}, {"kernel_calls", r.kernel_calls}, {"cache_hits", r.cache_hits},
-            {"errors", r.errors}, {"nodes", nodes}};
+    return {{"number", number},
+            {"ok", r.ok},
+            {"seconds", r.seconds},
+            {"kernel_calls", r.kernel_calls},
+            {"cache_hits", r.cache_hits},
+            {"errors", r.errors},
+            {"nodes", nodes}};
 }
 
 }  // namespace

@@ -257,9 +257,14 @@ void StudioServer::routes() {
             if (f && f->number > *last) {
                 *last = f->number;
                 *quiet = 0;
-                const json d = {{"frame", f->number}, {"sheet", f->sheet_number}, {"object", f->object_number},
-                                {"object_draft", f->object_draft}, {"stages", f->stages.to_json()}, {"render_ms", f->render_ms},
-                                {"encode_ms", f->encode_ms}, {"sent_ns", now_ns()}};
+                const json d = {{"frame", f->number},
+                                {"sheet", f->sheet_number},
+                                {"object", f->object_number},
+                                {"object_draft", f->object_draft},
+                                {"stages", f->stages.to_json()},
+                                {"render_ms", f->render_ms},
+                                {"encode_ms", f->encode_ms},
+                                {"sent_ns", now_ns()}};
                 msg = "event: frame\ndata: " + d.dump() + "\n\n";
             } else if (++*quiet % 8 == 0) {
                 msg = ": idle\n\n";  // finds a closed page within two seconds
