@@ -21,6 +21,15 @@ function check(ok, what) {
   if (!ok) failures += 1;
 }
 
+// Whether the element's pixels come to differ from `before` within `ms`: the first new frame after an edit
+// may be one already on its way for an earlier edit (under a sanitizer on a loaded machine, frames take
+// 100 ms and more).
+async function pixelsChangeFrom(locator, before, ms = 15000) {
+  for (const end = Date.now() + ms; Date.now() < end; await locator.page().waitForTimeout(100))
+    if (!before.equals(await locator.screenshot())) return true;
+  return false;
+}
+
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'matgraph-e2e-'));
 const mat = path.join(tmp, 'mat');
 execFileSync(bin, ['create', path.join(repo, 'samples/photos/rusty_metal.png'), '-o', mat], { stdio: 'inherit' });
@@ -146,12 +155,12 @@ try {
 
   // A slider generated from the declarations: specular_scale changes the sheet.
   const sheetPixels = () => page.locator('[data-testid=sheet]').screenshot();
+  const sheetChangesFrom = (before) => pixelsChangeFrom(page.locator('[data-testid=sheet]'), before);
   let sheetBefore = await sheetPixels();
   n = await shown();
   await page.locator('[data-testid="material.specular_scale"]').fill('4');
   await waitNewFrame(n);
-  await page.waitForTimeout(200);
-  check(!sheetBefore.equals(await sheetPixels()), 'moving the specular_scale slider changes the sheet');
+  check(await sheetChangesFrom(sheetBefore), 'moving the specular_scale slider changes the sheet');
 
   // A map rewritten on disk (temporary file + rename, as a paint program saves) shows up.
   const doc = JSON.parse(fs.readFileSync(path.join(mat, 'material.json'), 'utf8'));
@@ -164,8 +173,7 @@ try {
   fs.renameSync(path.join(mat, '.incoming.png'), diffuse);
   await waitNewFrame(n);
   results.push(['file_saved_to_frame_shown_ms', Date.now() - t1]);
-  await page.waitForTimeout(200);
-  check(!sheetBefore.equals(await sheetPixels()), 'a map file rewritten on disk shows in the sheet');
+  check(await sheetChangesFrom(sheetBefore), 'a map file rewritten on disk shows in the sheet');
 
   // A brush stroke on the disc lands in the saved map.
   const specFile = path.join(mat, doc.maps.specular[0].file);
@@ -234,8 +242,7 @@ try {
   let k = await gshown();
   await gpage.locator('[data-testid="depth.value"]').first().fill('0.06');
   await gwait(k);
-  await gpage.waitForTimeout(300);
-  check(!objBefore.equals(await gpage.locator('[data-testid=object]').screenshot()), 'the graph\'s depth slider changes the object');
+  check(await pixelsChangeFrom(gpage.locator('[data-testid=object]'), objBefore), 'the graph\'s depth slider changes the object');
   check((await gstate()).graph.document.nodes.depth.params.value === 0.06, 'the slider edited the graph');
 
   // Add a node from the menu, then connect it by dragging from its output to the material's depth.
