@@ -18,6 +18,8 @@ bool export_fit_errors(const render::Material& m, const PbrExport& p, int n, std
     }
     const auto index = K > 1 ? map_values(m.index, p.width, p.height, int(K)) : std::vector<float>(texels, 1.f);
     std::vector<OIIO::ImageBuf> constant_maps(K);
+    const render::TiltLut lut(m.tilt);
+    const render::TiltLut* tilt = lut.identity() ? nullptr : &lut;
     for (size_t k = 0; k < K; ++k) {
         std::vector<double> wsum(K, 0.0);
         size_t count = 0;
@@ -66,11 +68,11 @@ bool export_fit_errors(const render::Material& m, const PbrExport& p, int n, std
         ce.map = int(k);
         ce.share = double(count) / texels;
         FitError e;
-        if (!eq3_vs_lobes_error(maps, weights, 0.f, {core}, n, true, e, error)) return false;
+        if (!eq3_vs_lobes_error(maps, weights, 0.f, {core}, n, true, e, error, tilt)) return false;
         ce.gltf_core = e.relative();
-        if (!eq3_vs_lobes_error(maps, weights, 0.f, {blend}, n, true, e, error)) return false;
+        if (!eq3_vs_lobes_error(maps, weights, 0.f, {blend}, n, true, e, error, tilt)) return false;
         ce.gltf_khr = e.relative();
-        if (!eq3_vs_lobes_error(maps, weights, 0.f, lossless, n, true, e, error)) return false;
+        if (!eq3_vs_lobes_error(maps, weights, 0.f, lossless, n, true, e, error, tilt)) return false;
         ce.mtlx_lossless = e.relative();
         out.push_back(ce);
     }

@@ -7,6 +7,8 @@
 #include "core/math.h"
 #include "nodes/common.h"
 #include "nodes/height/height_ops.h"
+#include "render/parabolic.h"
+#include "render/shading.h"
 
 namespace matgraph::nodes {
 namespace {
@@ -134,6 +136,34 @@ bool fit_specular_map(const OIIO::ImageBuf& map, LobeFit& out, std::string& erro
     return true;
 }
 
+bool tilted_specular_map(const OIIO::ImageBuf& map, const render::TiltLut& tilt, OIIO::ImageBuf& out,
+                         std::string& error) {
+    const int size = map.spec().width;
+    if (size < 4 || map.spec().height != size || map.spec().nchannels != 3) {
+        error = "tilted_specular_map: needs a square RGB parabolic map of at least 4x4";
+        return false;
+    }
+    if (tilt.identity()) {
+        out = to_float(map);
+        return true;
+    }
+    const render::SpecularMapTable table(render::Map(std::make_shared<const OIIO::ImageBuf>(to_float(map))));
+    std::vector<float> px(size_t(size) * size * 3, 0.f);
+    for (int j = 0; j < size; ++j)
+        for (int i = 0; i < size; ++i) {
+            const glm::vec2 st(2.f * (i + 0.5f) / size - 1.f, 1.f - 2.f * (j + 0.5f) / size);
+            if (glm::dot(st, st) > 1.f) continue;
+            const glm::vec3 h = render::disc_to_direction(st);
+            const float theta = std::acos(std::clamp(h.z, 0.f, 1.f)), phi = std::atan2(h.y, h.x);
+            const float tt = tilt.apply(theta);
+            const glm::vec3 ht(std::sin(tt) * std::cos(phi), std::sin(tt) * std::sin(phi), std::cos(tt));
+            const glm::vec3 c = table.lookup(ht);
+            for (int k = 0; k < 3; ++k) px[(size_t(j) * size + i) * 3 + k] = c[k];
+        }
+    out = image_from_pixels(size, size, 3, px);
+    return true;
+}
+
 void split_metallic(const float* d, const float* f0, float& m, float* base, float* spec) {
     const float ld = lum(d), lf = lum(f0);
     m = 0.f;
@@ -178,9 +208,11 @@ bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, 
     out.width = w;
     out.height = h;
     const size_t K = m.specular_maps.size(), n = size_t(w) * h;
-    // Lobes: the import's exact levels, or fitted.
+    // Lobes: the import's exact levels (fitted with identity tilt), or fitted to the maps seen through the
+    // tilt, which folds the curve into each lobe's width.
+    const render::TiltLut tilt(m.tilt);
     const auto& prov = m.provenance;
-    const bool from_prov = prov.contains("specular_fit") && prov["specular_fit"].contains("levels") &&
+    const bool from_prov = tilt.identity() && prov.contains("specular_fit") && prov["specular_fit"].contains("levels") &&
                            prov["specular_fit"]["levels"].is_array() && prov["specular_fit"]["levels"].size() == K;
     for (size_t k = 0; k < K; ++k) {
         LobeFit lf;
@@ -191,13 +223,15 @@ bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, 
             constant_map = image_from_pixels(8, 8, 3, std::vector<float>(8 * 8 * 3, c.empty() ? 0.f : c[0]));
         }
         const OIIO::ImageBuf& sk = img ? *img : constant_map;
+        OIIO::ImageBuf seen;
+        if (!from_prov && !tilted_specular_map(sk, tilt, seen, error)) return false;
         if (from_prov) {
             const auto& lv = prov["specular_fit"]["levels"][k];
             lf.lobe.roughness = lv.value("roughness", 0.5f);
             if (lv.contains("color") && lv["color"].is_array() && lv["color"].size() == 3)
                 for (int c = 0; c < 3; ++c) lf.color[c] = lv["color"][c].get<float>();
             lf.from_provenance = true;
-        } else if (!fit_specular_map(sk, lf, error)) {
+        } else if (!fit_specular_map(seen, lf, error)) {
             error = "specular map " + std::to_string(k) + ": " + error;
             return false;
         }
@@ -205,7 +239,9 @@ bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, 
         lobe.roughness = std::max(lobe.roughness, kMinFitRoughness);
         // The lobe's height is carried by its colour scale: compare shapes with the scale applied.
         lobe.weight = lf.color[1];
-        if (!eq3_vs_lobes_error({&sk}, {1.f}, 0.f, {lobe}, error_grid, true, lf.error, error)) return false;
+        if (!eq3_vs_lobes_error({&sk}, {1.f}, 0.f, {lobe}, error_grid, true, lf.error, error,
+                                tilt.identity() ? nullptr : &tilt))
+            return false;
         out.lobes.push_back(lf);
     }
     const auto diffuse = map_values(m.diffuse, w, h, 3), mask = map_values(m.specular_mask, w, h, 1),

@@ -14,6 +14,7 @@
 
 #include "nodes/interchange/pbr_fit.h"
 #include "render/material.h"
+#include "render/tilt.h"
 
 namespace matgraph::nodes {
 
@@ -29,6 +30,12 @@ struct LobeFit {
 /// of its luminance over the disc, roughness by golden-section search on the radial profile against
 /// fit_ggx_profile (least-squares scale per candidate), colour from the scale per channel.
 bool fit_specular_map(const OIIO::ImageBuf& map, LobeFit& out, std::string& error);
+
+/// The specular map as Eq. 3 sees it through the tilt curve: out(H) = map(H_T), H_T = direction(T(theta_H),
+/// phi_H) (SPEC section 6), at the map's size (RGB, bilinear, 0 outside the disc). This is the lobe over the
+/// true half vector that an export target has to reproduce; with identity tilt it is the map itself.
+bool tilted_specular_map(const OIIO::ImageBuf& map, const render::TiltLut& tilt, OIIO::ImageBuf& out,
+                         std::string& error);
 
 /// The values of a map at w x h texels, `channels` per texel (a constant broadcast; an image of that size
 /// read as it is, its last channel repeated when it has fewer).
@@ -51,12 +58,15 @@ struct PbrExport {
 };
 
 /// Builds the export maps of `m` (valid material). Lobes come from provenance.specular_fit when it lists
-/// one level per specular map (import's exact roughness), else from fit_specular_map. `error_grid`: n of
-/// the direction grid for the lobe fit errors.
+/// one level per specular map (import's exact roughness) and the tilt is the identity (the import's), else
+/// from fit_specular_map of each map seen through the tilt (tilted_specular_map), so a tilt curve is carried
+/// by the lobes' roughness and anisotropy. `error_grid`: n of the direction grid for the lobe fit errors,
+/// which are measured against Eq. 3 with the material's tilt.
 bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, std::string& error);
 
 /// What each export target loses against Eq. 3 for one texel class (the texels whose heaviest index weight
-/// is specular map k), at the class's mean index weights, without rotation, F = 1 on both sides: relative
+/// is specular map k), at the class's mean index weights, with the material's tilt and without rotation,
+/// F = 1 on both sides: relative
 /// RMSE of the cosine-weighted specular term over n x n light and n x n view directions (0..85 degrees).
 struct ClassFitError {
     int map = 0;                ///< k

@@ -134,7 +134,7 @@ bool eq3_vs_ggx_error(const std::vector<const OIIO::ImageBuf*>& maps, const std:
 
 bool eq3_vs_lobes_error(const std::vector<const OIIO::ImageBuf*>& maps, const std::vector<float>& weights,
                         float rotation, const std::vector<GgxLobe>& lobes, int n, bool reference_is_eq3,
-                        FitError& out, std::string& error) {
+                        FitError& out, std::string& error, const render::TiltLut* tilt) {
     if (maps.empty() || maps.size() != weights.size() || maps.size() > size_t(render::kMaxLobesPerPoint)) {
         error = "eq3_vs_lobes_error: needs 1.." + std::to_string(render::kMaxLobesPerPoint) +
                 " maps with one weight each";
@@ -150,6 +150,7 @@ bool eq3_vs_lobes_error(const std::vector<const OIIO::ImageBuf*>& maps, const st
     f.r0 = 1.f;  // F = 1: Fresnel is shared by both models (see pbr_fit.h)
     f.lobe_count = int(maps.size());
     f.set_rotation(rotation);
+    f.tilt = tilt;
     for (size_t k = 0; k < maps.size(); ++k) {
         if (!maps[k] || maps[k]->spec().nchannels != 3) {
             error = "eq3_vs_lobes_error: specular map " + std::to_string(k) + " must be RGB";

@@ -15,6 +15,10 @@
 
 #include <OpenImageIO/imagebuf.h>
 
+namespace matgraph::render {
+class TiltLut;
+}
+
 namespace matgraph::nodes {
 
 /// Roughness below this is fitted as this: a sharper lobe is narrower than a texel of a 256 map.
@@ -62,11 +66,11 @@ struct FitError {
 bool eq3_vs_ggx_error(const std::vector<const OIIO::ImageBuf*>& maps, const std::vector<float>& weights,
                       float roughness, int n, FitError& out, std::string& error);
 
-/// The general form: Eq. 3 (maps, weights, rotation delta_phi in radians; r0 = 1) against the sum of
-/// `lobes`, with `reference_is_eq3` choosing which side the relative error divides by (exports measure what
-/// they lose against the material, so Eq. 3 is the reference there).
+/// The general form: Eq. 3 (maps, weights, rotation delta_phi in radians, tilt; r0 = 1) against the sum
+/// of `lobes`, with `reference_is_eq3` choosing which side the relative error divides by (exports measure
+/// what they lose against the material, so Eq. 3 is the reference there). `tilt` nullptr = identity.
 bool eq3_vs_lobes_error(const std::vector<const OIIO::ImageBuf*>& maps, const std::vector<float>& weights,
                         float rotation, const std::vector<GgxLobe>& lobes, int n, bool reference_is_eq3,
-                        FitError& out, std::string& error);
+                        FitError& out, std::string& error, const render::TiltLut* tilt = nullptr);
 
 }  // namespace matgraph::nodes

@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "nodes/interchange/export_maps.h"
 #include "nodes/interchange/pbr_fit.h"
 #include "nodes/interchange/pbr_import.h"
+#include "nodes/common.h"
 #include "nodes/interchange/texture_roles.h"
+#include "render/tilt.h"
 
 using namespace matgraph::nodes;
 
@@ -106,4 +109,62 @@ TEST(PbrFit, MetallicSplit) {
     split_metallic(d3, f3, m, base, spec);
     EXPECT_NEAR(m, 0.5f, 1e-3f);
     EXPECT_NEAR(base[0], a[0], 2e-3f);
+}
+
+TEST(PbrFit, ATiltCurveIsCarriedByTheFittedLobes) {
+    // A tilt of slope c near the normal looks the map up at c times the angle, so the lobe Eq. 3 shades with
+    // is 1/c as wide: GGX's alpha scales by 1/c and its roughness by 1/sqrt(c). An export must fit that lobe,
+    // not the map as painted. Slope 1/2 widens the highlight, slope 3/2 narrows it.
+    OIIO::ImageBuf map;
+    std::string err;
+    ASSERT_TRUE(ggx_specular_map(0.3f, {1.f, 1.f, 1.f}, 128, map, err)) << err;
+    const matgraph::render::TiltLut identity(matgraph::render::TiltCurve{});
+    OIIO::ImageBuf same;
+    ASSERT_TRUE(tilted_specular_map(map, identity, same, err)) << err;
+    const auto a = read_pixels(map), b = read_pixels(same);
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) ASSERT_FLOAT_EQ(a[i], b[i]);
+    LobeFit painted;
+    ASSERT_TRUE(fit_specular_map(map, painted, err)) << err;
+    EXPECT_NEAR(painted.lobe.roughness, 0.3f, 0.02f);
+    painted.lobe.weight = painted.color[1];
+
+    for (float slope : {0.5f, 1.5f}) {
+        SCOPED_TRACE("tilt slope " + std::to_string(slope));
+        matgraph::render::TiltCurve curve;
+        curve.points = {{0.f, 0.f}, {0.5f, 0.5f * slope}, {1.f, 1.f}};
+        curve.linear = true;
+        const matgraph::render::TiltLut tilt(curve);
+        OIIO::ImageBuf seen;
+        ASSERT_TRUE(tilted_specular_map(map, tilt, seen, err)) << err;
+        LobeFit tilted;
+        ASSERT_TRUE(fit_specular_map(seen, tilted, err)) << err;
+        EXPECT_NEAR(tilted.lobe.roughness, 0.3f / std::sqrt(slope), 0.02f);
+        EXPECT_NEAR(tilted.lobe.anisotropy, 0.f, 1e-3f);
+
+        // Against Eq. 3 with the tilt, the tilted fit loses less than the painted one, and about what an
+        // untilted map of the same width loses (the floor of Eq. 3 vs GGX, docs/interchange.md).
+        OIIO::ImageBuf wide;
+        ASSERT_TRUE(ggx_specular_map(tilted.lobe.roughness, {1.f, 1.f, 1.f}, 128, wide, err)) << err;
+        LobeFit untilted;
+        ASSERT_TRUE(fit_specular_map(wide, untilted, err)) << err;
+        for (LobeFit* f : {&tilted, &untilted}) f->lobe.weight = f->color[1];
+        FitError with_tilt, ignoring_tilt, floor;
+        ASSERT_TRUE(eq3_vs_lobes_error({&map}, {1.f}, 0.f, {tilted.lobe}, 6, true, with_tilt, err, &tilt)) << err;
+        ASSERT_TRUE(eq3_vs_lobes_error({&map}, {1.f}, 0.f, {painted.lobe}, 6, true, ignoring_tilt, err, &tilt));
+        ASSERT_TRUE(eq3_vs_lobes_error({&wide}, {1.f}, 0.f, {untilted.lobe}, 6, true, floor, err));
+        EXPECT_LT(with_tilt.relative(), ignoring_tilt.relative());
+        EXPECT_LT(with_tilt.relative(), 1.1 * floor.relative());
+        std::printf("slope %.1f: relative RMSE %.3f with the tilt folded in, %.3f ignoring it, floor %.3f\n", slope,
+                    with_tilt.relative(), ignoring_tilt.relative(), floor.relative());
+
+        // material_to_pbr folds the material's tilt into its roughness the same way.
+        matgraph::render::Material m;
+        m.specular_maps = {matgraph::render::Map(std::make_shared<const OIIO::ImageBuf>(map))};
+        m.tilt = curve;
+        PbrExport bent;
+        ASSERT_TRUE(material_to_pbr(m, 4, bent, err)) << err;
+        EXPECT_NEAR(bent.lobes[0].lobe.roughness, tilted.lobe.roughness, 1e-4f);
+        EXPECT_NEAR(bent.roughness[0], tilted.lobe.roughness, 1e-4f);
+    }
 }
