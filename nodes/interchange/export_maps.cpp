@@ -212,8 +212,9 @@ bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, 
     // tilt, which folds the curve into each lobe's width.
     const render::TiltLut tilt(m.tilt);
     const auto& prov = m.provenance;
-    const bool from_prov = tilt.identity() && prov.contains("specular_fit") && prov["specular_fit"].contains("levels") &&
-                           prov["specular_fit"]["levels"].is_array() && prov["specular_fit"]["levels"].size() == K;
+    const bool from_prov =
+        tilt.identity() && prov.contains("specular_fit") && prov["specular_fit"].contains("levels") &&
+        prov["specular_fit"]["levels"].is_array() && prov["specular_fit"]["levels"].size() == K;
     for (size_t k = 0; k < K; ++k) {
         LobeFit lf;
         const auto& img = m.specular_maps[k].image;

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include "nodes/common.h"
 #include "nodes/interchange/export_maps.h"
 #include "nodes/interchange/pbr_fit.h"
 #include "nodes/interchange/pbr_import.h"
-#include "nodes/common.h"
 #include "nodes/interchange/texture_roles.h"
 #include "render/tilt.h"
 
@@ -150,13 +150,15 @@ TEST(PbrFit, ATiltCurveIsCarriedByTheFittedLobes) {
         ASSERT_TRUE(fit_specular_map(wide, untilted, err)) << err;
         for (LobeFit* f : {&tilted, &untilted}) f->lobe.weight = f->color[1];
         FitError with_tilt, ignoring_tilt, floor;
-        ASSERT_TRUE(eq3_vs_lobes_error({&map}, {1.f}, 0.f, {tilted.lobe}, 6, true, with_tilt, err, &tilt)) << err;
-        ASSERT_TRUE(eq3_vs_lobes_error({&map}, {1.f}, 0.f, {painted.lobe}, 6, true, ignoring_tilt, err, &tilt));
+        ASSERT_TRUE(eq3_vs_lobes_error({&map}, {1.f}, 0.f, {tilted.lobe}, 6, true, with_tilt, err, &tilt))
+            << err;
+        ASSERT_TRUE(
+            eq3_vs_lobes_error({&map}, {1.f}, 0.f, {painted.lobe}, 6, true, ignoring_tilt, err, &tilt));
         ASSERT_TRUE(eq3_vs_lobes_error({&wide}, {1.f}, 0.f, {untilted.lobe}, 6, true, floor, err));
         EXPECT_LT(with_tilt.relative(), ignoring_tilt.relative());
         EXPECT_LT(with_tilt.relative(), 1.1 * floor.relative());
-        std::printf("slope %.1f: relative RMSE %.3f with the tilt folded in, %.3f ignoring it, floor %.3f\n", slope,
-                    with_tilt.relative(), ignoring_tilt.relative(), floor.relative());
+        std::printf("slope %.1f: relative RMSE %.3f with the tilt folded in, %.3f ignoring it, floor %.3f\n",
+                    slope, with_tilt.relative(), ignoring_tilt.relative(), floor.relative());
 
         // material_to_pbr folds the material's tilt into its roughness the same way.
         matgraph::render::Material m;
