@@ -3,10 +3,16 @@
     PYTHONPATH=build/python /usr/bin/python3 bench/bench_batch.py [--items 24] [--size 128]
         [--csv bench/results/bench_batch.csv] [--chart docs/charts/bench_batch.png]
 
-1. Throughput: ``--items`` photos (``--size`` px, made here) through the default flow + preview with one
-   local worker process and with two, each a fresh ``python3 -m matgraph.batch`` into a fresh output folder,
-   alternated ``--batch-repeats`` times; the figure is the ratio of the mean batch times (report.json's
-   seconds: cluster start to report; goal on a 2-core machine: >= 1.7).
+1. Throughput: ``--items`` photos through the default flow + preview: the diffuse maps of the artist-made
+   texture sets in ``--textures`` (512 px, taken in turn) when that folder exists, else photos of ``--size`` px
+   made here (``--textures ''`` to force them). Each batch a
+   fresh ``python3 -m matgraph.batch`` into a fresh output folder, three set-ups alternated
+   ``--batch-repeats`` times: one worker process of one matgraph thread, two of one thread (each worker a
+   core, as workers are machines in a cluster), and one worker of two threads (what ``--workers 1`` gives on
+   a 2-core machine). The goal's figure (>= 1.7 on a 2-core machine) is the ratio of the mean batch times
+   (report.json's seconds: cluster start to report) of one and two one-thread workers, with the median of
+   the alternated pairs' ratios beside it; the two-thread worker shows what the same cores give when one
+   worker takes them all.
 2. Dask's own cost per item: 200 empty tasks on the two-worker cluster (submit to result, per task), and, for
    the one-worker batch, wall time minus the items' own seconds, per item.
 3. A render (samples/scenes/sphere_sky.json at --render-size px, --render-spp) split in 4 tile tasks over
@@ -62,17 +68,30 @@ def make_photos(folder: pathlib.Path, n: int, size: int) -> None:
         write_png(folder / f"photo_{i:03d}.png", (np.clip(rgb, 0, 1) * 255).astype(np.uint8))
 
 
-def batch_wall(src: pathlib.Path, out: pathlib.Path, workers: int) -> Dict[str, float]:
+def texture_photos(folder: pathlib.Path, textures: str, n: int) -> bool:
+    """The texture sets' diffuse maps, taken in turn, as n photos (symlinks); False when there are none."""
+    sets = sorted(pathlib.Path(textures).glob("*/diffuse.png")) if textures else []
+    if not sets:
+        return False
+    folder.mkdir(parents=True, exist_ok=True)
+    for i in range(n):
+        (folder / f"photo_{i:03d}.png").symlink_to(sets[i % len(sets)].resolve())
+    return True
+
+
+def batch_wall(src: pathlib.Path, out: pathlib.Path, workers: int, threads: int) -> Dict[str, float]:
     """One batch in a fresh `python3 -m matgraph.batch` process (each run starts its own cluster and worker
     server, as a user's does): the batch's own time (report.json: from run() to the report, cluster start
     included) and the process's (interpreter and import too)."""
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(src), "-o", str(out), "--preview", "--workers",
-                        str(workers), "--no-progress"], capture_output=True, text=True)
+                        str(workers), "--threads", str(threads), "--no-progress"], capture_output=True, text=True)
     process = time.perf_counter() - t0
     rep = json.loads((out / "report.json").read_text()) if (out / "report.json").exists() else {"ok": False}
     if r.returncode != 0 or not rep["ok"]:
         raise SystemExit(f"batch failed: {r.stderr[-2000:]}")
+    if {e["threads"] for e in rep["items"]} != {threads}:
+        raise SystemExit(f"batch ran with {sorted({e['threads'] for e in rep['items']})} threads, not {threads}")
     return {"wall": rep["seconds"], "process": process, "item_seconds": sum(e["seconds"] for e in rep["items"])}
 
 
@@ -154,8 +173,10 @@ def cli_path():
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--items", type=int, default=24)
-    ap.add_argument("--size", type=int, default=128)
-    ap.add_argument("--batch-repeats", type=int, default=2, help="1- and 2-worker batches, alternated")
+    ap.add_argument("--size", type=int, default=512, help="size of the photos made here (without --textures)")
+    ap.add_argument("--textures", default="/work/shared/textures",
+                    help="folder of texture sets whose diffuse.png are the photos ('' : make photos)")
+    ap.add_argument("--batch-repeats", type=int, default=3, help="the three set-ups' batches, alternated")
     ap.add_argument("--render-size", type=int, default=320, help="render width and height (pixels)")
     ap.add_argument("--render-spp", type=int, default=64)
     ap.add_argument("--render-repeats", type=int, default=3, help="whole and tiled renders, alternated")
@@ -167,26 +188,36 @@ def main() -> int:
     rows: List[Dict[str, object]] = []
     with tempfile.TemporaryDirectory(prefix="bench_batch-") as d:
         tmp = pathlib.Path(d)
-        make_photos(tmp / "in", args.items, args.size)
-        runs: Dict[int, List[Dict[str, float]]] = {1: [], 2: []}
-        for rep in range(args.batch_repeats):  # alternated, so a change of the machine's load hits both
-            for w in (1, 2):
-                runs[w].append(batch_wall(tmp / "in", tmp / f"out{w}_{rep}", w))
-        one = {k: sum(r[k] for r in runs[1]) / len(runs[1]) for k in runs[1][0]}
-        two = {k: sum(r[k] for r in runs[2]) / len(runs[2]) for k in runs[2][0]}
+        real = texture_photos(tmp / "in", args.textures, args.items)
+        if not real:
+            make_photos(tmp / "in", args.items, args.size)
+        setups = {"1x1": (1, 1), "2x1": (2, 1), "1x2": (1, 2)}  # workers x matgraph threads per worker
+        runs: Dict[str, List[Dict[str, float]]] = {k: [] for k in setups}
+        for rep in range(args.batch_repeats):  # alternated, so a change of the machine's load hits all three
+            for k, (w, t) in setups.items():
+                runs[k].append(batch_wall(tmp / "in", tmp / f"out{k}_{rep}", w, t))
+        mean = {k: {m: sum(r[m] for r in v) / len(v) for m in v[0]} for k, v in runs.items()}
+        one, two, one_wide = mean["1x1"], mean["2x1"], mean["1x2"]
         overhead = dask_task_overhead_ms()
         per_item_gap = (one["wall"] - one["item_seconds"]) / args.items * 1000.0
         render = tiles_vs_whole(tmp, args.render_size, args.render_spp, args.render_repeats)
     speedup = one["wall"] / two["wall"]
     rows += [
-        {"metric": "batch_wall_1_worker_s", "value": round(one["wall"], 3)},
-        {"metric": "batch_wall_2_workers_s", "value": round(two["wall"], 3)},
+        {"metric": "batch_wall_1_worker_1_thread_s", "value": round(one["wall"], 3)},
+        {"metric": "batch_wall_2_workers_1_thread_s", "value": round(two["wall"], 3)},
+        {"metric": "batch_wall_1_worker_2_threads_s", "value": round(one_wide["wall"], 3)},
         {"metric": "speedup_2_vs_1", "value": round(speedup, 3)},
         {"metric": "speedup_2_vs_1_per_run", "value": " ".join(f"{a['wall'] / b['wall']:.3f}"
-                                                                for a, b in zip(runs[1], runs[2]))},
+                                                                for a, b in zip(runs["1x1"], runs["2x1"]))},
+        {"metric": "speedup_2_vs_1_median_of_runs",
+         "value": round(statistics.median(a["wall"] / b["wall"] for a, b in zip(runs["1x1"], runs["2x1"])), 3)},
+        {"metric": "speedup_2_workers_vs_1_worker_of_2_threads", "value": round(one_wide["wall"] / two["wall"], 3)},
+        {"metric": "speedup_1_worker_2_threads_vs_1_thread", "value": round(one["wall"] / one_wide["wall"], 3)},
         {"metric": "batch_process_1_worker_s", "value": round(one["process"], 3)},
         {"metric": "batch_process_2_workers_s", "value": round(two["process"], 3)},
-        {"metric": "item_seconds_mean_s", "value": round(one["item_seconds"] / args.items, 4)},
+        {"metric": "item_seconds_mean_1_thread_s", "value": round(one["item_seconds"] / args.items, 4)},
+        {"metric": "item_seconds_mean_2_threads_s", "value": round(one_wide["item_seconds"] / args.items, 4)},
+        {"metric": "item_seconds_mean_2_workers_s", "value": round(two["item_seconds"] / args.items, 4)},
         {"metric": "dask_empty_task_ms", "value": round(overhead, 3)},
         {"metric": "batch_overhead_per_item_ms", "value": round(per_item_gap, 2)},
         {"metric": "render_whole_cli_2_threads_s", "value": round(render["cli_whole"], 3)},
@@ -198,6 +229,8 @@ def main() -> int:
         {"metric": "load_average_start", "value": round(load0, 2)},
         {"metric": "load_average_end", "value": round(os.getloadavg()[0], 2)},
     ]
+    photos = "the texture sets' diffuse maps" if real else f"made here, {args.size} px"
+    rows.append({"metric": "photos", "value": photos})
     os.makedirs(os.path.dirname(args.csv), exist_ok=True)
     with open(args.csv, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=["metric", "value"])
@@ -205,14 +238,15 @@ def main() -> int:
         w.writerows(rows)
     for r in rows:
         print(f"{r['metric']:32s} {r['value']}")
-    print(f"items={args.items} size={args.size} render={args.render_size}px/{args.render_spp}spp "
+    print(f"items={args.items} photos: {photos}; render={args.render_size}px/{args.render_spp}spp "
           f"cores={os.cpu_count()} load={os.getloadavg()[0]:.1f}")
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         fig, ax = plt.subplots(1, 2, figsize=(8, 3.2))
-        ax[0].bar(["1 worker", "2 workers"], [one["wall"], two["wall"]], color=["#888", "#2a7"])
+        ax[0].bar(["1 worker\n1 thread", "2 workers\n1 thread each", "1 worker\n2 threads"],
+                  [one["wall"], two["wall"], one_wide["wall"]], color=["#888", "#2a7", "#aaa"])
         ax[0].set_ylabel("seconds")
         ax[0].set_title(f"{args.items} items, flow + preview ({speedup:.2f}x)")
         ax[1].bar(["whole, 1 worker\nof 2 threads", "4 tiles + merge,\n2 workers"], [render["whole"], render["tiles"]],

@@ -142,6 +142,12 @@ def set_threads(n: int) -> None:
     _matgraph.set_threads(n)
 
 
+def threads() -> int:
+    """The threads a matgraph call of this process may use now: the cap set by :func:`set_threads`, or the
+    cores when there is none."""
+    return int(_matgraph.threads())
+
+
 #: The version of the C++ core ("matgraph X.Y.Z"), as ``matgraph --version`` prints it.
 core_version: str = _matgraph.version
 
@@ -171,7 +177,7 @@ for _e in _matgraph.plugin_errors:
 __all__ = ["Error", "GraphError", "ParameterError", "ValidationError", "NodeError", "NodeIOError", "IOError",
            "ArrayTypeError", "CancelledError", "Graph", "Node", "Output", "Material", "MaterialMaps", "MAP_NAMES",
            "NodeInfo", "ParamInfo", "PortInfo", "node", "node_info", "nodes", "run_node", "preview_sheet",
-           "object_preview", "render", "load_scene", "merge_parts", "write_preview", "set_threads", "Scene", "Film",
-           "core_version", "load_plugins", "load_material", "__version__"]
+           "object_preview", "render", "load_scene", "merge_parts", "write_preview", "set_threads", "threads",
+           "Scene", "Film", "core_version", "load_plugins", "load_material", "__version__"]
 
 _import_python_node_modules()

@@ -91,6 +91,9 @@ def test_bad_manifests_are_refused_before_any_work(tmp_path):
         with pytest.raises(batch.ManifestError, match=message.replace(".", r"\.").replace("(", r"\(")):
             batch.run(str(m), str(out), progress=False, scheduler="tcp://127.0.0.1:9")  # never reached
         assert not out.exists()
+    with pytest.raises(batch.ManifestError, match="--threads"):
+        batch.run(str(src), str(out), progress=False, threads=-1)
+    assert not out.exists()
     # CSV too, and the command line's exit code 2 with the message.
     (tmp_path / "m.csv").write_text("name,photo\na,in/a.png\nb,in/nothere.png\n")
     r = subprocess.run([sys.executable, "-m", "matgraph.batch", str(tmp_path / "m.csv"), "-o", str(out)],
@@ -114,6 +117,8 @@ def test_retry_report_skip_and_resume(tmp_path, cluster):
     assert items["broken"]["status"] == "failed" and items["broken"]["attempts"] == 2
     assert "broken" in items["broken"]["error"] and "matgraph create" in items["broken"]["error"]
     assert items["a"]["worker"] and items["a"]["seconds"] > 0
+    assert items["a"]["threads"] == 1  # a running cluster's workers: one matgraph thread each unless told
+    assert items["broken"]["threads"] == 0
     assert json.loads((out / "report.json").read_text())["items"] == rep["items"]
     for n in ("a", "b", FLAKY):
         assert (out / f"{n}.material" / "material.json").exists() or any((out / f"{n}.material").iterdir())
@@ -129,9 +134,10 @@ def test_retry_report_skip_and_resume(tmp_path, cluster):
     photos(src, ["a"], seed=11)
     rep = batch.run(str(src), str(out), scheduler=cluster, progress=False)
     assert {n: e["status"] for n, e in by_name(rep).items()} == {"a": "done", "b": "done", FLAKY: "skipped"}
-    # Changing a parameter changes every item's hash.
-    rep = batch.run(str(src), str(out), scheduler=cluster, sets=["height.blur=3"], progress=False)
+    # Changing a parameter changes every item's hash; --threads sets each worker's matgraph threads.
+    rep = batch.run(str(src), str(out), scheduler=cluster, sets=["height.blur=3"], progress=False, threads=2)
     assert {e["status"] for e in rep["items"]} == {"done"}
+    assert {e["threads"] for e in rep["items"]} == {2}
 
 
 def test_tiled_render_is_bit_identical_and_bad_parts_are_refused(tmp_path, cluster):

@@ -27,7 +27,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--index", type=int, metavar="I",
                    help="run only item I (0-based) in this process, without Dask (Slurm array tasks)")
-    p.add_argument("--threads", type=int, default=0, help="with --index: threads of each matgraph command")
+    p.add_argument("--threads", type=int, default=0,
+                   help="matgraph threads per worker process (default: the cores over the local workers; "
+                        "1 per worker of a --scheduler; with --index: every core)")
     p.add_argument("--count", action="store_true", help="print the number of items and exit (checks the manifest)")
     return p
 
@@ -47,7 +49,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             return 0 if entry["status"] in ("done", "skipped") else 1
         report = run(args.source, args.output, graph=args.graph, sets=args.set, preview=args.preview,
                      render=args.render, spp=args.spp, tiles=args.tiles, workers=args.workers,
-                     scheduler=args.scheduler, retries=args.retries, progress=not args.no_progress)
+                     scheduler=args.scheduler, retries=args.retries, progress=not args.no_progress,
+                     threads=args.threads)
     except (ManifestError, BatchError) as e:
         print(f"matgraph batch: {e}", file=sys.stderr)
         return 2

@@ -97,6 +97,21 @@ def _settings(out: str, graph: Optional[str], sets: Sequence[str], preview: bool
                     threads=threads, default_flow=flow)
 
 
+_SERVER_PRELOAD = ["distributed", "numpy", "matgraph.batch.item"]
+
+
+def _start_worker_server_early() -> None:
+    """Starts the server that local workers are forked from before the batch is checked and hashed, and
+    before this process imports distributed: the server's own imports (distributed, numpy, matgraph: about a
+    second) then overlap that work instead of delaying the cluster. A batch refused later leaves nothing
+    behind: the server exits with this process."""
+    import multiprocessing
+    from multiprocessing import forkserver
+
+    multiprocessing.get_context("forkserver").set_forkserver_preload(_SERVER_PRELOAD)
+    forkserver.ensure_running()
+
+
 def _fork_workers_from_a_server() -> None:
     """Local worker processes are forked from a server process that has imported distributed and matgraph
     once, rather than spawned (a fresh interpreter importing both, ~269 shared libraries, per worker): a
@@ -107,42 +122,53 @@ def _fork_workers_from_a_server() -> None:
     import dask
     from distributed import utils
 
-    dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    dask.config.set({"distributed.worker.multiprocessing-method": "forkserver",
+                     # The statistical profiler (a stack sample of every worker thread each 10 ms) and the
+                     # system monitor feed the dashboard, which a local batch does not start; with every core
+                     # busy their CPU comes out of the items'. The workers get this config from their nanny.
+                     "distributed.worker.profile.enabled": False,
+                     "distributed.admin.system-monitor.interval": "2s"})
     ctx = utils.get_mp_context()  # sets distributed's own preload list the first time
-    ctx.set_forkserver_preload(["distributed", "numpy", "matgraph.batch.item"])
+    ctx.set_forkserver_preload(_SERVER_PRELOAD)  # for a server not started yet (else it keeps its own)
     assert ctx is multiprocessing.get_context("forkserver")
 
 
-def _client(workers: Optional[int], scheduler: Optional[str], n_items: int):
+def _client(workers: Optional[int], scheduler: Optional[str], n_items: int, threads: int = 0):
     from distributed import Client, LocalCluster
 
     if scheduler:
         try:
-            return Client(scheduler, timeout="20s"), None, 0
+            return Client(scheduler, timeout="20s"), None, threads
         except OSError as e:
             raise BatchError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
     cores = os.cpu_count() or 1
     n = max(1, min(workers or cores, max(1, n_items)))
     _fork_workers_from_a_server()
-    # One task per worker process at a time; each process caps matgraph at the cores that leave: workers x
-    # threads = cores, so the machine is not oversubscribed. The workers import matgraph as they start
-    # (preload), all at once, rather than in their first task.
+    # One task per worker process at a time; each process caps matgraph at the cores that leave (unless told):
+    # workers x threads = cores, so the machine is not oversubscribed. The workers import matgraph as they
+    # start (preload), all at once, rather than in their first task.
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR, preload=["matgraph.batch.item"])
-    return Client(cluster), cluster, max(1, cores // n)
+    return Client(cluster), cluster, threads if threads > 0 else max(1, cores // n)
 
 
 def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[str] = (), preview: bool = False,
         render: Optional[str] = None, spp: int = 16, tiles: int = 1, workers: Optional[int] = None,
-        scheduler: Optional[str] = None, retries: int = 1, progress: bool = True) -> Dict[str, Any]:
+        scheduler: Optional[str] = None, retries: int = 1, progress: bool = True,
+        threads: int = 0) -> Dict[str, Any]:
     """Makes ``OUT/NAME.material`` for every item of ``source`` (a folder of photos or a JSON/CSV manifest),
     with ``preview`` its sheet and object preview, with ``render`` (a scene file) its EXR and PNG at ``spp``,
-    split into ``tiles`` tasks merged bit-identically. Items already done (same hash) are skipped; a failing
+    split into ``tiles`` tasks merged bit-identically. ``threads``: matgraph threads per worker process (0:
+    the machine's cores over the local workers, so they fit; 1 per worker of a running scheduler). Items already done (same hash) are skipped; a failing
     item is retried ``retries`` times, then reported. Returns the report (also written to OUT/report.json):
     ``{"ok": bool, "items": [{name, status, seconds, worker, attempts, error}], ...}``; ``ok`` only when
     every item is done or skipped. Raises ManifestError / BatchError before any work when the batch is bad.
     """
     t_start = time.time()
+    if threads < 0:
+        raise ManifestError("--threads must be at least 0 (0: fit the cores)")
+    if not scheduler:
+        _start_worker_server_early()
     items = load_items(source)
     s = _settings(out, graph, sets, preview, render, spp, tiles, 0)
     check_sets(s, items)
@@ -152,7 +178,7 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     pending = []
     for it in items:
         if is_done(s, it, digests[it.name]):
-            rows[it.name] = {"status": "skipped", "seconds": 0.0, "worker": "", "error": ""}
+            rows[it.name] = {"status": "skipped", "seconds": 0.0, "worker": "", "threads": 0, "error": ""}
         else:
             pending.append(it)
 
@@ -160,10 +186,10 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     interrupted = False
     try:
         if pending:
-            client, cluster, threads = _client(workers, scheduler, len(pending))
-            if threads == 0:  # a running cluster: one matgraph thread per worker process
-                threads = 1
-            s = Settings(**{**s.__dict__, "threads": threads})
+            client, cluster, per_worker = _client(workers, scheduler, len(pending), threads)
+            if per_worker == 0:  # a running cluster: one matgraph thread per worker process unless told
+                per_worker = 1
+            s = Settings(**{**s.__dict__, "threads": per_worker})
             _submit_and_wait(client, s, pending, digests, retries, rows, progress, len(items) - len(pending))
     except KeyboardInterrupt:
         interrupted = True
@@ -175,7 +201,7 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     if interrupted:  # items that completed while the interrupt arrived have their hash: they are done
         for it in items:
             if it.name not in rows and is_done(s, it, digests[it.name]):
-                rows[it.name] = {"status": "done", "seconds": 0.0, "worker": "", "error": ""}
+                rows[it.name] = {"status": "done", "seconds": 0.0, "worker": "", "threads": 0, "error": ""}
     return _report(s, items, rows, time.time() - t_start, interrupted)
 
 
@@ -210,7 +236,8 @@ def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str
     outstanding = as_completed(list(step_of) + list(final))
 
     def fail(it: Item, e: BaseException) -> None:
-        rows[it.name] = {"status": "failed", "seconds": 0.0, "worker": "", "error": str(e) or repr(e)}
+        rows[it.name] = {"status": "failed", "seconds": 0.0, "worker": "", "threads": 0,
+                         "error": str(e) or repr(e)}
         if bar:
             bar.update(1)
 
@@ -220,7 +247,8 @@ def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str
                 it = final.pop(f)
                 try:
                     r = f.result()
-                    rows[it.name] = {"status": "done", "seconds": r["seconds"], "worker": r["worker"], "error": ""}
+                    rows[it.name] = {"status": "done", "seconds": r["seconds"], "worker": r["worker"],
+                                     "threads": r["threads"], "error": ""}
                     if bar:
                         bar.update(1)
                 except Exception as e:  # the item's error, after Dask's retries
@@ -274,7 +302,7 @@ def _report(s: Settings, items: Sequence[Item], rows: Dict[str, Dict[str, Any]],
             interrupted: bool) -> Dict[str, Any]:
     entries = []
     for it in items:
-        row = rows.get(it.name, {"status": "cancelled", "seconds": 0.0, "worker": "",
+        row = rows.get(it.name, {"status": "cancelled", "seconds": 0.0, "worker": "", "threads": 0,
                                  "error": "the batch was interrupted"})
         entries.append({"name": it.name, **row, "attempts": attempts(s, it)})
     counts: Dict[str, int] = {}
@@ -305,7 +333,7 @@ def run_one(source: str, out: str, index: int, *, graph: Optional[str] = None, s
         row = run_item(s, item)
         row["error"] = ""
     except ItemError as e:
-        row = {"status": "failed", "seconds": time.time() - t0, "worker": "", "error": str(e)}
+        row = {"status": "failed", "seconds": time.time() - t0, "worker": "", "threads": 0, "error": str(e)}
     entry = {"name": item.name, **row, "attempts": attempts(s, item)}
     os.makedirs(os.path.join(s.out, ".reports"), exist_ok=True)
     _write_atomic(os.path.join(s.out, ".reports", item.name + ".json"), json.dumps(entry, indent=2) + "\n")

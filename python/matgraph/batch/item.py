@@ -306,7 +306,7 @@ def finish(s: Settings, item: Item, digest: str, *steps: Dict[str, Any]) -> Dict
     _write_atomic(hash_file(s, item), digest + "\n")
     seconds = time.time() - t0 + sum(st.get("seconds", 0.0) for st in steps)
     workers = sorted({st["worker"] for st in steps if "worker" in st} | {worker_name()})
-    return {"status": "done", "seconds": seconds, "worker": ", ".join(workers)}
+    return {"status": "done", "seconds": seconds, "worker": ", ".join(workers), "threads": mg.threads()}
 
 
 def run_item(s: Settings, item: Item, digest: Optional[str] = None) -> Dict[str, Any]:
@@ -314,5 +314,5 @@ def run_item(s: Settings, item: Item, digest: Optional[str] = None) -> Dict[str,
     skipped when its hash matches; the render, if any, whole (bit-identical to a tiled one)."""
     digest = digest or item_hash(s, item)
     if is_done(s, item, digest):
-        return {"status": "skipped", "seconds": 0.0, "worker": worker_name()}
+        return {"status": "skipped", "seconds": 0.0, "worker": worker_name(), "threads": 0}
     return finish(s, item, digest, make_material(s, item))
