@@ -1,6 +1,7 @@
 // matgraph — render/material_io.cpp: the material folder (material.json + one image per map), written
 // atomically; its colour maps go through the exact sRGB curve of core/color.h.
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -11,6 +12,7 @@
 #include <sys/stat.h>
 
 #include <OpenImageIO/imageio.h>
+#include <tbb/parallel_for.h>
 
 #include "core/color.h"
 #include "core/atomic_file.h"
@@ -196,15 +198,19 @@ Pixels take_channels(const Pixels& in, int c) {
 
 enum class Kind { colour, data, hue };
 
+// Writes one map's files; the maps of a material are written by several Writers at once, sharing the count
+// of files (the test hook's budget).
 struct Writer {
     fs::path dir;
     const SaveOptions& opt;
-    int files = 0;
+    std::atomic<int>& files;
     std::string error;
 
     bool hook() {
-        if (opt.fail_after_files >= 0 && files >= opt.fail_after_files) {
-            error = "save interrupted by the test hook after " + std::to_string(files) + " file(s)";
+        if (opt.fail_after_files < 0) return true;
+        const int already = files.fetch_add(1);  // a slot taken for the file about to be written
+        if (already >= opt.fail_after_files) {
+            error = "save interrupted by the test hook after " + std::to_string(opt.fail_after_files) + " file(s)";
             return false;
         }
         return true;
@@ -239,7 +245,6 @@ struct Writer {
         if (!hook()) return false;
         const std::string name = stem + (png ? ".png" : ".exr");
         if (!write_image(dir / name, p, png, opt.sixteen_bit, std::string(encoding) == "srgb", error)) return false;
-        ++files;
         entry = json{{"file", name}, {"encoding", encoding}};
         if (png)
             entry["bits"] = opt.sixteen_bit ? 16 : 8;
@@ -419,30 +424,37 @@ bool save_material(const Material& m, const fs::path& dir_in, std::string& error
     // The folder is built in a temporary sibling and swapped in whole (core::write_folder_atomic): a failed
     // save, a full disk included, leaves the old folder as it was.
     const bool ok = core::write_folder_atomic(target, [&](const fs::path& tmp, std::string& why) {
-        Writer w{tmp, options, 0, {}};
-        auto failed = [&](const std::string& name) { return (why = "map '" + name + "': " + w.error), false; };
+        // One job per map, written in parallel (each is a PNG or EXR encode, serial inside OIIO, and a whole
+        // save is ~90% encoding), then put into material.json in a fixed order.
+        struct Job {
+            std::string name;
+            const Map* map;
+            Kind kind;
+            bool is_index = false, is_specular = false;
+            json entry;
+            std::string error;
+        };
+        std::vector<Job> jobs = {{"height", &m.height, Kind::data},
+                                 {"diffuse", &m.diffuse, Kind::colour},
+                                 {"specular_mask", &m.specular_mask, Kind::data},
+                                 {"fresnel", &m.fresnel, Kind::data}};
+        if (m.index.image || !m.index.constant.empty()) jobs.push_back({"index", &m.index, Kind::data, true});
+        jobs.push_back({"rotation", &m.rotation, Kind::hue});
+        for (size_t k = 0; k < m.specular_maps.size(); ++k)
+            jobs.push_back({"specular_" + std::to_string(k), &m.specular_maps[k], Kind::colour, false, true});
+        std::atomic<int> files{0};
+        std::vector<char> done(jobs.size(), 0);
+        tbb::parallel_for(size_t(0), jobs.size(), [&](size_t i) {
+            Job& j = jobs[i];
+            Writer w{tmp, options, files, {}};
+            done[i] = j.is_index ? w.index(*j.map, j.entry) : w.map(*j.map, j.name, j.kind, j.entry);
+            j.error = w.error;
+        });
+        for (size_t i = 0; i < jobs.size(); ++i)
+            if (!done[i]) return (why = "map '" + jobs[i].name + "': " + jobs[i].error), false;
         json maps = json::object();
-        json e;
-        if (!w.map(m.height, "height", Kind::data, e)) return failed("height");
-        maps["height"] = e;
-        if (!w.map(m.diffuse, "diffuse", Kind::colour, e)) return failed("diffuse");
-        maps["diffuse"] = e;
-        if (!w.map(m.specular_mask, "specular_mask", Kind::data, e)) return failed("specular_mask");
-        maps["specular_mask"] = e;
-        if (!w.map(m.fresnel, "fresnel", Kind::data, e)) return failed("fresnel");
-        maps["fresnel"] = e;
-        if (m.index.image || !m.index.constant.empty()) {
-            if (!w.index(m.index, e)) return failed("index");
-            maps["index"] = e;
-        }
-        if (!w.map(m.rotation, "rotation", Kind::hue, e)) return failed("rotation");
-        maps["rotation"] = e;
         json spec = json::array();
-        for (size_t k = 0; k < m.specular_maps.size(); ++k) {
-            const std::string name = "specular_" + std::to_string(k);
-            if (!w.map(m.specular_maps[k], name, Kind::colour, e)) return failed(name);
-            spec.push_back(e);
-        }
+        for (const Job& j : jobs) (j.is_specular ? spec.emplace_back() : maps[j.name]) = j.entry;
         maps["specular"] = spec;
         json doc = {{"matgraph_material", kMaterialFormatVersion},
                     {"maps", maps},
