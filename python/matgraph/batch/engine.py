@@ -159,9 +159,9 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     """Makes ``OUT/NAME.material`` for every item of ``source`` (a folder of photos or a JSON/CSV manifest),
     with ``preview`` its sheet and object preview, with ``render`` (a scene file) its EXR and PNG at ``spp``,
     split into ``tiles`` tasks merged bit-identically. ``threads``: matgraph threads per worker process (0:
-    the machine's cores over the local workers, so they fit; 1 per worker of a running scheduler). Items already done (same hash) are skipped; a failing
-    item is retried ``retries`` times, then reported. Returns the report (also written to OUT/report.json):
-    ``{"ok": bool, "items": [{name, status, seconds, worker, attempts, error}], ...}``; ``ok`` only when
+    the machine's cores over the local workers, so they fit; 1 per worker of a running scheduler). Items
+    already done (same hash) are skipped; a failing item is retried ``retries`` times, then reported. Returns the report (also written to OUT/report.json):
+    ``{"ok": bool, "items": [{name, status, seconds, worker, threads, attempts, error}], ...}``; ``ok`` only when
     every item is done or skipped. Raises ManifestError / BatchError before any work when the batch is bad.
     """
     t_start = time.time()
