@@ -433,6 +433,7 @@ bool save_material(const Material& m, const fs::path& dir_in, std::string& error
             bool is_index = false, is_specular = false;
             json entry;
             std::string error;
+            bool written = false;
         };
         std::vector<Job> jobs = {{"height", &m.height, Kind::data},
                                  {"diffuse", &m.diffuse, Kind::colour},
@@ -443,15 +444,14 @@ bool save_material(const Material& m, const fs::path& dir_in, std::string& error
         for (size_t k = 0; k < m.specular_maps.size(); ++k)
             jobs.push_back({"specular_" + std::to_string(k), &m.specular_maps[k], Kind::colour, false, true});
         std::atomic<int> files{0};
-        std::vector<char> done(jobs.size(), 0);
         tbb::parallel_for(size_t(0), jobs.size(), [&](size_t i) {
             Job& j = jobs[i];
             Writer w{tmp, options, files, {}};
-            done[i] = j.is_index ? w.index(*j.map, j.entry) : w.map(*j.map, j.name, j.kind, j.entry);
+            j.written = j.is_index ? w.index(*j.map, j.entry) : w.map(*j.map, j.name, j.kind, j.entry);
             j.error = w.error;
         });
-        for (size_t i = 0; i < jobs.size(); ++i)
-            if (!done[i]) return (why = "map '" + jobs[i].name + "': " + jobs[i].error), false;
+        for (const Job& j : jobs)
+            if (!j.written) return (why = "map '" + j.name + "': " + j.error), false;
         json maps = json::object();
         json spec = json::array();
         for (const Job& j : jobs) (j.is_specular ? spec.emplace_back() : maps[j.name]) = j.entry;

@@ -224,17 +224,19 @@ bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, 
             constant_map = image_from_pixels(8, 8, 3, std::vector<float>(8 * 8 * 3, c.empty() ? 0.f : c[0]));
         }
         const OIIO::ImageBuf& sk = img ? *img : constant_map;
-        OIIO::ImageBuf seen;
-        if (!from_prov && !tilted_specular_map(sk, tilt, seen, error)) return false;
         if (from_prov) {
             const auto& lv = prov["specular_fit"]["levels"][k];
             lf.lobe.roughness = lv.value("roughness", 0.5f);
             if (lv.contains("color") && lv["color"].is_array() && lv["color"].size() == 3)
                 for (int c = 0; c < 3; ++c) lf.color[c] = lv["color"][c].get<float>();
             lf.from_provenance = true;
-        } else if (!fit_specular_map(seen, lf, error)) {
-            error = "specular map " + std::to_string(k) + ": " + error;
-            return false;
+        } else {
+            OIIO::ImageBuf seen;  // only a tilt needs the map resampled; else it is fitted as it is
+            if (!tilt.identity() && !tilted_specular_map(sk, tilt, seen, error)) return false;
+            if (!fit_specular_map(tilt.identity() ? sk : seen, lf, error)) {
+                error = "specular map " + std::to_string(k) + ": " + error;
+                return false;
+            }
         }
         GgxLobe lobe = lf.lobe;
         lobe.roughness = std::max(lobe.roughness, kMinFitRoughness);

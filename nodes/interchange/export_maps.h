@@ -66,8 +66,8 @@ bool material_to_pbr(const render::Material& m, int error_grid, PbrExport& out, 
 
 /// What each export target loses against Eq. 3 for one texel class (the texels whose heaviest index weight
 /// is specular map k), at the class's mean index weights, with the material's tilt and without rotation,
-/// F = 1 on both sides: relative
-/// RMSE of the cosine-weighted specular term over n x n light and n x n view directions (0..85 degrees).
+/// F = 1 on both sides: relative RMSE of the cosine-weighted specular term over n x n light and n x n view
+/// directions (0..85 degrees).
 struct ClassFitError {
     int map = 0;                ///< k
     double share = 0.0;         ///< fraction of texels in the class

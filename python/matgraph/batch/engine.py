@@ -138,7 +138,8 @@ def _client(workers: Optional[int], scheduler: Optional[str], n_items: int, thre
 
     if scheduler:
         try:
-            return Client(scheduler, timeout="20s"), None, threads
+            # A running cluster's workers: one matgraph thread each unless told (start them --nthreads 1).
+            return Client(scheduler, timeout="20s"), None, threads if threads > 0 else 1
         except OSError as e:
             raise BatchError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
     cores = os.cpu_count() or 1
@@ -160,9 +161,10 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     with ``preview`` its sheet and object preview, with ``render`` (a scene file) its EXR and PNG at ``spp``,
     split into ``tiles`` tasks merged bit-identically. ``threads``: matgraph threads per worker process (0:
     the machine's cores over the local workers, so they fit; 1 per worker of a running scheduler). Items
-    already done (same hash) are skipped; a failing item is retried ``retries`` times, then reported. Returns the report (also written to OUT/report.json):
-    ``{"ok": bool, "items": [{name, status, seconds, worker, threads, attempts, error}], ...}``; ``ok`` only when
-    every item is done or skipped. Raises ManifestError / BatchError before any work when the batch is bad.
+    already done (same hash) are skipped; a failing item is retried ``retries`` times, then reported.
+    Returns the report (also written to OUT/report.json): ``{"ok": bool, "items": [{name, status, seconds,
+    worker, threads, attempts, error}], ...}``; ``ok`` only when every item is done or skipped. Raises
+    ManifestError / BatchError before any work when the batch is bad.
     """
     t_start = time.time()
     if threads < 0:
@@ -187,8 +189,6 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     try:
         if pending:
             client, cluster, per_worker = _client(workers, scheduler, len(pending), threads)
-            if per_worker == 0:  # a running cluster: one matgraph thread per worker process unless told
-                per_worker = 1
             s = Settings(**{**s.__dict__, "threads": per_worker})
             _submit_and_wait(client, s, pending, digests, retries, rows, progress, len(items) - len(pending))
     except KeyboardInterrupt:
