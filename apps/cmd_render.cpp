@@ -230,6 +230,8 @@ int run_render(const std::vector<std::string>& args) {
                      result.seconds > 0 ? result.samples / result.seconds : 0.0,
                      result.seconds > 0 ? result.rays / result.seconds : 0.0,
                      g_interrupted.load() ? " (interrupted: partial image written)" : "");
+        for (const trace::ObjectGeometry& g : result.objects)
+            if (g.meso != render::MesoMode::flat) std::fprintf(stderr, "  %s\n", trace::describe(g).c_str());
     }
     return g_interrupted.load() ? 130 : 0;
 }

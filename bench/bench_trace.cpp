@@ -439,7 +439,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick) {
         RenderOptions o = options_from_scene(m.scene);
         o.threads = 2;
         o.max_depth = depth;
-        o.rr_depth = 1000;  // as Cycles without light tree: to max_bounces
+        o.rr_depth = 1000;  // the default (8) is off at depth 8 too; explicit, as in the other comparisons
         o.spp = ref_spp;
         o.seed = 99;
         RenderResult ref;

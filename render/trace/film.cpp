@@ -26,6 +26,11 @@ void add_metadata(OIIO::ImageSpec& spec, const RenderResult& r) {
     spec.attribute("matgraph:rejected_samples", std::to_string(r.rejected));
     spec.attribute("matgraph:strategy", r.strategy);
     spec.attribute("matgraph:stopped_early", int(r.stopped_early));
+    if (!r.objects.empty()) {
+        std::string objects;  // one line per object: what its height map became
+        for (const ObjectGeometry& g : r.objects) objects += (objects.empty() ? "" : "\n") + describe(g);
+        spec.attribute("matgraph:objects", objects);
+    }
     spec.attribute("Software", "matgraph");
     // Where the image lies in the full render (the EXR data and display windows) and which samples it holds.
     spec.x = r.x;

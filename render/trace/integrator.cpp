@@ -104,6 +104,7 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
     out.seed = opt.seed;
     out.strategy = strategy_name(opt.strategy);
     out.build_seconds = std::chrono::duration<double>(t1 - t0).count();
+    out.objects = tracer.geometry();
 
     FilmSums film;
     film.reset(TW, TH);

@@ -12,6 +12,7 @@
 
 #include "render/trace/film_sums.h"
 #include "render/trace/scene.h"
+#include "render/trace/tessellation.h"
 
 namespace matgraph::render::trace {
 
@@ -30,10 +31,12 @@ struct RenderOptions {
     float target_error = 0.f;    ///< adaptive: stop a pixel when its relative standard error is below (0 = off)
     int batch = 8;               ///< samples per pixel per pass (passes are where time limits and cancel act)
     int max_depth = 8;           ///< maximum number of bounces (1 = direct lighting only)
-    int rr_depth = 3;            ///< Russian roulette from this bounce on
+    /// Russian roulette from this bounce on. Off within the default depth: on the benchmark scenes
+    /// (docs/trace.md) roulette from bounce 3 or 5 saved less time than the variance it added.
+    int rr_depth = 8;
     Strategy strategy = Strategy::mis;
     MesoMode meso = MesoMode::normal;
-    int displacement_level = 0;  ///< 0 = automatic (about one vertex per texel of the height map, capped)
+    int displacement_level = 0;  ///< 0 = automatic per object: its projected size (tessellation.h)
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores
     double time_limit = 0.0;     ///< seconds; 0 = none. Stops between rows; pixels keep what they have.
@@ -77,6 +80,7 @@ struct RenderResult {
     std::string render_key;                 ///< identifies scene + settings; parts merge only with equal keys
     bool stopped_early = false;   ///< cancelled or out of time
     std::string strategy;
+    std::vector<ObjectGeometry> objects;    ///< what each object's height map became (tessellation.h)
 };
 
 /// Renders. False with a message when the scene is invalid or Embree fails. Never writes NaN or Inf.

@@ -19,13 +19,27 @@ float power_heuristic(float a, float b) {
 
 bool Tracer::build(std::string& error) {
     std::vector<std::shared_ptr<const TriMesh>> meshes;
+    geometry_.clear();
+    normal_mapped_.clear();
     for (const auto& o : scene_.objects) {
         const MaterialSlot& slot = scene_.materials[o.material];
-        if (moves_surface(opt_.meso) && slot.shading && !slot.shading->material().height.is_constant()) {
-            meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading)));
+        ObjectGeometry g;
+        if (slot.shading) {
+            g = plan_object_geometry(o.name, *o.mesh, slot.shading->material(), scene_.camera, opt_.width,
+                                     opt_.height, opt_.meso, opt_.displacement_level);
+        } else {
+            g.name = o.name;
+            g.triangles = o.mesh->triangle_count();
+            g.reason = "no height map";
+        }
+        if (g.meso == MesoMode::displacement) {
+            meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading, g.level)));
+            g.triangles = meshes.back()->triangle_count();
         } else {
             meshes.push_back(o.mesh);
         }
+        normal_mapped_.push_back(g.meso == MesoMode::normal ? 1 : 0);
+        geometry_.push_back(std::move(g));
     }
     if (!embree_.build(meshes, error)) return false;
     const glm::vec3 ext = embree_.upper() - embree_.lower();
@@ -160,7 +174,9 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
         beta *= bs.f_cos / bs.pdf;
         if (!finite3(beta)) break;
         if (bounce + 1 >= opt_.rr_depth) {
-            const float q = std::min(0.95f, std::max({beta.x, beta.y, beta.z}));
+            // Survival in proportion to the throughput, never below it and never capped under 1: a path that
+            // still carries all its energy is not cut.
+            const float q = std::min(1.f, std::max({beta.x, beta.y, beta.z}));
             if (urr >= q) break;
             beta /= q;
         }
@@ -315,7 +331,7 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
     if (slot.shading) {
         bs.eq3 = true;
         bs.brdf = slot.shading->brdf_at(sp.uv);
-        if (opt_.meso == MesoMode::normal) {
+        if (normal_mapped_[hit.geom]) {
             const glm::vec3 nt = slot.shading->normal_at(sp.uv);
             const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
             const float lp = glm::length(np);
@@ -332,24 +348,8 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
     (void)ro;
 }
 
-TriMesh Tracer::displaced(const TriMesh& mesh, const ShadingMaterial& sm) const {
-    const Material& mat = sm.material();
-    const double width = mesh.uv_scale() / std::max(1e-6f, mat.tiling_u);  // texture width in object units
-    const float amount = float(mat.depth * width);
-    int level = opt_.displacement_level;
-    if (level <= 0) {
-        // About one vertex per height texel along each triangle edge, capped at ~4M triangles.
-        const int tex_w = mat.height.image ? mat.height.image->spec().width : 1;
-        double max_edge_uv = 0.0;
-        for (size_t k = 0; k + 2 < mesh.indices.size(); k += 3)
-            for (int e = 0; e < 3; ++e) {
-                const glm::vec2 d = mesh.uvs[mesh.indices[k + e]] - mesh.uvs[mesh.indices[k + (e + 1) % 3]];
-                max_edge_uv = std::max(max_edge_uv, double(glm::length(d)) * std::max(mat.tiling_u, mat.tiling_v));
-            }
-        level = int(std::ceil(max_edge_uv * tex_w));
-        const double cap = std::sqrt(4.0e6 / std::max<size_t>(1, mesh.triangle_count()));
-        level = std::clamp(level, 1, std::max(1, int(cap)));
-    }
+TriMesh Tracer::displaced(const TriMesh& mesh, const ShadingMaterial& sm, int level) const {
+    const float amount = float(displacement_amount(mesh, sm.material()));
     return tessellate_displace(mesh, level, [&](glm::vec2 uv) { return amount * (sm.height_at(uv) - 0.5f); });
 }
 

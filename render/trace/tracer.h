@@ -14,6 +14,7 @@
 #include "render/trace/integrator.h"
 #include "render/trace/sampler.h"
 #include "render/trace/scene.h"
+#include "render/trace/tessellation.h"
 
 namespace matgraph::render {
 class ShadingMaterial;
@@ -41,7 +42,8 @@ class Tracer {
 public:
     Tracer(const Scene& scene, const RenderOptions& opt) : scene_(scene), opt_(opt) {}
 
-    /// Tessellates displaced objects, builds Embree, sets up lights and camera. False with a message.
+    /// Plans each object's geometry (tessellation.h), tessellates the displaced ones, builds Embree, sets
+    /// up lights and camera. False with a message.
     bool build(std::string& error);
 
     /// One camera path through pixel (px, py), sample `sample` (pixel = its index, for the sampler); returns
@@ -50,6 +52,8 @@ public:
                          float& depth, uint64_t& rays) const;
 
     const EmbreeScene& embree() const { return embree_; }
+    /// What each object's height map became, in scene order (after build()).
+    const std::vector<ObjectGeometry>& geometry() const { return geometry_; }
 
 private:
     /// `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have
@@ -85,12 +89,14 @@ private:
     /// The surface point and BSDF of a hit of the ray (ro, rd).
     void shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::vec3& rd, SurfacePoint& sp) const;
 
-    /// The displaced copy of a mesh (tessellation level from the options or about one vertex per texel).
-    TriMesh displaced(const TriMesh& mesh, const ShadingMaterial& sm) const;
+    /// The displaced copy of a mesh, each triangle split into level^2.
+    TriMesh displaced(const TriMesh& mesh, const ShadingMaterial& sm, int level) const;
 
     const Scene& scene_;
     const RenderOptions& opt_;
     EmbreeScene embree_;
+    std::vector<ObjectGeometry> geometry_;
+    std::vector<uint8_t> normal_mapped_;  // per object: the height map bends the shading normals
     float eps_ = 1e-4f;
     int light_count_ = 0;
     glm::vec3 fwd_, right_, up_;
