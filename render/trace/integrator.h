@@ -80,7 +80,7 @@ struct RenderResult {
     std::string render_key;                 ///< identifies scene + settings; parts merge only with equal keys
     bool stopped_early = false;   ///< cancelled or out of time
     std::string strategy;
-    std::vector<ObjectGeometry> objects;    ///< what each object's height map became (tessellation.h)
+    std::vector<ObjectGeometry> objects;  ///< what each object's height map became (tessellation.h)
 };
 
 /// Renders. False with a message when the scene is invalid or Embree fails. Never writes NaN or Inf.

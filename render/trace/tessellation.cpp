@@ -48,7 +48,8 @@ ObjectGeometry plan_object_geometry(const std::string& name, const TriMesh& mesh
         return g;
     }
     // World size of one pixel at unit distance (vertical field of view over the image height).
-    const double pixel_at_unit = 2.0 * std::tan(0.5 * double(camera.fov_y_deg) * kPi / 180.0) / std::max(1, height);
+    const double pixel_at_unit =
+        2.0 * std::tan(0.5 * double(camera.fov_y_deg) * kPi / 180.0) / std::max(1, height);
     const double tiling = std::max(material.tiling_u, material.tiling_v);
     double nearest = INFINITY, max_edge_px = 0.0, max_edge_uv = 0.0;
     for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
@@ -68,7 +69,8 @@ ObjectGeometry plan_object_geometry(const std::string& name, const TriMesh& mesh
     g.edge_px = float(std::min(max_edge_px, 1e9));
     g.relief_px = float(std::min(relief / (nearest * pixel_at_unit), 1e9));
     g.texel_level = std::max(1, int(std::ceil(std::min(max_edge_uv * std::max(tex_w, tex_h), 1e6))));
-    const int budget = std::max(1, int(std::sqrt(kTriangleBudget / double(std::max<size_t>(1, g.triangles)))));
+    const int budget =
+        std::max(1, int(std::sqrt(kTriangleBudget / double(std::max<size_t>(1, g.triangles)))));
     if (forced_level > 0) {
         g.meso = MesoMode::displacement;
         g.level = forced_level;
@@ -82,8 +84,8 @@ ObjectGeometry plan_object_geometry(const std::string& name, const TriMesh& mesh
         const int screen_level = std::max(1, int(std::ceil(std::min(max_edge_px, 1e6))));
         g.level = std::min({screen_level, g.texel_level, budget});
         g.reason = g.level == budget && budget < std::min(screen_level, g.texel_level) ? "triangle budget"
-                   : screen_level <= g.texel_level                                     ? "one vertex per pixel"
-                                                                                       : "one vertex per texel";
+                   : screen_level <= g.texel_level ? "one vertex per pixel"
+                                                   : "one vertex per texel";
     }
     g.triangles = mesh.triangle_count() * size_t(g.level) * size_t(g.level);
     return g;
@@ -95,15 +97,19 @@ std::string describe(const ObjectGeometry& g) {
                        : g.meso == MesoMode::normal     ? "normal-mapped"
                                                         : "as modelled";
     const double tris = double(g.triangles);
-    const std::string count = tris >= 1e6 ? (std::snprintf(buf, sizeof buf, "%.2f M", tris / 1e6), std::string(buf))
-                                          : std::to_string(g.triangles);
-    if (g.reason == "no height map" || g.reason == "flat requested" || g.reason == "normal mapping requested") {
+    const std::string count = tris >= 1e6
+                                  ? (std::snprintf(buf, sizeof buf, "%.2f M", tris / 1e6), std::string(buf))
+                                  : std::to_string(g.triangles);
+    if (g.reason == "no height map" || g.reason == "flat requested" ||
+        g.reason == "normal mapping requested") {
         std::snprintf(buf, sizeof buf, "%s: %s, %s triangles (%s)", g.name.c_str(), what, count.c_str(),
                       g.reason.c_str());
     } else {
-        std::snprintf(buf, sizeof buf, "%s: %s, level %d, %s triangles (%s; relief %.3g px, longest edge %.3g px, "
-                      "texel level %d)", g.name.c_str(), what, g.level, count.c_str(), g.reason.c_str(),
-                      double(g.relief_px), double(g.edge_px), g.texel_level);
+        std::snprintf(buf, sizeof buf,
+                      "%s: %s, level %d, %s triangles (%s; relief %.3g px, longest edge %.3g px, "
+                      "texel level %d)",
+                      g.name.c_str(), what, g.level, count.c_str(), g.reason.c_str(), double(g.relief_px),
+                      double(g.edge_px), g.texel_level);
     }
     return buf;
 }

@@ -23,10 +23,10 @@ struct ObjectGeometry {
     MesoMode meso = MesoMode::flat;  ///< displacement, normal (mapped normals only) or flat (as modelled)
     int level = 1;                   ///< each triangle split into level^2 (1 = as modelled)
     size_t triangles = 0;            ///< triangles traced for the object
-    float relief_px = 0.f;           ///< the height map's peak-to-peak relief on screen, nearest point, pixels
-    float edge_px = 0.f;             ///< the longest triangle edge on screen before tessellation, pixels
-    int texel_level = 0;             ///< the level at which a sub-edge spans one height texel (the cap)
-    std::string reason;              ///< why, in a few words ("relief below a pixel", "forced level", ...)
+    float relief_px = 0.f;  ///< the height map's peak-to-peak relief on screen, nearest point, pixels
+    float edge_px = 0.f;    ///< the longest triangle edge on screen before tessellation, pixels
+    int texel_level = 0;    ///< the level at which a sub-edge spans one height texel (the cap)
+    std::string reason;     ///< why, in a few words ("relief below a pixel", "forced level", ...)
 };
 
 /// The smallest relief (pixels on screen) that is displaced under automatic tessellation; below it the

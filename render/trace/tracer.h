@@ -55,7 +55,7 @@ public:
     /// What each object's height map became, in scene order (after build()).
     const std::vector<ObjectGeometry>& geometry() const { return geometry_; }
 
-private:
+  private:
     /// `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have
     /// produced this direction, light choice included.
     float emission_weight(int bounce, float prev_pdf, float pdf_light, bool count_hits, bool use_nee) const;

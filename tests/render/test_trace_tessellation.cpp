@@ -26,7 +26,8 @@ namespace {
 // A smooth height field (two sine waves, full 0..1 range) of `size` texels.
 Map wavy_height(int size) {
     return Map(std::make_shared<const OIIO::ImageBuf>(test::make_image(size, size, 1, [&](int x, int y, int) {
-        return 0.5f + 0.5f * std::sin(2.f * kPi * 3.f * (x + 0.5f) / size) * std::cos(2.f * kPi * 2.f * (y + 0.5f) / size);
+        return 0.5f + 0.5f * std::sin(2.f * kPi * 3.f * (x + 0.5f) / size) *
+                          std::cos(2.f * kPi * 2.f * (y + 0.5f) / size);
     })));
 }
 
@@ -70,8 +71,10 @@ TEST(ObjectGeometry, DisplacementLevelFollowsTheProjectedSize) {
     const TriMesh plane = make_plane(2.f, 1);
     const Material m = relief_material(1024, 0.05f);
     const Camera c = camera_above(4.f);
-    const ObjectGeometry big = plan_object_geometry("plane", plane, m, c, 128, 128, MesoMode::displacement, 0);
-    const ObjectGeometry small = plan_object_geometry("plane", plane, m, c, 64, 64, MesoMode::displacement, 0);
+    const ObjectGeometry big =
+        plan_object_geometry("plane", plane, m, c, 128, 128, MesoMode::displacement, 0);
+    const ObjectGeometry small =
+        plan_object_geometry("plane", plane, m, c, 64, 64, MesoMode::displacement, 0);
     EXPECT_EQ(big.meso, MesoMode::displacement);
     EXPECT_EQ(big.reason, "one vertex per pixel");
     EXPECT_NEAR(big.level, expected_screen_level(plane, c, 128), 1);
@@ -85,8 +88,8 @@ TEST(ObjectGeometry, DisplacementLevelFollowsTheProjectedSize) {
 
 TEST(ObjectGeometry, NoFinerThanTheHeightMapsTexels) {
     const TriMesh plane = make_plane(2.f, 1);
-    const ObjectGeometry g =
-        plan_object_geometry("plane", plane, relief_material(16, 0.05f), camera_above(4.f), 128, 128, MesoMode::displacement, 0);
+    const ObjectGeometry g = plan_object_geometry("plane", plane, relief_material(16, 0.05f),
+                                                  camera_above(4.f), 128, 128, MesoMode::displacement, 0);
     // The longest UV edge is the diagonal: sqrt(2) x 16 texels.
     EXPECT_EQ(g.texel_level, int(std::ceil(std::sqrt(2.0) * 16)));
     EXPECT_EQ(g.level, g.texel_level);
@@ -96,18 +99,23 @@ TEST(ObjectGeometry, NoFinerThanTheHeightMapsTexels) {
 TEST(ObjectGeometry, ReliefBelowAPixelIsNormalMappedAndAForcedLevelIsKept) {
     const TriMesh plane = make_plane(2.f, 1);
     const Material m = relief_material(256, 0.05f);
-    const ObjectGeometry far = plan_object_geometry("plane", plane, m, camera_above(400.f), 128, 128, MesoMode::displacement, 0);
+    const ObjectGeometry far =
+        plan_object_geometry("plane", plane, m, camera_above(400.f), 128, 128, MesoMode::displacement, 0);
     EXPECT_EQ(far.meso, MesoMode::normal);
     EXPECT_LT(far.relief_px, kMinDisplacedReliefPx);
     EXPECT_EQ(far.triangles, plane.triangle_count());
-    const ObjectGeometry forced = plan_object_geometry("plane", plane, m, camera_above(400.f), 128, 128, MesoMode::displacement, 5);
+    const ObjectGeometry forced =
+        plan_object_geometry("plane", plane, m, camera_above(400.f), 128, 128, MesoMode::displacement, 5);
     EXPECT_EQ(forced.meso, MesoMode::displacement);
     EXPECT_EQ(forced.level, 5);
     // Without a height map, or with normal mapping requested, the mesh is used as modelled.
     Material plain = m;
     plain.height = Map(std::vector<float>{0.5f});
-    EXPECT_EQ(plan_object_geometry("p", plane, plain, camera_above(4.f), 128, 128, MesoMode::displacement, 0).meso, MesoMode::flat);
-    const ObjectGeometry normal = plan_object_geometry("p", plane, m, camera_above(4.f), 128, 128, MesoMode::normal, 0);
+    EXPECT_EQ(
+        plan_object_geometry("p", plane, plain, camera_above(4.f), 128, 128, MesoMode::displacement, 0).meso,
+        MesoMode::flat);
+    const ObjectGeometry normal =
+        plan_object_geometry("p", plane, m, camera_above(4.f), 128, 128, MesoMode::normal, 0);
     EXPECT_EQ(normal.meso, MesoMode::normal);
     EXPECT_EQ(normal.level, 1);
 }
@@ -145,7 +153,8 @@ TEST(ObjectGeometry, EachObjectOfARenderGetsItsOwnLevelAndIsReported) {
     OIIO::ImageBuf back(file.string());
     ASSERT_TRUE(back.init_spec(file.string(), 0, 0));
     const std::string header = back.spec().get_string_attribute("matgraph:objects");
-    EXPECT_NE(header.find("near: displaced, level " + std::to_string(r.objects[0].level)), std::string::npos) << header;
+    EXPECT_NE(header.find("near: displaced, level " + std::to_string(r.objects[0].level)), std::string::npos)
+        << header;
     EXPECT_NE(header.find("far: normal-mapped"), std::string::npos) << header;
 }
 
@@ -177,7 +186,8 @@ TEST(ObjectGeometry, NormalMappingStandsInForSubPixelRelief) {
     ASSERT_TRUE(trace::render(s, o, flat, err)) << err;
     auto rmse = [&](const RenderResult& a) {
         double e = 0;
-        for (size_t i = 0; i < a.beauty.size(); ++i) e += std::pow(double(a.beauty[i]) - displaced.beauty[i], 2.0);
+        for (size_t i = 0; i < a.beauty.size(); ++i)
+            e += std::pow(double(a.beauty[i]) - displaced.beauty[i], 2.0);
         return std::sqrt(e / double(a.beauty.size()));
     };
     double a = 0, b = 0;
@@ -208,5 +218,6 @@ TEST(ObjectGeometry, ATileOfADisplacedRenderIsTheWholeRendersPixels) {
     for (int y = 8; y < 20; ++y)
         for (int x = 4; x < 16; ++x)
             for (int c = 0; c < 3; ++c)
-                ASSERT_EQ(tile.beauty[3 * ((y - 8) * 12 + (x - 4)) + c], whole.beauty[3 * (y * 24 + x) + c]) << x << "," << y;
+                ASSERT_EQ(tile.beauty[3 * ((y - 8) * 12 + (x - 4)) + c], whole.beauty[3 * (y * 24 + x) + c])
+                    << x << "," << y;
 }
