@@ -66,8 +66,8 @@ struct SceneSettings {
     float target_error = 0.f;  ///< adaptive sampling target relative error (0 = off)
     int min_spp = 16;
     MesoMode meso = MesoMode::normal;
-    int displacement_level =
-        0;  ///< tessellation level per triangle for displacement (0 = automatic, per object)
+    /// Tessellation level per triangle for displacement (0 = automatic, per object: tessellation.h).
+    int displacement_level = 0;
 };
 
 /// Everything the integrator needs, in world space.
