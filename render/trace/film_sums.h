@@ -49,8 +49,11 @@ inline FixedSum to_fixed(double v, int quantity) {
     const double cap = fixed_sample_cap(quantity);
     if (!(v == v)) v = 0.0;  // NaN never reaches here (the integrator rejects it), but stay defined
     v = v > cap ? cap : (v < -cap ? -cap : v);
-    const double scale = double(uint64_t(1) << fixed_fraction_bits(quantity));
-    return FixedSum(v * scale);
+    const double scaled = v * double(uint64_t(1) << fixed_fraction_bits(quantity));
+    // Through int64 where it fits: the same truncation toward zero, without the slow 128-bit conversion
+    // (libgcc's __fixdfti, a few percent of a render).
+    if (scaled > -0x1p62 && scaled < 0x1p62) return FixedSum(int64_t(scaled));
+    return FixedSum(scaled);
 }
 
 /// A sum back to a double (rounded to 53 bits, deterministically).
