@@ -2,6 +2,7 @@
 // renders, so the tiles of one image load it once per process), renders of the whole image, a tile or a
 // sample range into a Film (the render with, for parts, its fixed-point sample sums), and the merge of parts
 // (render/trace/merge.h, the same code as `matgraph merge`). Every long call releases the GIL.
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -232,7 +233,21 @@ py::dict film_state(const PyFilm& f) {
     d["beauty"] = raw(r.beauty), d["albedo"] = raw(r.albedo), d["normal"] = raw(r.normal);
     d["depth"] = raw(r.depth), d["spp"] = raw(r.spp), d["variance"] = raw(r.variance);
     d["sums"] = raw(r.sums.q), d["sum_counts"] = raw(r.sums.count);
+    py::list objects;
+    for (const tr::ObjectGeometry& g : r.objects)
+        objects.append(py::make_tuple(g.name, int(g.meso), g.level, g.triangles, g.relief_px, g.edge_px,
+                                      g.texel_level, g.reason));
+    d["objects"] = objects;
     return d;
+}
+
+// One object's geometry as Python sees it (Film.objects).
+py::dict object_geometry_dict(const tr::ObjectGeometry& g) {
+    py::dict o;
+    o["name"] = g.name, o["meso"] = matgraph::render::meso_mode_name(g.meso), o["level"] = g.level;
+    o["triangles"] = g.triangles, o["relief_px"] = g.relief_px, o["edge_px"] = g.edge_px;
+    o["texel_level"] = g.texel_level, o["reason"] = g.reason, o["summary"] = tr::describe(g);
+    return o;
 }
 
 std::shared_ptr<PyFilm> film_from_state(const py::dict& d) {
@@ -248,6 +263,15 @@ std::shared_ptr<PyFilm> film_from_state(const py::dict& d) {
     std::tie(r.samples, r.rays, r.rejected) = d["counts"].cast<std::tuple<uint64_t, uint64_t, uint64_t>>();
     std::tie(r.seconds, r.build_seconds) = d["times"].cast<std::pair<double, double>>();
     std::tie(r.render_key, r.strategy) = d["strings"].cast<std::pair<std::string, std::string>>();
+    if (d.contains("objects"))
+        for (const auto& t : d["objects"].cast<py::list>()) {
+            const auto o = t.cast<std::tuple<std::string, int, int, size_t, float, float, int, std::string>>();
+            tr::ObjectGeometry g;
+            int meso = 0;
+            std::tie(g.name, meso, g.level, g.triangles, g.relief_px, g.edge_px, g.texel_level, g.reason) = o;
+            g.meso = matgraph::render::MesoMode(std::clamp(meso, 0, 3));
+            r.objects.push_back(std::move(g));
+        }
     if (r.width < 0 || r.height < 0 || r.sums.width < 0 || r.sums.height < 0)
         raise("Error", "Film: a pickled film has a negative size");
     const size_t n = size_t(r.width) * size_t(r.height), ns = size_t(r.sums.width) * size_t(r.sums.height);
@@ -331,6 +355,15 @@ void bind_trace(py::module_& m) {
             "samples", [](const PyFilm& f) { return f.r.samples; }, "Camera paths traced.")
         .def_property_readonly(
             "rays", [](const PyFilm& f) { return f.r.rays; }, "Rays traced.")
+        .def_property_readonly(
+            "objects",
+            [](const PyFilm& f) {
+                py::list l;
+                for (const tr::ObjectGeometry& g : f.r.objects) l.append(object_geometry_dict(g));
+                return l;
+            },
+            "What each object's height map became, in scene order: dicts of name, meso (displacement, normal "
+            "or flat), level, triangles, relief_px, edge_px, texel_level, reason and a one-line summary.")
         .def_property_readonly(
             "beauty", [](const PyFilm& f) { return plane(f.r.beauty, f.r.width, f.r.height, 3); },
             "Linear RGB, float32 (h, w, 3).")

@@ -183,3 +183,21 @@ def test_write_preview_matches_the_cli_writer(material, tmp_path):
     assert (tmp_path / "o.png").read_bytes()[:4] == b"\x89PNG"
     with pytest.raises(mg.Error, match="write_preview"):
         mg.write_preview(mg.object_preview(material, size=32), tmp_path / "o.unknownext")
+
+
+def test_film_reports_what_each_objects_height_map_became(material, repo, tmp_path):
+    scene = json.loads((repo / "samples/scenes/sphere_sky.json").read_text())
+    scene["render"]["meso"] = "displacement"
+    path = tmp_path / "displaced.json"
+    path.write_text(json.dumps(scene))
+    small = mg.render(path, material, spp=1, width=24, height=24, film=True)
+    large = mg.render(path, material, spp=1, width=96, height=96, film=True)
+    ball, ground = large.objects
+    assert (ball["name"], ground["name"]) == ("ball", "ground")
+    assert ground["meso"] == "flat" and ground["reason"] == "no height map"  # a plain Lambertian colour
+    assert ball["meso"] == ("displacement" if ball["relief_px"] >= 1.0 else "normal")
+    assert ball["summary"].startswith("ball: ")
+    # Four times the pixels across: four times the relief on screen, and no coarser tessellation.
+    assert ball["relief_px"] == pytest.approx(4.0 * small.objects[0]["relief_px"], rel=1e-3)
+    assert ball["level"] >= small.objects[0]["level"]
+    assert pickle.loads(pickle.dumps(large)).objects == large.objects  # as a Dask result travels
