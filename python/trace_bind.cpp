@@ -265,7 +265,8 @@ std::shared_ptr<PyFilm> film_from_state(const py::dict& d) {
     std::tie(r.render_key, r.strategy) = d["strings"].cast<std::pair<std::string, std::string>>();
     if (d.contains("objects"))
         for (const auto& t : d["objects"].cast<py::list>()) {
-            const auto o = t.cast<std::tuple<std::string, int, int, size_t, float, float, int, std::string>>();
+            const auto o =
+                t.cast<std::tuple<std::string, int, int, size_t, float, float, int, std::string>>();
             tr::ObjectGeometry g;
             int meso = 0;
             std::tie(g.name, meso, g.level, g.triangles, g.relief_px, g.edge_px, g.texel_level, g.reason) = o;
