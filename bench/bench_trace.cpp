@@ -627,12 +627,13 @@ int main(int argc, char** argv) {
         // The machine is shared: each timing is the best of `repeats` runs (the images are identical).
         // The raw Embree loop runs between the repeats, so that both see about the same load.
         const int repeats = 3;
-        double embree = 0;
+        double embree = 0, embree_same = 0;
         for (int k = 0; k < repeats; ++k) {
             RenderResult again;
             trace::render(m.scene, o, again, err);
             if (k == 0 || again.seconds < run.seconds) run = std::move(again);
             embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
+            embree_same = std::max(embree_same, measure_embree_on_traced_rays(m.scene, o, quick ? 2000000 : 8000000, threads));
         }
         write_exr(run, out_dir / "trace_matgraph.exr", err);
         const double mg_pps = run.samples / run.seconds;
@@ -643,6 +644,8 @@ int main(int argc, char** argv) {
                     run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
         std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,
                     mg_rays / embree);
+        std::printf("raw Embree on matgraph's own rays (rtcIntersect1 + rtcOccluded1), %d threads: %.3g rays/s; "
+                    "matgraph/raw = %.2f\n", threads, embree_same, mg_rays / embree_same);
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
@@ -671,6 +674,7 @@ int main(int argc, char** argv) {
             << mg_err << "," << mean(run.beauty) << "," << rmse(run.beauty, ref.beauty) << ","
             << (have_cycles ? rel_rmse(run.beauty, both) : 0.0) << "\n";
         csv << "embree_raw,,,,,," << embree << ",,,,\n";
+        csv << "embree_raw_same_rays,,,,,," << embree_same << ",,,,\n";
         if (have_cycles) {
             // Blender's render call includes scene sync and BVH build; the 1-spp run measures that overhead.
             const double cy_sampling = std::max(1e-6, cy_s - cy_1_s);
@@ -759,9 +763,13 @@ int main(int argc, char** argv) {
         // ---- 4: meso-geometry ---------------------------------------------------------------------------
         std::ofstream mcsv(out_dir / "trace_meso.csv");
         mcsv << "mode,spp,build_seconds,seconds,rel_rmse_vs_displaced_ref\n";
+        // The reference is truly displaced at one vertex per height texel (a forced level, as the automatic
+        // level was before it followed each object's size on screen); "displacement" below is the automatic
+        // plan, which normal-maps objects whose relief is below a pixel (tessellation.h).
         RenderOptions d = o;
         d.meso = MesoMode::displacement;
         d.spp = quick ? 128 : 512;
+        d.displacement_level = plan_object_geometry("cloth", cloth, mat, s.camera, W, H, MesoMode::displacement, 0).texel_level;
         RenderResult dref;
         trace::render(s, d, dref, err);
         write_exr(dref, out_dir / "trace_meso_displaced_ref.exr", err);
@@ -777,6 +785,8 @@ int main(int argc, char** argv) {
             mcsv << name << "," << r.spp << "," << res.build_seconds << "," << res.seconds << "," << e << "\n";
             std::printf("meso %-12s spp %d  build %.3f s  render %.3f s  rel RMSE vs displaced ref %.4f\n", name, r.spp,
                         res.build_seconds, res.seconds, e);
+            for (const ObjectGeometry& g : res.objects)
+                if (g.meso != MesoMode::flat) std::printf("  %s\n", describe(g).c_str());
             if (mode == MesoMode::normal) write_exr(res, out_dir / "trace_meso_normal_map.exr", err);
         }
     }

@@ -266,4 +266,42 @@ double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int th
     return s > 0 ? double(count) / s : 0.0;
 }
 
+double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& options, uint64_t count, int threads) {
+    Tracer tracer(scene, options);
+    std::string error;
+    tbb::task_arena& arena = shared_task_arena(threads);
+    bool ok = false;
+    arena.execute([&] { ok = tracer.build(error); });
+    if (!ok || count == 0) return 0.0;
+    const size_t pool = size_t(std::min<uint64_t>(count, uint64_t(1) << 20));
+    std::vector<TracedRay> rays;
+    rays.reserve(pool + 64);
+    tracer.set_ray_log(&rays);
+    const int W = options.width, H = options.height;
+    for (uint32_t s = 0; rays.size() < pool && s < uint32_t(std::max(1, options.spp)); ++s)
+        for (int k = 0; k < W * H && rays.size() < pool; ++k) {
+            glm::vec3 alb, nrm;
+            float dep;
+            uint64_t n = 0;
+            tracer.trace_path(uint32_t(k), s, k % W, k / W, alb, nrm, dep, n);
+        }
+    tracer.set_ray_log(nullptr);
+    if (rays.empty()) return 0.0;
+    const EmbreeScene& es = tracer.embree();
+    std::atomic<uint64_t> hits{0};
+    const auto t0 = std::chrono::steady_clock::now();
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096), [&](const tbb::blocked_range<uint64_t>& r) {
+            uint64_t h = 0;
+            for (uint64_t i = r.begin(); i < r.end(); ++i) {
+                const TracedRay& ray = rays[size_t(i % rays.size())];
+                if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar) : es.intersect(ray.o, ray.d, ray.tnear).found()) ++h;
+            }
+            hits += h;  // kept, so the queries are not optimised away
+        });
+    });
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return s > 0 && hits.load() <= count ? double(count) / s : 0.0;
+}
+
 }  // namespace matgraph::render::trace

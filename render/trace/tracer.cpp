@@ -77,6 +77,7 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
     for (int bounce = 0;; ++bounce) {
         const auto hit = embree_.intersect(o, d, tnear);
         ++rays;
+        if (ray_log_) ray_log_->push_back({o, d, tnear, INFINITY, false});
         // Area lights closer than the surface.
         int light_hit = -1;
         float t_light = hit.t;
@@ -157,6 +158,7 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
                     const glm::vec3 orig = sp.p + sp.ng * sp.offset;
                     const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
                     ++rays;
+                    if (ray_log_ && tfar > 0.f) ray_log_->push_back({orig, ls.wi, 0.f, tfar, true});
                     if (tfar > 0.f && !lights_block(orig, ls.wi, tfar) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
                         const float pl = ls.pdf * sel;
                         float w = 1.f;

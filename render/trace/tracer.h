@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -26,6 +27,13 @@ namespace matgraph::render::trace {
 inline constexpr int kCachedLights = 16;
 
 inline bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+/// One ray a path traced: a closest-hit ray (tfar infinite) or a shadow ray (occlusion up to tfar).
+struct TracedRay {
+    glm::vec3 o, d;
+    float tnear, tfar;
+    bool shadow;
+};
 
 /// A shaded hit: position, geometric normal facing the incoming ray, texture coordinate, BSDF, and the
 /// offset along ng that new rays start at.
@@ -52,6 +60,10 @@ public:
                          float& depth, uint64_t& rays) const;
 
     const EmbreeScene& embree() const { return embree_; }
+    /// Keeps every ray trace_path() sends to Embree in `log` (null: none, the default). For measuring Embree
+    /// on the rays a render traces; the log is not synchronised, so trace from one thread while it is set.
+    void set_ray_log(std::vector<TracedRay>* log) { ray_log_ = log; }
+
     /// What each object's height map became, in scene order (after build()).
     const std::vector<ObjectGeometry>& geometry() const { return geometry_; }
 
@@ -97,6 +109,7 @@ public:
     EmbreeScene embree_;
     std::vector<ObjectGeometry> geometry_;
     std::vector<uint8_t> normal_mapped_;  // per object: the height map bends the shading normals
+    std::vector<TracedRay>* ray_log_ = nullptr;
     float eps_ = 1e-4f;
     int light_count_ = 0;
     glm::vec3 fwd_, right_, up_;

@@ -709,3 +709,16 @@ TEST(TraceScene, LoadsAFileWithEveryFeature) {
     EXPECT_EQ(r.height, 12);
     EXPECT_TRUE(all_finite(r));
 }
+
+// The raw Embree measurements of bench_trace: on random rays and on the rays a render traces (both kinds).
+TEST(TraceIntegrator, RawEmbreeMeasurementsTraceRays) {
+    Scene s = plane_scene(MaterialSlot{"grey", glm::vec3(0.5f), nullptr, {}});
+    s.lights.push_back(Light::make_sphere(glm::vec3(0.f, 1.f, 0.f), 0.1f, glm::vec3(5.f)));
+    RenderOptions o = opts(8, 2);
+    EXPECT_GT(measure_embree_rays_per_second(s, 20000, 2), 0.0);
+    EXPECT_GT(measure_embree_on_traced_rays(s, o, 20000, 2), 0.0);
+    Scene empty_view = s;  // the camera looks away: no path hits anything, yet camera rays are traced
+    empty_view.camera.look_at = glm::vec3(0.f, 10.f, 10.f);
+    EXPECT_GT(measure_embree_on_traced_rays(empty_view, o, 1000, 2), 0.0);
+    EXPECT_EQ(measure_embree_on_traced_rays(s, o, 0, 2), 0.0);
+}
