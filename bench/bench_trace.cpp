@@ -633,7 +633,8 @@ int main(int argc, char** argv) {
             trace::render(m.scene, o, again, err);
             if (k == 0 || again.seconds < run.seconds) run = std::move(again);
             embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
-            embree_same = std::max(embree_same, measure_embree_on_traced_rays(m.scene, o, quick ? 2000000 : 8000000, threads));
+            embree_same = std::max(
+                embree_same, measure_embree_on_traced_rays(m.scene, o, quick ? 2000000 : 8000000, threads));
         }
         write_exr(run, out_dir / "trace_matgraph.exr", err);
         const double mg_pps = run.samples / run.seconds;
@@ -644,8 +645,10 @@ int main(int argc, char** argv) {
                     run.seconds, mg_pps, mg_rays, mg_err, ref_spp);
         std::printf("raw Embree rtcIntersect1, random rays, %d threads: %.3g rays/s; matgraph/raw = %.2f\n", threads, embree,
                     mg_rays / embree);
-        std::printf("raw Embree on matgraph's own rays (rtcIntersect1 + rtcOccluded1), %d threads: %.3g rays/s; "
-                    "matgraph/raw = %.2f\n", threads, embree_same, mg_rays / embree_same);
+        std::printf(
+            "raw Embree on matgraph's own rays (rtcIntersect1 + rtcOccluded1), %d threads: %.3g rays/s; "
+            "matgraph/raw = %.2f\n",
+            threads, embree_same, mg_rays / embree_same);
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
@@ -769,7 +772,8 @@ int main(int argc, char** argv) {
         RenderOptions d = o;
         d.meso = MesoMode::displacement;
         d.spp = quick ? 128 : 512;
-        d.displacement_level = plan_object_geometry("cloth", cloth, mat, s.camera, W, H, MesoMode::displacement, 0).texel_level;
+        d.displacement_level =
+            plan_object_geometry("cloth", cloth, mat, s.camera, W, H, MesoMode::displacement, 0).texel_level;
         RenderResult dref;
         trace::render(s, d, dref, err);
         write_exr(dref, out_dir / "trace_meso_displaced_ref.exr", err);

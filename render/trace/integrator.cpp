@@ -266,7 +266,8 @@ double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int th
     return s > 0 ? double(count) / s : 0.0;
 }
 
-double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& options, uint64_t count, int threads) {
+double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& options, uint64_t count,
+                                     int threads) {
     Tracer tracer(scene, options);
     std::string error;
     tbb::task_arena& arena = shared_task_arena(threads);
@@ -291,14 +292,17 @@ double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& op
     std::atomic<uint64_t> hits{0};
     const auto t0 = std::chrono::steady_clock::now();
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096), [&](const tbb::blocked_range<uint64_t>& r) {
-            uint64_t h = 0;
-            for (uint64_t i = r.begin(); i < r.end(); ++i) {
-                const TracedRay& ray = rays[size_t(i % rays.size())];
-                if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar) : es.intersect(ray.o, ray.d, ray.tnear).found()) ++h;
-            }
-            hits += h;  // kept, so the queries are not optimised away
-        });
+        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096),
+                          [&](const tbb::blocked_range<uint64_t>& r) {
+                              uint64_t h = 0;
+                              for (uint64_t i = r.begin(); i < r.end(); ++i) {
+                                  const TracedRay& ray = rays[size_t(i % rays.size())];
+                                  if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar)
+                                                 : es.intersect(ray.o, ray.d, ray.tnear).found())
+                                      ++h;
+                              }
+                              hits += h;  // kept, so the queries are not optimised away
+                          });
     });
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return s > 0 && hits.load() <= count ? double(count) / s : 0.0;

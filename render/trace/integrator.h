@@ -100,6 +100,7 @@ double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int th
 /// `options` (pixels in order, samples 0, 1, ...), recorded from one thread until there are min(count, 2^20),
 /// then `count` of them replayed (in turn) through rtcIntersect1 and rtcOccluded1 on `threads` threads, timed
 /// alone. Returns rays per second: what the render's rays/s would be if tracing them were all it did.
-double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& options, uint64_t count, int threads);
+double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& options, uint64_t count,
+                                     int threads);
 
 }  // namespace matgraph::render::trace
