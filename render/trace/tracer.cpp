@@ -176,8 +176,8 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
         beta *= bs.f_cos / bs.pdf;
         if (!finite3(beta)) break;
         if (bounce + 1 >= opt_.rr_depth) {
-            // Survival in proportion to the throughput, never below it and never capped under 1: a path that
-            // still carries all its energy is not cut.
+            // Survival probability = the largest throughput channel, up to 1: a path that still carries all
+            // its energy is never cut (a cap at 0.95 cut 5% of those at every bounce).
             const float q = std::min(1.f, std::max({beta.x, beta.y, beta.z}));
             if (urr >= q) break;
             beta /= q;

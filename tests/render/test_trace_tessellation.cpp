@@ -58,6 +58,16 @@ int expected_screen_level(const TriMesh& plane, const Camera& c, int height) {
     return int(std::ceil(2.0 * std::sqrt(2.0) / pixel));
 }
 
+// Options of a small displaced render on two threads.
+RenderOptions displaced_options(int size, int spp) {
+    RenderOptions o;
+    o.width = o.height = size;
+    o.spp = spp;
+    o.threads = 2;
+    o.meso = MesoMode::displacement;
+    return o;
+}
+
 MaterialSlot slot_for(const Material& m) {
     MaterialSlot slot;
     std::string err;
@@ -131,11 +141,7 @@ TEST(ObjectGeometry, EachObjectOfARenderGetsItsOwnLevelAndIsReported) {
     s.objects.push_back(SceneObject{"far", std::make_shared<const TriMesh>(far), 0});
     s.camera = camera_above(4.f);
     s.environment = Environment::constant(glm::vec3(1.f));
-    RenderOptions o;
-    o.width = o.height = 32;
-    o.spp = 1;
-    o.threads = 2;
-    o.meso = MesoMode::displacement;
+    RenderOptions o = displaced_options(32, 1);
     RenderResult r;
     std::string err;
     ASSERT_TRUE(trace::render(s, o, r, err)) << err;
@@ -168,12 +174,8 @@ TEST(ObjectGeometry, NormalMappingStandsInForSubPixelRelief) {
     s.camera = camera_above(4.f);
     s.camera.position = glm::vec3(0.f, 3.5f, 2.f);
     s.lights.push_back(Light::make_directional(glm::vec3(0.6f, 0.5f, 0.3f), glm::vec3(2.f), 0.f));
-    RenderOptions o;
-    o.width = o.height = 32;
-    o.spp = 16;
-    o.threads = 2;
+    RenderOptions o = displaced_options(32, 16);
     o.max_depth = 1;
-    o.meso = MesoMode::displacement;
     RenderResult automatic, displaced, flat;
     std::string err;
     ASSERT_TRUE(trace::render(s, o, automatic, err)) << err;
@@ -204,11 +206,7 @@ TEST(ObjectGeometry, ATileOfADisplacedRenderIsTheWholeRendersPixels) {
     s.objects.push_back(SceneObject{"plane", std::make_shared<const TriMesh>(make_plane(2.f, 1)), 0});
     s.camera = camera_above(4.f);
     s.environment = Environment::constant(glm::vec3(1.f));
-    RenderOptions o;
-    o.width = o.height = 24;
-    o.spp = 2;
-    o.threads = 2;
-    o.meso = MesoMode::displacement;
+    RenderOptions o = displaced_options(24, 2);
     RenderResult whole, tile;
     std::string err;
     ASSERT_TRUE(trace::render(s, o, whole, err)) << err;
