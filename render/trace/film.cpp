@@ -28,7 +28,10 @@ void add_metadata(OIIO::ImageSpec& spec, const RenderResult& r) {
     spec.attribute("matgraph:stopped_early", int(r.stopped_early));
     if (!r.objects.empty()) {
         std::string objects;  // one line per object: what its height map became
-        for (const ObjectGeometry& g : r.objects) objects += (objects.empty() ? "" : "\n") + describe(g);
+        for (const ObjectGeometry& g : r.objects) {
+            if (!objects.empty()) objects += '\n';
+            objects += describe(g);
+        }
         spec.attribute("matgraph:objects", objects);
     }
     spec.attribute("Software", "matgraph");
