@@ -180,7 +180,7 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     pending = []
     for it in items:
         if is_done(s, it, digests[it.name]):
-            rows[it.name] = {"status": "skipped", "seconds": 0.0, "worker": "", "threads": 0, "error": ""}
+            rows[it.name] = _row("skipped")
         else:
             pending.append(it)
 
@@ -201,7 +201,7 @@ def run(source: str, out: str, *, graph: Optional[str] = None, sets: Sequence[st
     if interrupted:  # items that completed while the interrupt arrived have their hash: they are done
         for it in items:
             if it.name not in rows and is_done(s, it, digests[it.name]):
-                rows[it.name] = {"status": "done", "seconds": 0.0, "worker": "", "threads": 0, "error": ""}
+                rows[it.name] = _row("done")
     return _report(s, items, rows, time.time() - t_start, interrupted)
 
 
@@ -236,8 +236,7 @@ def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str
     outstanding = as_completed(list(step_of) + list(final))
 
     def fail(it: Item, e: BaseException) -> None:
-        rows[it.name] = {"status": "failed", "seconds": 0.0, "worker": "", "threads": 0,
-                         "error": str(e) or repr(e)}
+        rows[it.name] = _row("failed", error=str(e) or repr(e))
         if bar:
             bar.update(1)
 
@@ -247,8 +246,7 @@ def _submit_and_wait(client, s: Settings, pending: List[Item], digests: Dict[str
                 it = final.pop(f)
                 try:
                     r = f.result()
-                    rows[it.name] = {"status": "done", "seconds": r["seconds"], "worker": r["worker"],
-                                     "threads": r["threads"], "error": ""}
+                    rows[it.name] = _row("done", r["seconds"], r["worker"], r["threads"])
                     if bar:
                         bar.update(1)
                 except Exception as e:  # the item's error, after Dask's retries
@@ -298,12 +296,16 @@ def _progress_bar(total: int, initial: int, enabled: bool):
     return tqdm(total=total, initial=initial, unit="item", file=sys.stderr, dynamic_ncols=True)
 
 
+def _row(status: str, seconds: float = 0.0, worker: str = "", threads: int = 0, error: str = "") -> Dict[str, Any]:
+    """One item's report entry, before its name and attempts are added."""
+    return {"status": status, "seconds": seconds, "worker": worker, "threads": threads, "error": error}
+
+
 def _report(s: Settings, items: Sequence[Item], rows: Dict[str, Dict[str, Any]], seconds: float,
             interrupted: bool) -> Dict[str, Any]:
     entries = []
     for it in items:
-        row = rows.get(it.name, {"status": "cancelled", "seconds": 0.0, "worker": "", "threads": 0,
-                                 "error": "the batch was interrupted"})
+        row = rows.get(it.name) or _row("cancelled", error="the batch was interrupted")
         entries.append({"name": it.name, **row, "attempts": attempts(s, it)})
     counts: Dict[str, int] = {}
     for e in entries:
@@ -333,7 +335,7 @@ def run_one(source: str, out: str, index: int, *, graph: Optional[str] = None, s
         row = run_item(s, item)
         row["error"] = ""
     except ItemError as e:
-        row = {"status": "failed", "seconds": time.time() - t0, "worker": "", "threads": 0, "error": str(e)}
+        row = _row("failed", time.time() - t0, error=str(e))
     entry = {"name": item.name, **row, "attempts": attempts(s, item)}
     os.makedirs(os.path.join(s.out, ".reports"), exist_ok=True)
     _write_atomic(os.path.join(s.out, ".reports", item.name + ".json"), json.dumps(entry, indent=2) + "\n")
