@@ -226,54 +226,67 @@ void resolve_film(const FilmSums& sums, RenderResult& out) {
     out.max_spp = max_spp;
 }
 
-double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads) {
-    RenderOptions opt = options_from_scene(scene);
-    opt.meso = MesoMode::flat;
-    Tracer tracer(scene, opt);
+namespace {
+
+// Builds `tracer` in `arena` (Embree's build runs on the arena's threads). False when the scene fails.
+bool build_in(tbb::task_arena& arena, Tracer& tracer) {
     std::string error;
-    tbb::task_arena& arena = shared_task_arena(threads);
     bool ok = false;
     arena.execute([&] { ok = tracer.build(error); });
-    if (!ok) return 0.0;
-    const EmbreeScene& es = tracer.embree();
-    const glm::vec3 lo = es.lower(), hi = es.upper();
-    // The rays are made before the clock starts (a pool reused in turn), so only Embree is timed.
-    const size_t pool = size_t(std::min<uint64_t>(count, uint64_t(1) << 20));
-    std::vector<glm::vec3> org(pool), dir(pool);
-    arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, pool, 4096), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t i = r.begin(); i < r.end(); ++i) {
-                PixelSampler rng(uint32_t(i), 0u, 12345u);
-                org[i] = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
-                const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * rng.next();
-                dir[i] = glm::vec3(rr * std::cos(phi), z, rr * std::sin(phi));
-            }
-        });
-    });
+    return ok;
+}
+
+// Rays per second of `count` Embree queries on `rays` (taken in turn) on the arena's threads; only the
+// queries are timed. Each is a closest hit or, for a shadow ray, an occlusion test up to its tfar.
+double replay_rays(tbb::task_arena& arena, const EmbreeScene& es, const std::vector<TracedRay>& rays, uint64_t count) {
+    if (rays.empty() || count == 0) return 0.0;
     std::atomic<uint64_t> hits{0};
     const auto t0 = std::chrono::steady_clock::now();
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096), [&](const tbb::blocked_range<uint64_t>& r) {
             uint64_t h = 0;
             for (uint64_t i = r.begin(); i < r.end(); ++i) {
-                const size_t k = size_t(i % pool);
-                if (es.intersect(org[k], dir[k], 0.f).found()) ++h;
+                const TracedRay& ray = rays[size_t(i % rays.size())];
+                if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar) : es.intersect(ray.o, ray.d, ray.tnear).found())
+                    ++h;
             }
-            hits += h;
+            hits += h;  // kept, so the queries are not optimised away
         });
     });
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return s > 0 ? double(count) / s : 0.0;
+    return s > 0 && hits.load() <= count ? double(count) / s : 0.0;
+}
+
+}  // namespace
+
+double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int threads) {
+    RenderOptions opt = options_from_scene(scene);
+    opt.meso = MesoMode::flat;
+    Tracer tracer(scene, opt);
+    tbb::task_arena& arena = shared_task_arena(threads);
+    if (!build_in(arena, tracer)) return 0.0;
+    const EmbreeScene& es = tracer.embree();
+    const glm::vec3 lo = es.lower(), hi = es.upper();
+    // The rays are made before the clock starts (a pool reused in turn), so only Embree is timed.
+    std::vector<TracedRay> rays(size_t(std::min<uint64_t>(count, uint64_t(1) << 20)));
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i < r.end(); ++i) {
+                PixelSampler rng(uint32_t(i), 0u, 12345u);
+                const glm::vec3 o = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
+                const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * rng.next();
+                rays[i] = {o, glm::vec3(rr * std::cos(phi), z, rr * std::sin(phi)), 0.f, INFINITY, false};
+            }
+        });
+    });
+    return replay_rays(arena, es, rays, count);
 }
 
 double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& options, uint64_t count,
                                      int threads) {
     Tracer tracer(scene, options);
-    std::string error;
     tbb::task_arena& arena = shared_task_arena(threads);
-    bool ok = false;
-    arena.execute([&] { ok = tracer.build(error); });
-    if (!ok || count == 0) return 0.0;
+    if (!build_in(arena, tracer) || count == 0) return 0.0;
     const size_t pool = size_t(std::min<uint64_t>(count, uint64_t(1) << 20));
     std::vector<TracedRay> rays;
     rays.reserve(pool + 64);
@@ -287,25 +300,7 @@ double measure_embree_on_traced_rays(const Scene& scene, const RenderOptions& op
             tracer.trace_path(uint32_t(k), s, k % W, k / W, alb, nrm, dep, n);
         }
     tracer.set_ray_log(nullptr);
-    if (rays.empty()) return 0.0;
-    const EmbreeScene& es = tracer.embree();
-    std::atomic<uint64_t> hits{0};
-    const auto t0 = std::chrono::steady_clock::now();
-    arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096),
-                          [&](const tbb::blocked_range<uint64_t>& r) {
-                              uint64_t h = 0;
-                              for (uint64_t i = r.begin(); i < r.end(); ++i) {
-                                  const TracedRay& ray = rays[size_t(i % rays.size())];
-                                  if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar)
-                                                 : es.intersect(ray.o, ray.d, ray.tnear).found())
-                                      ++h;
-                              }
-                              hits += h;  // kept, so the queries are not optimised away
-                          });
-    });
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return s > 0 && hits.load() <= count ? double(count) / s : 0.0;
+    return replay_rays(arena, tracer.embree(), rays, count);
 }
 
 }  // namespace matgraph::render::trace
