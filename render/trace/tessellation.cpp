@@ -100,18 +100,12 @@ std::string describe(const ObjectGeometry& g) {
     const std::string count = tris >= 1e6
                                   ? (std::snprintf(buf, sizeof buf, "%.2f M", tris / 1e6), std::string(buf))
                                   : std::to_string(g.triangles);
-    if (g.reason == "no height map" || g.reason == "flat requested" ||
-        g.reason == "normal mapping requested") {
-        std::snprintf(buf, sizeof buf, "%s: %s, %s triangles (%s)", g.name.c_str(), what, count.c_str(),
-                      g.reason.c_str());
-    } else {
-        std::snprintf(buf, sizeof buf,
-                      "%s: %s, level %d, %s triangles (%s; relief %.3g px, longest edge %.3g px, "
-                      "texel level %d)",
-                      g.name.c_str(), what, g.level, count.c_str(), g.reason.c_str(), double(g.relief_px),
-                      double(g.edge_px), g.texel_level);
-    }
-    return buf;
+    // Only a planned object (texel_level set) has figures to show.
+    if (g.texel_level == 0) return g.name + ": " + what + ", " + count + " triangles (" + g.reason + ")";
+    std::snprintf(buf, sizeof buf, "relief %.3g px, longest edge %.3g px, texel level %d", double(g.relief_px),
+                  double(g.edge_px), g.texel_level);
+    return g.name + ": " + what + ", level " + std::to_string(g.level) + ", " + count + " triangles (" + g.reason +
+           "; " + buf + ")";
 }
 
 }  // namespace matgraph::render::trace

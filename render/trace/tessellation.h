@@ -25,7 +25,9 @@ struct ObjectGeometry {
     size_t triangles = 0;            ///< triangles traced for the object
     float relief_px = 0.f;  ///< the height map's peak-to-peak relief on screen, nearest point, pixels
     float edge_px = 0.f;    ///< the longest triangle edge on screen before tessellation, pixels
-    int texel_level = 0;    ///< the level at which a sub-edge spans one height texel (the cap)
+    /// The level at which a sub-edge spans one height texel (the cap); 0 when the object was not planned
+    /// (no height map, or displacement not requested).
+    int texel_level = 0;
     std::string reason;     ///< why, in a few words ("relief below a pixel", "forced level", ...)
 };
 

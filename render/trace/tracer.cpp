@@ -23,15 +23,11 @@ bool Tracer::build(std::string& error) {
     normal_mapped_.clear();
     for (const auto& o : scene_.objects) {
         const MaterialSlot& slot = scene_.materials[o.material];
-        ObjectGeometry g;
-        if (slot.shading) {
-            g = plan_object_geometry(o.name, *o.mesh, slot.shading->material(), scene_.camera, opt_.width,
-                                     opt_.height, opt_.meso, opt_.displacement_level);
-        } else {
-            g.name = o.name;
-            g.triangles = o.mesh->triangle_count();
-            g.reason = "no height map";
-        }
+        // A plain colour slot has no material: it is planned as one without a height map.
+        static const Material kNoHeightMap;
+        ObjectGeometry g = plan_object_geometry(o.name, *o.mesh, slot.shading ? slot.shading->material() : kNoHeightMap,
+                                                scene_.camera, opt_.width, opt_.height, opt_.meso,
+                                                opt_.displacement_level);
         if (g.meso == MesoMode::displacement) {
             meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading, g.level)));
             g.triangles = meshes.back()->triangle_count();
