@@ -238,20 +238,23 @@ bool build_in(tbb::task_arena& arena, Tracer& tracer) {
 
 // Rays per second of `count` Embree queries on `rays` (taken in turn) on the arena's threads; only the
 // queries are timed. Each is a closest hit or, for a shadow ray, an occlusion test up to its tfar.
-double replay_rays(tbb::task_arena& arena, const EmbreeScene& es, const std::vector<TracedRay>& rays, uint64_t count) {
+double replay_rays(tbb::task_arena& arena, const EmbreeScene& es, const std::vector<TracedRay>& rays,
+                   uint64_t count) {
     if (rays.empty() || count == 0) return 0.0;
     std::atomic<uint64_t> hits{0};
     const auto t0 = std::chrono::steady_clock::now();
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096), [&](const tbb::blocked_range<uint64_t>& r) {
-            uint64_t h = 0;
-            for (uint64_t i = r.begin(); i < r.end(); ++i) {
-                const TracedRay& ray = rays[size_t(i % rays.size())];
-                if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar) : es.intersect(ray.o, ray.d, ray.tnear).found())
-                    ++h;
-            }
-            hits += h;  // kept, so the queries are not optimised away
-        });
+        tbb::parallel_for(tbb::blocked_range<uint64_t>(0, count, 4096),
+                          [&](const tbb::blocked_range<uint64_t>& r) {
+                              uint64_t h = 0;
+                              for (uint64_t i = r.begin(); i < r.end(); ++i) {
+                                  const TracedRay& ray = rays[size_t(i % rays.size())];
+                                  if (ray.shadow ? es.occluded(ray.o, ray.d, ray.tnear, ray.tfar)
+                                                 : es.intersect(ray.o, ray.d, ray.tnear).found())
+                                      ++h;
+                              }
+                              hits += h;  // kept, so the queries are not optimised away
+                          });
     });
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return s > 0 && hits.load() <= count ? double(count) / s : 0.0;
@@ -270,14 +273,16 @@ double measure_embree_rays_per_second(const Scene& scene, uint64_t count, int th
     // The rays are made before the clock starts (a pool reused in turn), so only Embree is timed.
     std::vector<TracedRay> rays(size_t(std::min<uint64_t>(count, uint64_t(1) << 20)));
     arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t i = r.begin(); i < r.end(); ++i) {
-                PixelSampler rng(uint32_t(i), 0u, 12345u);
-                const glm::vec3 o = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
-                const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)), phi = 2.f * kPi * rng.next();
-                rays[i] = {o, glm::vec3(rr * std::cos(phi), z, rr * std::sin(phi)), 0.f, INFINITY, false};
-            }
-        });
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+                for (size_t i = r.begin(); i < r.end(); ++i) {
+                    PixelSampler rng(uint32_t(i), 0u, 12345u);
+                    const glm::vec3 o = lo + (hi - lo) * glm::vec3(rng.next(), rng.next(), rng.next());
+                    const float z = 1.f - 2.f * rng.next(), rr = std::sqrt(std::max(0.f, 1.f - z * z)),
+                                phi = 2.f * kPi * rng.next();
+                    rays[i] = {o, glm::vec3(rr * std::cos(phi), z, rr * std::sin(phi)), 0.f, INFINITY, false};
+                }
+            });
     });
     return replay_rays(arena, es, rays, count);
 }

@@ -102,10 +102,10 @@ std::string describe(const ObjectGeometry& g) {
                                   : std::to_string(g.triangles);
     // Only a planned object (texel_level set) has figures to show.
     if (g.texel_level == 0) return g.name + ": " + what + ", " + count + " triangles (" + g.reason + ")";
-    std::snprintf(buf, sizeof buf, "relief %.3g px, longest edge %.3g px, texel level %d", double(g.relief_px),
-                  double(g.edge_px), g.texel_level);
-    return g.name + ": " + what + ", level " + std::to_string(g.level) + ", " + count + " triangles (" + g.reason +
-           "; " + buf + ")";
+    std::snprintf(buf, sizeof buf, "relief %.3g px, longest edge %.3g px, texel level %d",
+                  double(g.relief_px), double(g.edge_px), g.texel_level);
+    return g.name + ": " + what + ", level " + std::to_string(g.level) + ", " + count + " triangles (" +
+           g.reason + "; " + buf + ")";
 }
 
 }  // namespace matgraph::render::trace

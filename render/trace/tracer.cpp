@@ -25,9 +25,9 @@ bool Tracer::build(std::string& error) {
         const MaterialSlot& slot = scene_.materials[o.material];
         // A plain colour slot has no material: it is planned as one without a height map.
         static const Material kNoHeightMap;
-        ObjectGeometry g = plan_object_geometry(o.name, *o.mesh, slot.shading ? slot.shading->material() : kNoHeightMap,
-                                                scene_.camera, opt_.width, opt_.height, opt_.meso,
-                                                opt_.displacement_level);
+        ObjectGeometry g =
+            plan_object_geometry(o.name, *o.mesh, slot.shading ? slot.shading->material() : kNoHeightMap,
+                                 scene_.camera, opt_.width, opt_.height, opt_.meso, opt_.displacement_level);
         if (g.meso == MesoMode::displacement) {
             meshes.push_back(std::make_shared<const TriMesh>(displaced(*o.mesh, *slot.shading, g.level)));
             g.triangles = meshes.back()->triangle_count();
