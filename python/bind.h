@@ -65,6 +65,8 @@ public:
 /// delivering queued progress to `progress(done, total, label)`, polling `cancel.is_set()` and Ctrl-C; either
 /// sets the atomic flag `work` receives. A KeyboardInterrupt or an exception from the callback is re-raised
 /// once `work` has returned. Returns true when the run was cancelled (by the token or Ctrl-C re-raised).
+/// With no callback and no token on a thread other than the main one (no Ctrl-C reaches it), `work` runs
+/// inline on the calling thread with the GIL released: nothing to poll, so no thread and no wake-ups.
 bool run_cancellable(const std::function<void(const std::atomic<bool>& cancel, Progress& progress)>& work,
                      const py::object& progress, const py::object& cancel);
 

@@ -1,6 +1,8 @@
 // matgraph — python/cancel.cpp: long calls on a worker thread, with progress delivered on the caller's thread,
 // cancel tokens and Ctrl-C polled every 20 ms. The worker never needs the GIL for any of this, so C++ runs
-// at full speed while Python stays responsive.
+// at full speed while Python stays responsive. A call with nothing to poll (no callback, no token, and not
+// on the main thread, the only one Python delivers signals to) runs inline instead: a thread pool's task
+// (a Dask worker's item) then costs no extra thread and no wake-ups that preempt the work of busy cores.
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -36,6 +38,16 @@ private:
     std::deque<Event> events_;
 };
 
+class IgnoredProgress final : public Progress {
+public:
+    void report(int, int, const std::string&) override {}
+};
+
+bool on_main_thread() {
+    const py::object main = py::module_::import("threading").attr("main_thread")();
+    return py::cast<unsigned long>(main.attr("ident")) == PyThread_get_thread_ident();
+}
+
 }  // namespace
 
 bool run_cancellable(const std::function<void(const std::atomic<bool>&, Progress&)>& work, const py::object& progress,
@@ -67,6 +79,12 @@ bool run_cancellable(const std::function<void(const std::atomic<bool>&, Progress
     poll();  // a token set before the call cancels it before anything runs
     if (python_error) std::rethrow_exception(python_error);
     if (flag) return true;
+    if (progress.is_none() && cancel.is_none() && !on_main_thread()) {
+        IgnoredProgress ignored;
+        py::gil_scoped_release release;
+        work(flag, ignored);  // its exception propagates once the GIL is back
+        return false;
+    }
     {
         py::gil_scoped_release release;
         std::thread worker([&] {

@@ -147,6 +147,50 @@ def test_other_nodes_run_while_a_python_node_waits(rng):
     assert len(out) == 2 and not _meeting.broken
 
 
+_ran_on = []
+
+
+@mg.node("py_where", inputs={"image": "image"}, outputs={"image": "image"})
+def py_where(image):
+    _ran_on.append(threading.get_ident())
+    return image
+
+
+def _thread_that_ran_py_where(rng, **kwargs):
+    g = mg.Graph()  # a fresh graph each time: nothing cached
+    n = g.add("py_where", "where", image=g.add_array("src", rng.random((4, 4)).astype(np.float32)).image)
+    _ran_on.clear()
+    g.evaluate([n.image], threads=1, **kwargs)
+    return _ran_on[0]
+
+
+def test_a_call_with_nothing_to_poll_runs_inline_off_the_main_thread(rng):
+    # Off the main thread, with no progress callback and no cancel token, nothing needs polling (Python
+    # delivers Ctrl-C to the main thread only): the work runs inline, on the caller's thread, without a
+    # helper thread whose 20 ms wake-ups preempt the busy cores of a Dask worker's item.
+    seen = {}
+
+    def in_a_thread():
+        me = threading.get_ident()
+        seen["inline"] = _thread_that_ran_py_where(rng) == me
+        seen["with progress"] = _thread_that_ran_py_where(rng, progress=lambda *a: None) == me
+        seen["with a token"] = _thread_that_ran_py_where(rng, cancel=threading.Event()) == me
+        g = mg.Graph()
+        g.add("py_fail", "fail", image=g.add_array("src", rng.random((4, 4)).astype(np.float32)).image)
+        try:
+            g.evaluate(["fail.image"], threads=1)
+        except mg.NodeError as e:
+            seen["error"] = str(e)
+
+    t = threading.Thread(target=in_a_thread)
+    t.start()
+    t.join(30)
+    assert seen == {"inline": True, "with progress": False, "with a token": False, "error": seen.get("error")}
+    assert "this node always fails" in seen["error"]
+    # On the main thread the call is polled for Ctrl-C, so it runs on a helper thread.
+    assert _thread_that_ran_py_where(rng) != threading.get_ident()
+
+
 def test_saved_graph_names_its_python_nodes_and_the_cli_refuses_clearly(tmp_path, rng):
     img = rng.random((8, 8, 1)).astype(np.float32)
     mg.run_node("save_image", {"image": img}, {"file": str(tmp_path / "h.exr"), "kind": "data", "bits": "float"})

@@ -127,7 +127,16 @@ def _fork_workers_from_a_server() -> None:
                      # system monitor feed the dashboard, which a local batch does not start; with every core
                      # busy their CPU comes out of the items'. The workers get this config from their nanny.
                      "distributed.worker.profile.enabled": False,
-                     "distributed.admin.system-monitor.interval": "2s"})
+                     "distributed.admin.system-monitor.interval": "2s",
+                     # The rest of the periodic bookkeeping, five servers (scheduler, two nannies, two
+                     # workers) at 10-50 Hz each, at rates a batch of second-long items does not notice:
+                     # 0.4-0.5 s less CPU over a 10 s two-worker batch on 2 cores. The active memory
+                     # manager moves replicas of large results; an item's result is a small dict.
+                     "distributed.admin.tick.interval": "500ms",
+                     "distributed.worker.memory.monitor-interval": "500ms",
+                     "distributed.scheduler.work-stealing-interval": "500ms",
+                     "distributed.deploy.cluster-repr-interval": "10s",
+                     "distributed.scheduler.active-memory-manager.start": False})
     ctx = utils.get_mp_context()  # sets distributed's own preload list the first time
     ctx.set_forkserver_preload(_SERVER_PRELOAD)  # for a server not started yet (else it keeps its own)
     assert ctx is multiprocessing.get_context("forkserver")
