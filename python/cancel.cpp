@@ -1,7 +1,7 @@
-// matgraph — python/cancel.cpp: long calls on a worker thread, with progress delivered on the caller's thread,
-// cancel tokens and Ctrl-C polled every 20 ms. The worker never needs the GIL for any of this, so C++ runs
-// at full speed while Python stays responsive. A call with nothing to poll (no callback, no token, and not
-// on the main thread, the only one Python delivers signals to) runs inline instead: a thread pool's task
+// matgraph — python/cancel.cpp: long calls on a worker thread, with progress delivered on the caller's
+// thread, cancel tokens and Ctrl-C polled every 20 ms. The worker never needs the GIL for any of this, so C++
+// runs at full speed while Python stays responsive. A call with nothing to poll (no callback, no token, and
+// not on the main thread, the only one Python delivers signals to) runs inline instead: a thread pool's task
 // (a Dask worker's item) then costs no extra thread and no wake-ups that preempt the work of busy cores.
 #include <chrono>
 #include <condition_variable>
@@ -39,7 +39,7 @@ private:
 };
 
 class IgnoredProgress final : public Progress {
-public:
+  public:
     void report(int, int, const std::string&) override {}
 };
 
