@@ -75,6 +75,26 @@ struct SphericalRect {
 // rectangle's float arithmetic loses precision; sample() and emitted() apply the same rule.
 constexpr float kMinSolidAngle = 1e-3f;
 
+// Quads subtending less than this (estimated from their centre) are sampled uniformly in area instead of in
+// solid angle. Over so small a cone the area pdf d^2 / (A cos) is nearly constant across the quad, so the
+// spherical rectangle's exact uniformity buys little variance, while its set-up (four normalisations and
+// four arc cosines per shading point, for the sample and again for the MIS pdf of a BSDF ray that hits the
+// light) costs more than the rest of the light sample. Measured with `bench_trace --scenes` against solid-angle
+// sampling everywhere, three alternated runs (efficiency = 1 / (time x relative RMSE^2) at 256 spp): Cornell
+// box +10% (time -8 to -20%, variance +7%), low-poly scene +17% (its light is sampled in area everywhere now,
+// at the same variance). 0.05 sr saved less; 0.5 sr and area sampling everywhere lost part of it again.
+constexpr float kAreaSamplingBelowSr = 0.2f;
+
+// Whether quad light l is sampled uniformly in solid angle from p (then sr is set up) or in area; sample()
+// and emitted() both decide here, so the pdfs MIS compares always match.
+bool by_solid_angle(const Light& l, const glm::vec3& p, SphericalRect& sr) {
+    if (!l.rectangular()) return false;
+    const glm::vec3 dc = l.corner + 0.5f * (l.edge1 + l.edge2) - p;
+    const float d2 = std::max(glm::dot(dc, dc), 1e-12f);
+    if (l.area * std::abs(glm::dot(dc, l.normal)) < kAreaSamplingBelowSr * d2 * std::sqrt(d2)) return false;
+    return sr.setup(p, l.corner, l.edge1, l.edge2) && sr.S >= kMinSolidAngle;
+}
+
 // Index i with cdf[i] <= x < cdf[i+1] (cdf ascending, cdf[0] = 0, cdf[n] = 1).
 int find_interval(const float* cdf, int n, float x) {
     const float* it = std::upper_bound(cdf, cdf + n + 1, x);
@@ -270,10 +290,10 @@ bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) con
         return true;
     }
     case Type::quad: {
-        // Uniform in the solid angle the quad subtends (a parallelogram that is not a rectangle, or a tiny
-        // solid angle: uniform in area).
+        // Uniform in the solid angle the quad subtends (a parallelogram that is not a rectangle, or a small
+        // solid angle: uniform in area; see by_solid_angle).
         SphericalRect sr;
-        const bool by_angle = rectangular() && sr.setup(p, corner, edge1, edge2) && sr.S >= kMinSolidAngle;
+        const bool by_angle = by_solid_angle(*this, p, sr);
         const glm::vec3 q = by_angle ? sr.sample(u) : corner + u.x * edge1 + u.y * edge2;
         const glm::vec3 dq = q - p;
         const float d2 = glm::dot(dq, dq);
@@ -340,7 +360,7 @@ glm::vec3 Light::emitted(const glm::vec3& p, const glm::vec3& d, float t, float&
         const float cl = -glm::dot(d, normal);
         if (cl <= 0.f && !two_sided) return glm::vec3(0.f);
         SphericalRect sr;
-        if (rectangular() && sr.setup(p, corner, edge1, edge2) && sr.S >= kMinSolidAngle) pdf = 1.f / sr.S;
+        if (by_solid_angle(*this, p, sr)) pdf = 1.f / sr.S;
         else pdf = t * t / (area * std::max(1e-7f, std::abs(cl)));
         return radiance;
     }

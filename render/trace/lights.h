@@ -74,7 +74,8 @@ struct Light {
     /// hit the light at distance t (area lights) or escaped to infinity (directional lights).
     glm::vec3 emitted(const glm::vec3& p, const glm::vec3& d, float t, float& pdf) const;
     bool is_delta() const { return type == Type::directional && cos_max >= 1.f; }
-    /// A quad whose edges are orthogonal: sampled uniformly in solid angle (else uniformly in area).
+    /// A quad whose edges are orthogonal: sampled uniformly in solid angle where it subtends 0.2 sr or more
+    /// (else, and for other parallelograms, uniformly in area).
     bool rectangular() const {
         return std::abs(glm::dot(edge1, edge2)) <= 1e-4f * glm::length(edge1) * glm::length(edge2);
     }

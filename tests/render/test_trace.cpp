@@ -191,14 +191,15 @@ TEST(TraceLights, EnvironmentSamplingIsConsistent) {
 }
 
 TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
-    const glm::vec3 p(0.1f, 0.f, -0.2f);
     const Light q = Light::make_quad(glm::vec3(-0.5f, 2.f, -0.5f), glm::vec3(1, 0, 0), glm::vec3(0, 0, 1), glm::vec3(3.f), false);
     ASSERT_NEAR(q.normal.y, -1.f, 1e-6f);  // edge1 x edge2: emits downwards
     const Light s = Light::make_sphere(glm::vec3(0.3f, 2.f, 0.f), 0.4f, glm::vec3(2.f));
     for (const Light* l : {&q, &s}) {
-        for (int k = 0; k < 64; ++k) {
+        for (int k = 0; k < 128; ++k) {
+            // From p the quad subtends ~0.24 sr (sampled in solid angle), from 5 units below ~0.04 sr (in area).
+            const glm::vec3 p = k < 64 ? glm::vec3(0.1f, 0.f, -0.2f) : glm::vec3(0.2f, -3.f, 0.1f);
             LightSample ls;
-            ASSERT_TRUE(l->sample(p, glm::vec2((k % 8 + 0.5f) / 8, (k / 8 + 0.5f) / 8), ls));
+            ASSERT_TRUE(l->sample(p, glm::vec2((k % 8 + 0.5f) / 8, (k / 8 % 8 + 0.5f) / 8), ls));
             float t;
             ASSERT_TRUE(l->intersect(p, ls.wi, INFINITY, t));
             EXPECT_NEAR(t, ls.dist, 1e-3f * t);
@@ -211,6 +212,26 @@ TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
     // The quad emits downwards only; from above it is dark and cannot be sampled.
     LightSample ls;
     EXPECT_FALSE(q.sample(glm::vec3(0, 3, 0), glm::vec2(0.5f), ls));
+    // Either way the mean of 1 / pdf over the samples is the solid angle the quad subtends (two triangles'
+    // closed form, Van Oosterom and Strackee 1983): area and solid-angle sampling are both unbiased.
+    auto triangle = [](glm::vec3 a, glm::vec3 b, glm::vec3 c) {
+        const float la = glm::length(a), lb = glm::length(b), lc = glm::length(c);
+        const float num = std::abs(glm::dot(a, glm::cross(b, c)));
+        return 2.f * std::atan2(num, la * lb * lc + glm::dot(a, b) * lc + glm::dot(a, c) * lb + glm::dot(b, c) * la);
+    };
+    for (const glm::vec3 p : {glm::vec3(0.1f, 0.f, -0.2f), glm::vec3(0.2f, -3.f, 0.1f), glm::vec3(0.45f, 1.9f, 0.4f),
+                               glm::vec3(0.f, 1.95f, 1.f)}) {
+        const glm::vec3 c0 = q.corner - p, c1 = c0 + q.edge1, c2 = c1 + q.edge2, c3 = c0 + q.edge2;
+        const double omega = double(triangle(c0, c1, c2)) + triangle(c0, c2, c3);
+        double sum = 0.0;
+        const int n = 256;
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                ASSERT_TRUE(q.sample(p, glm::vec2((i + 0.5f) / n, (j + 0.5f) / n), ls));
+                sum += 1.0 / ls.pdf;
+            }
+        EXPECT_NEAR(sum / (double(n) * n), omega, 2e-3 * omega) << p.x << " " << p.y << " " << p.z;
+    }
 }
 
 // The byte-table Sobol dimension equals the bit loop; pair() and skip_pairs() give what next() gives; and
