@@ -79,10 +79,11 @@ constexpr float kMinSolidAngle = 1e-3f;
 // solid angle. Over so small a cone the area pdf d^2 / (A cos) is nearly constant across the quad, so the
 // spherical rectangle's exact uniformity buys little variance, while its set-up (four normalisations and
 // four arc cosines per shading point, for the sample and again for the MIS pdf of a BSDF ray that hits the
-// light) costs more than the rest of the light sample. Measured with `bench_trace --scenes` against solid-angle
-// sampling everywhere, three alternated runs (efficiency = 1 / (time x relative RMSE^2) at 256 spp): Cornell
-// box +10% (time -8 to -20%, variance +7%), low-poly scene +17% (its light is sampled in area everywhere now,
-// at the same variance). 0.05 sr saved less; 0.5 sr and area sampling everywhere lost part of it again.
+// light) costs more than the rest of the light sample. Measured with `bench_trace --scenes` against
+// solid-angle sampling everywhere, three alternated runs (efficiency = 1 / (time x relative RMSE^2) at 256
+// spp): Cornell box +10% (time -8 to -20%, variance +7%), low-poly scene +17% (its light is sampled in area
+// everywhere now, at the same variance). 0.05 sr saved less; 0.5 sr and area sampling everywhere lost part of
+// it again.
 constexpr float kAreaSamplingBelowSr = 0.2f;
 
 // Whether quad light l is sampled uniformly in solid angle from p (then sr is set up) or in area; sample()
@@ -360,7 +361,8 @@ glm::vec3 Light::emitted(const glm::vec3& p, const glm::vec3& d, float t, float&
         const float cl = -glm::dot(d, normal);
         if (cl <= 0.f && !two_sided) return glm::vec3(0.f);
         SphericalRect sr;
-        if (by_solid_angle(*this, p, sr)) pdf = 1.f / sr.S;
+        if (by_solid_angle(*this, p, sr))
+            pdf = 1.f / sr.S;
         else pdf = t * t / (area * std::max(1e-7f, std::abs(cl)));
         return radiance;
     }

@@ -196,7 +196,8 @@ TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
     const Light s = Light::make_sphere(glm::vec3(0.3f, 2.f, 0.f), 0.4f, glm::vec3(2.f));
     for (const Light* l : {&q, &s}) {
         for (int k = 0; k < 128; ++k) {
-            // From p the quad subtends ~0.24 sr (sampled in solid angle), from 5 units below ~0.04 sr (in area).
+            // From p the quad subtends ~0.24 sr (sampled in solid angle), from 5 units below ~0.04 sr (in
+            // area).
             const glm::vec3 p = k < 64 ? glm::vec3(0.1f, 0.f, -0.2f) : glm::vec3(0.2f, -3.f, 0.1f);
             LightSample ls;
             ASSERT_TRUE(l->sample(p, glm::vec2((k % 8 + 0.5f) / 8, (k / 8 % 8 + 0.5f) / 8), ls));
@@ -217,10 +218,11 @@ TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
     auto triangle = [](glm::vec3 a, glm::vec3 b, glm::vec3 c) {
         const float la = glm::length(a), lb = glm::length(b), lc = glm::length(c);
         const float num = std::abs(glm::dot(a, glm::cross(b, c)));
-        return 2.f * std::atan2(num, la * lb * lc + glm::dot(a, b) * lc + glm::dot(a, c) * lb + glm::dot(b, c) * la);
+        return 2.f * std::atan2(
+                         num, la * lb * lc + glm::dot(a, b) * lc + glm::dot(a, c) * lb + glm::dot(b, c) * la);
     };
-    for (const glm::vec3 p : {glm::vec3(0.1f, 0.f, -0.2f), glm::vec3(0.2f, -3.f, 0.1f), glm::vec3(0.45f, 1.9f, 0.4f),
-                               glm::vec3(0.f, 1.95f, 1.f)}) {
+    for (const glm::vec3 p : {glm::vec3(0.1f, 0.f, -0.2f), glm::vec3(0.2f, -3.f, 0.1f),
+                              glm::vec3(0.45f, 1.9f, 0.4f), glm::vec3(0.f, 1.95f, 1.f)}) {
         const glm::vec3 c0 = q.corner - p, c1 = c0 + q.edge1, c2 = c1 + q.edge2, c3 = c0 + q.edge2;
         const double omega = double(triangle(c0, c1, c2)) + triangle(c0, c2, c3);
         double sum = 0.0;
