@@ -42,6 +42,18 @@ bool Tracer::build(std::string& error) {
     eps_ = 1e-5f * std::max({1.f, std::abs(ext.x), std::abs(ext.y), std::abs(ext.z), glm::length(embree_.lower()),
                              glm::length(embree_.upper())});
     light_count_ = int(scene_.lights.size()) + (scene_.environment.active() ? 1 : 0);
+    // With one candidate, its probability is 1 wherever its weight is above 0; where the weight is 0 (a
+    // quad wholly below the horizon or seen from behind) its sample is refused further on and no BSDF ray
+    // can reach it, so taking it there too changes no estimate and saves the weights at every vertex.
+    const int n_lights = int(scene_.lights.size());  // also the environment's index
+    const bool env_for_lambert =
+        scene_.environment.active() && light_weight(glm::vec3(0.f), glm::vec3(0, 0, 1), true, n_lights) > 0.f;
+    auto sole = [&](bool with_env) {
+        if (n_lights + (with_env ? 1 : 0) != 1) return -1;
+        return n_lights == 1 ? 0 : n_lights;
+    };
+    sole_light_lambert_ = sole(env_for_lambert);
+    sole_light_other_ = sole(scene_.environment.active());
     setup_camera();
     return true;
 }
@@ -226,6 +238,14 @@ float Tracer::light_weight(const glm::vec3& p, const glm::vec3& n, bool lambert,
 // With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
 int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
                          float* w_out, float& total) const {
+    if (const int only = sole_light(lambert); only >= 0) {
+        if (w_out) std::fill(w_out, w_out + light_count_, 0.f);
+        if (w_out) w_out[only] = 1.f;
+        total = 1.f;
+        prob = 1.f;
+        u_rest = std::min(u, 0.99999994f);
+        return only;
+    }
     total = 0.f;
     for (int i = 0; i < light_count_; ++i) {
         const float w = light_weight(p, n, lambert, i);
@@ -261,6 +281,7 @@ int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, f
 
 // The probability choose_light() picks light i at (p, n).
 float Tracer::light_probability(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const {
+    if (const int only = sole_light(lambert); only >= 0) return i == only ? 1.f : 0.f;
     float total = 0.f;
     for (int k = 0; k < light_count_; ++k) total += light_weight(p, n, lambert, k);
     return total > 0.f && std::isfinite(total) ? light_weight(p, n, lambert, i) / total : 0.f;

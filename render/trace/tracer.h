@@ -90,6 +90,10 @@ public:
     int choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
                      float* w_out, float& total) const;
 
+    /// The one light whose weight can be above 0 at a Lambert (or another) vertex, or -1 when there are
+    /// several or none: choose_light() then takes it without computing any weight.
+    int sole_light(bool lambert) const { return lambert ? sole_light_lambert_ : sole_light_other_; }
+
     /// The probability choose_light() picks light i at (p, n).
     float light_probability(const glm::vec3& p, const glm::vec3& n, bool lambert, int i) const;
 
@@ -112,6 +116,7 @@ public:
     std::vector<TracedRay>* ray_log_ = nullptr;
     float eps_ = 1e-4f;
     int light_count_ = 0;
+    int sole_light_lambert_ = -1, sole_light_other_ = -1;
     glm::vec3 fwd_, right_, up_;
     float tan_half_ = 1.f, aspect_ = 1.f, focus_ = 1.f;
 };
