@@ -86,13 +86,19 @@ constexpr float kMinSolidAngle = 1e-3f;
 // it again.
 constexpr float kAreaSamplingBelowSr = 0.2f;
 
+// The solid angle quad l subtends from p, estimated from its centre: area x cosine at the light / distance^2,
+// the cosine floored at min_cos.
+float centre_solid_angle(const Light& l, const glm::vec3& p, float min_cos) {
+    const glm::vec3 dc = l.corner + 0.5f * (l.edge1 + l.edge2) - p;
+    const float d2 = std::max(glm::dot(dc, dc), 1e-12f);
+    const float cl = std::abs(glm::dot(p - l.corner, l.normal)) / std::sqrt(d2);
+    return l.area * std::max(cl, min_cos) / d2;
+}
+
 // Whether quad light l is sampled uniformly in solid angle from p (then sr is set up) or in area; sample()
 // and emitted() both decide here, so the pdfs MIS compares always match.
 bool by_solid_angle(const Light& l, const glm::vec3& p, SphericalRect& sr) {
-    if (!l.rectangular()) return false;
-    const glm::vec3 dc = l.corner + 0.5f * (l.edge1 + l.edge2) - p;
-    const float d2 = std::max(glm::dot(dc, dc), 1e-12f);
-    if (l.area * std::abs(glm::dot(dc, l.normal)) < kAreaSamplingBelowSr * d2 * std::sqrt(d2)) return false;
+    if (!l.rectangular() || centre_solid_angle(l, p, 0.f) < kAreaSamplingBelowSr) return false;
     return sr.setup(p, l.corner, l.edge1, l.edge2) && sr.S >= kMinSolidAngle;
 }
 
@@ -247,11 +253,8 @@ float Light::selection_weight(const glm::vec3& p, const glm::vec3& n) const {
             if (l > 0.f) cb = std::max(cb, glm::dot(v, n) / l);
         }
         if (cb <= 0.f) return 0.f;  // a convex quad with every corner below the horizon is below it
-        const glm::vec3 dc = corner + 0.5f * (edge1 + edge2) - p;
-        const float d2 = std::max(glm::dot(dc, dc), 1e-12f);
-        const float cl = std::abs(side) / std::sqrt(d2);  // cosine at the light, seen from its centre
         // Solid angle from the centre (capped at a hemisphere), but never 0 while the quad is in front.
-        const float omega = std::min(2.f * kPi, area * std::max(cl, 1e-3f) / d2);
+        const float omega = std::min(2.f * kPi, centre_solid_angle(*this, p, 1e-3f));
         return luminance(radiance) * omega * std::min(1.f, cb);
     }
     }
@@ -361,9 +364,7 @@ glm::vec3 Light::emitted(const glm::vec3& p, const glm::vec3& d, float t, float&
         const float cl = -glm::dot(d, normal);
         if (cl <= 0.f && !two_sided) return glm::vec3(0.f);
         SphericalRect sr;
-        if (by_solid_angle(*this, p, sr))
-            pdf = 1.f / sr.S;
-        else pdf = t * t / (area * std::max(1e-7f, std::abs(cl)));
+        pdf = by_solid_angle(*this, p, sr) ? 1.f / sr.S : t * t / (area * std::max(1e-7f, std::abs(cl)));
         return radiance;
     }
     }

@@ -239,8 +239,10 @@ float Tracer::light_weight(const glm::vec3& p, const glm::vec3& n, bool lambert,
 int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
                          float* w_out, float& total) const {
     if (const int only = sole_light(lambert); only >= 0) {
-        if (w_out) std::fill(w_out, w_out + light_count_, 0.f);
-        if (w_out) w_out[only] = 1.f;
+        if (w_out) {
+            std::fill(w_out, w_out + light_count_, 0.f);
+            w_out[only] = 1.f;
+        }
         total = 1.f;
         prob = 1.f;
         u_rest = std::min(u, 0.99999994f);
