@@ -108,10 +108,12 @@ def dask_task_overhead_ms(n: int = 200) -> float:
 def tiles_vs_whole(tmp: pathlib.Path, size: int, spp: int, repeats: int) -> Dict[str, float]:
     """One material rendered in samples/scenes/sphere_sky.json through the batch's own steps (item.finish,
     item.render_tile, in the worker processes): whole on one worker of 2 threads vs 4 tile tasks on 2
-    one-thread workers + the merge, both clusters started (matgraph imported) before the clock, the two
-    alternated `repeats` times; the medians. Also the whole render through the CLI, process start included."""
+    one-thread workers + the merge, both clusters started (matgraph imported) before the clock and set up
+    as the batch sets up its own, the two alternated `repeats` times; the medians. Also the whole render
+    through the CLI, process start included."""
     import matgraph as mg
     from distributed import Client, LocalCluster
+    from matgraph.batch.engine import _fork_workers_from_a_server
     from matgraph.batch.item import Settings, render_tile, finish
     from matgraph.batch.manifest import Item
 
@@ -140,6 +142,7 @@ def tiles_vs_whole(tmp: pathlib.Path, size: int, spp: int, repeats: int) -> Dict
             shutil.rmtree(pathlib.Path(d) / "r.material", ignore_errors=True)
             shutil.copytree(mat, pathlib.Path(d) / "r.material")
     t_whole, t_tiles = [], []
+    _fork_workers_from_a_server()  # the batch's own worker start and Dask settings for its local cluster
     kw = dict(threads_per_worker=1, processes=True, dashboard_address=None, preload=["matgraph.batch.item"],
               silence_logs=logging.ERROR)
     with LocalCluster(n_workers=1, **kw) as c1, Client(c1) as one, LocalCluster(n_workers=2, **kw) as c2, \

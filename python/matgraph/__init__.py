@@ -22,6 +22,10 @@ import warnings as _warnings
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _matgraph
+
+#: The native threads of this process once the extension has loaded (its libraries start a few idle ones),
+#: so that matgraph.batch can tell whether anything has started threads since (then it does not fork).
+_NATIVE_THREADS_AT_IMPORT = len(_os.listdir("/proc/self/task")) if _os.path.isdir("/proc/self/task") else -1
 from .errors import (ArrayTypeError, CancelledError, Error, GraphError, IOError, NodeError, NodeIOError,
                      ParameterError, ValidationError)
 from .graph import Graph, Node, Output

@@ -286,3 +286,47 @@ def test_ctrl_c_leaves_only_complete_items(tmp_path):
         assert (e["status"] == "done") == done
         if done:
             assert (out / f"{e['name']}.material").is_dir()
+
+
+SERVER_PROBE = r"""
+import multiprocessing, os, sys, threading, time
+import numpy as np
+import matgraph as mg
+from matgraph.batch import engine
+from multiprocessing import forkserver
+
+if __name__ == "__main__":
+    if sys.argv[1] == "thread":  # a Python thread of the caller's
+        threading.Thread(target=time.sleep, args=(30,), daemon=True).start()
+    elif sys.argv[1] == "pool":  # matgraph's thread pool has run work
+        mg.run_node("blur", {"image": np.random.rand(256, 256, 3).astype(np.float32)}, {}, threads=2)
+    engine._start_worker_server_early()
+    p = multiprocessing.get_context("forkserver").Process(target=engine.find_default_flow)
+    p.start()
+    p.join(60)
+    pid = forkserver._forkserver._forkserver_pid
+    cmdline = open(f"/proc/{pid}/cmdline", "rb").read()
+    print(pid, "spawned" if b"multiprocessing.forkserver" in cmdline else "forked", p.exitcode)
+"""
+
+
+@pytest.mark.parametrize("before,how", [("nothing", "forked"), ("thread", "spawned"), ("pool", "spawned")])
+def test_worker_server_is_forked_only_when_safe_and_goes_with_the_batch(tmp_path, before, how):
+    probe = tmp_path / "probe.py"
+    probe.write_text(SERVER_PROBE)
+    r = subprocess.run([sys.executable, str(probe), before], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    pid, made, exitcode = r.stdout.split()
+    assert made == how and exitcode == "0", r.stdout  # and the server forks working processes either way
+    # The server leaves with the process that started it (it may linger as a zombie of init's).
+    deadline = time.time() + 10
+    while time.time() < deadline:
+        try:
+            state = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            break
+        if state == "Z":
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"the worker server {pid} outlived its batch")

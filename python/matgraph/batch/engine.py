@@ -102,21 +102,98 @@ _SERVER_PRELOAD = ["distributed", "numpy", "matgraph.batch.item"]
 
 def _start_worker_server_early() -> None:
     """Starts the server that local workers are forked from before the batch is checked and hashed, and
-    before this process imports distributed: the server's own imports (distributed, numpy, matgraph: about a
-    second) then overlap that work instead of delaying the cluster. A batch refused later leaves nothing
-    behind: the server exits with this process."""
+    before this process imports distributed, so that the server's imports overlap that work instead of
+    delaying the cluster. A batch refused later leaves nothing behind: the server exits with this process."""
     import multiprocessing
     from multiprocessing import forkserver
 
     multiprocessing.get_context("forkserver").set_forkserver_preload(_SERVER_PRELOAD)
-    forkserver.ensure_running()
+    if not _fork_the_server_from_here():
+        forkserver.ensure_running()
+
+
+def _may_fork_here() -> bool:
+    """Forking this process is safe when nothing here has started a thread since matgraph was imported: no
+    Python thread and no native one (a thread pool of matgraph's, TBB's or a library's that has run work),
+    whose locks and queues a forked copy would inherit half-held."""
+    import threading
+
+    import matgraph as mg
+
+    if threading.active_count() != 1 or not os.path.isdir("/proc/self/task"):
+        return False
+    return len(os.listdir("/proc/self/task")) == getattr(mg, "_NATIVE_THREADS_AT_IMPORT", -1)
+
+
+def _fork_the_server_from_here() -> bool:
+    """The worker server as a fork of this process rather than a new interpreter: this process has imported
+    numpy and matgraph already (about 0.6 s of the ~1 s a new server spends importing; what is left,
+    distributed, the server imports while this process does too), so the first worker starts that much
+    sooner. Plays the part of multiprocessing's own ForkServer.ensure_running (same server loop, same
+    protocol, its state filled in here). False, and nothing started, when forking is not safe here or
+    multiprocessing is not the one this was written against; the caller then spawns the server as usual."""
+    import socket
+    import threading
+    from multiprocessing import connection, forkserver, resource_tracker, util
+
+    fs = getattr(forkserver, "_forkserver", None)
+    needed = ("_lock", "_forkserver_pid", "_forkserver_address", "_forkserver_alive_fd", "_preload_modules")
+    if fs is None or not all(hasattr(fs, a) for a in needed) or not hasattr(os, "fork") or not _may_fork_here():
+        return False
+    with fs._lock:
+        if fs._forkserver_pid is not None:
+            return True  # one runs already (an earlier batch of this process)
+        resource_tracker.ensure_running()
+        with socket.socket(socket.AF_UNIX) as listener:
+            address = connection.arbitrary_address("AF_UNIX")
+            listener.bind(address)
+            if not util.is_abstract_socket_namespace(address):
+                os.chmod(address, 0o600)
+            listener.listen()
+            # The server's end of the "alive" pipe: it exits when every holder of the write end has gone.
+            alive_r, alive_w = os.pipe()
+            sys.stdout.flush()
+            sys.stderr.flush()
+            pid = os.fork()
+            if pid == 0:
+                _serve_forks(fs, listener.fileno(), alive_r, alive_w)  # does not return
+            os.close(alive_r)
+        fs._forkserver_address = address
+        fs._forkserver_alive_fd = alive_w
+        fs._forkserver_pid = pid
+    return True
+
+
+def _serve_forks(fs: Any, listener_fd: int, alive_r: int, alive_w: int) -> None:
+    """The forked server's life: multiprocessing's server loop with the batch's preload, then _exit (never
+    this process's atexit handlers or buffers, which belong to the batch that forked it)."""
+    import platform
+    import threading
+    import traceback
+    from multiprocessing import forkserver
+
+    code = 0
+    try:
+        os.close(alive_w)
+        fs._lock = threading.Lock()  # the parent held it while forking; the workers inherit this copy
+        # Each worker would otherwise run `uname -p` (distributed asks for the processor as it starts):
+        # the answer, asked once here, is inherited.
+        platform.uname().processor
+        forkserver.main(listener_fd, alive_r, list(_SERVER_PRELOAD))
+    except SystemExit:
+        pass
+    except BaseException:
+        traceback.print_exc()
+        code = 1
+    finally:
+        os._exit(code)
 
 
 def _fork_workers_from_a_server() -> None:
     """Local worker processes are forked from a server process that has imported distributed and matgraph
     once, rather than spawned (a fresh interpreter importing both, ~269 shared libraries, per worker): a
-    worker starts in a fraction of a second. The server is single-threaded when it forks (nothing of
-    matgraph's runs there), so forking is safe."""
+    worker starts in a fraction of a second. Nothing of matgraph's runs in the server (only the idle threads
+    some libraries start as they load exist there), so forking it is safe."""
     import multiprocessing
 
     import dask
