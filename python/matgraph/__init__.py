@@ -22,10 +22,6 @@ import warnings as _warnings
 from typing import Any, Callable, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 from . import _matgraph
-
-#: The native threads of this process once the extension has loaded (its libraries start a few idle ones),
-#: so that matgraph.batch can tell whether anything has started threads since (then it does not fork).
-_NATIVE_THREADS_AT_IMPORT = len(_os.listdir("/proc/self/task")) if _os.path.isdir("/proc/self/task") else -1
 from .errors import (ArrayTypeError, CancelledError, Error, GraphError, IOError, NodeError, NodeIOError,
                      ParameterError, ValidationError)
 from .graph import Graph, Node, Output
@@ -183,5 +179,10 @@ __all__ = ["Error", "GraphError", "ParameterError", "ValidationError", "NodeErro
            "NodeInfo", "ParamInfo", "PortInfo", "node", "node_info", "nodes", "run_node", "preview_sheet",
            "object_preview", "render", "load_scene", "merge_parts", "write_preview", "set_threads", "threads",
            "Scene", "Film", "core_version", "load_plugins", "load_material", "__version__"]
+
+#: The native threads of this process once matgraph and what it imports have loaded (some of their libraries
+#: start idle threads as they load), so that matgraph.batch can tell whether anything has started threads
+#: since, a Python node module imported below included (then it does not fork the process).
+_NATIVE_THREADS_AT_IMPORT = len(_os.listdir("/proc/self/task")) if _os.path.isdir("/proc/self/task") else -1
 
 _import_python_node_modules()
