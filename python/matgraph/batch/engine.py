@@ -133,11 +133,10 @@ def _fork_the_server_from_here() -> bool:
     protocol, its state filled in here). False, and nothing started, when forking is not safe here or
     multiprocessing is not the one this was written against; the caller then spawns the server as usual."""
     import socket
-    import threading
     from multiprocessing import connection, forkserver, resource_tracker, util
 
     fs = getattr(forkserver, "_forkserver", None)
-    needed = ("_lock", "_forkserver_pid", "_forkserver_address", "_forkserver_alive_fd", "_preload_modules")
+    needed = ("_lock", "_forkserver_pid", "_forkserver_address", "_forkserver_alive_fd")
     if fs is None or not all(hasattr(fs, a) for a in needed) or not hasattr(os, "fork") or not _may_fork_here():
         return False
     with fs._lock:
