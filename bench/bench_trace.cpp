@@ -7,14 +7,16 @@
 //  3. RMSE against time for BSDF sampling only, light sampling only, MIS, and MIS with adaptive sampling on a
 //     painted anisotropic material under a synthetic HDR environment;
 //  4. meso-geometry: normal mapping against true displacement (time and error).
-// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick] [--isolate] [--matched-only]
+// usage: bench_trace [OUT_DIR=bench/results] [--no-cycles] [--quick] [--isolate] [--matched-only] [--scenes]
 // --matched-only stops after 1 + 2. --noise: the isolating variants at 64 spp by both, each error against a
 // 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
 // --scenes: the Cornell box and a smooth low-poly mesh on a floor under a quad and a sky, by both renderers:
 // agreement of the references (mean, 4x4 tiles, silhouettes) and the time matgraph needs to reach Cycles'
-// 64-spp error, into OUT_DIR/trace_scenes.csv and trace_equal_error.csv.
+// 64-spp error, into OUT_DIR/trace_scenes.csv and trace_equal_error.csv. --drop-below-surface (with
+// --scenes): matgraph drops the directions it would fold above the geometric surface, as Cycles does
+// (RenderOptions::fold_below_surface), to compare the two under one convention.
 // Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png. Timings of the matched
 // scene are the best of 3 runs (the machine may be shared).
 #include <algorithm>
@@ -426,8 +428,8 @@ double time_to_error(const std::vector<std::pair<double, double>>& curve, double
     return curve.back().first * std::pow(curve.back().second / target, 2.0);
 }
 
-int run_scenes(const fs::path& out_dir, bool cycles, bool quick) {
-    const int W = quick ? 96 : 160, H = quick ? 72 : 120, depth = 8, ref_spp = quick ? 256 : 1024;
+int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold) {
+    const int W = quick ? 96 : 160, H = quick ? 72 : 120, depth = 8, ref_spp = quick ? 256 : 4096;
     const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
     std::ofstream curves(out_dir / "trace_equal_error.csv"), summary(out_dir / "trace_scenes.csv");
     curves << "scene,renderer,spp,seconds,rel_rmse\n";
@@ -440,6 +442,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick) {
         o.threads = 2;
         o.max_depth = depth;
         o.rr_depth = 1000;  // the default (8) is off at depth 8 too; explicit, as in the other comparisons
+        o.fold_below_surface = fold;
         o.spp = ref_spp;
         o.seed = 99;
         RenderResult ref;
@@ -519,6 +522,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick) {
 int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
     bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false, scenes = false;
+    bool fold = true;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-cycles") cycles = false;
@@ -527,12 +531,13 @@ int main(int argc, char** argv) {
         else if (a == "--matched-only") matched_only = true;
         else if (a == "--noise") isolate = noise = true;
         else if (a == "--scenes") scenes = true;
+        else if (a == "--drop-below-surface") fold = false;
         else out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
-    if (scenes) return run_scenes(out_dir, cycles, quick);
+    if (scenes) return run_scenes(out_dir, cycles, quick, fold);
 
     // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
     if (isolate) {

@@ -76,7 +76,7 @@ glm::vec3 Bsdf::eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
     glm::vec3 f = local_eval_cos(lo, to_local(wi));
     // The mirrored term is non-zero only in the wedge above ns and below ng.
     const glm::vec3 m = mirror(wi);
-    if (glm::dot(m, n) > 0.f) f += local_eval_cos(lo, to_local(m));
+    if (fold && glm::dot(m, n) > 0.f) f += local_eval_cos(lo, to_local(m));
     return f;
 }
 
@@ -85,7 +85,7 @@ float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     const glm::vec3 lo = to_local(wo);
     float p = local_pdf(lo, to_local(wi));
     const glm::vec3 m = mirror(wi);
-    if (glm::dot(m, n) > 0.f) p += local_pdf(lo, to_local(m));
+    if (fold && glm::dot(m, n) > 0.f) p += local_pdf(lo, to_local(m));
     return p;
 }
 
@@ -103,7 +103,10 @@ bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSam
     }
     glm::vec3 wi = glm::normalize(to_world(wl));
     const float cg = glm::dot(wi, ng);
-    if (cg < 0.f) wi = glm::normalize(mirror(wi));
+    if (cg < 0.f) {
+        if (!fold) return false;
+        wi = glm::normalize(mirror(wi));
+    }
     if (!(std::abs(cg) > 1e-7f)) return false;  // on the geometric horizon: no light arrives there
     // Both terms of the folded BSDF for the final direction (whichever of the two was sampled).
     out.wi = wi;

@@ -47,6 +47,9 @@ struct Bsdf {
     Eq3Brdf brdf;
     glm::vec3 diffuse{0.f};  ///< Lambert albedo (when !eq3)
     bool bent = false;       ///< n was bent towards the viewer
+    /// Rule 2 on (the tracer's default). Off: a direction below ng is dropped (sample() fails, the mirrored
+    /// terms are left out), as renderers without the fold do; RenderOptions::fold_below_surface.
+    bool fold = true;
 
     /// Sets the frame from a shading normal `ns` (on ng's side), a tangent hint (projected onto the final
     /// normal; `b` follows `b_hint`'s side, so phi grows from +u to +v whatever the handedness), the

@@ -37,6 +37,10 @@ struct RenderOptions {
     Strategy strategy = Strategy::mis;
     MesoMode meso = MesoMode::normal;
     int displacement_level = 0;  ///< 0 = automatic per object: its projected size (tessellation.h)
+    /// Directions the shading-frame BSDF sends below the geometric surface are folded above it (bsdf.h,
+    /// rule 2; energy kept). false drops them, as Cycles does: only for comparisons with such renderers
+    /// (bench_trace --scenes --drop-below-surface), since it darkens smooth low-poly meshes.
+    bool fold_below_surface = true;
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores
     double time_limit = 0.0;     ///< seconds; 0 = none. Stops between rows; pixels keep what they have.

@@ -366,6 +366,7 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
     // The one treatment of shading normals for every BSDF (bsdf.h): bent towards the viewer where it
     // sees the shading normal from behind; directions folded above ng.
     bs.set_frame(n, t, b, ng, wo);
+    bs.fold = opt_.fold_below_surface;
     (void)ro;
 }
 

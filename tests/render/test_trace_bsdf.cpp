@@ -197,7 +197,61 @@ TEST(TraceBsdf, ChiSquareOfFoldedSamplingWithFarShadingNormals) {
                 << c.name << " channel " << k;
             EXPECT_NEAR(estimate[k], shading_total[k], 0.02 * shading_total[k] + 1e-4)
                 << c.name << " channel " << k;
-            if (!c.eq3) EXPECT_NEAR(shading_total[k], b.diffuse[k], 2e-3);
+            if (!c.eq3) {
+                EXPECT_NEAR(shading_total[k], b.diffuse[k], 2e-3);
+            }
         }
+    }
+}
+
+// RenderOptions::fold_below_surface = false (Cycles' convention, for comparisons): what the shading-frame
+// BRDF sends below ng is dropped, not folded. Sampling still follows pdf() (which now integrates to the kept
+// fraction), and the surface reflects less than the shading-frame BRDF: the energy the fold keeps.
+TEST(TraceBsdf, WithoutTheFoldDirectionsBelowTheSurfaceAreDropped) {
+    const auto all = cases();
+    const double alpha = 1 - std::pow(1 - 0.01, 1.0 / double(all.size()));
+    for (const Case& c : all) {
+        Bsdf folded = make_bsdf(c), b = folded;
+        b.fold = false;
+        const glm::vec3 wo = dir(c.wo_theta, c.wo_phi);
+        const int N = 120000;
+        std::vector<double> observed(kThetaBins * kPhiBins, 0.0);
+        std::mt19937 rng(7);
+        std::uniform_real_distribution<float> U(0.f, 1.f);
+        int refused = 0, below = 0, pdf_mismatch = 0;
+        double weight_sum = 0;
+        for (int i = 0; i < N; ++i) {
+            const float u0 = U(rng), u1 = U(rng), ul = U(rng);
+            BsdfSample s;
+            if (!b.sample(wo, {u0, u1}, ul, s)) {
+                ++refused;
+                continue;
+            }
+            if (s.wi.z <= 0.f) ++below;
+            if (std::abs(s.pdf - b.pdf(wo, s.wi)) > 1e-3f * s.pdf) ++pdf_mismatch;
+            observed[size_t(bin_of(s.wi))] += 1;
+            weight_sum += s.f_cos.x / s.pdf;
+        }
+        EXPECT_EQ(below, 0) << c.name;
+        EXPECT_GT(refused, N / 200) << c.name << ": the samples below ng are dropped";
+        EXPECT_LT(pdf_mismatch, N / 1000) << c.name;
+        std::vector<double> expected = integrate_bins([&](const glm::vec3& w) { return b.pdf(wo, w); }, 10);
+        double kept = 0;
+        for (double& e : expected) {
+            kept += e;
+            e *= N;
+        }
+        std::string note;
+        EXPECT_GT(chi_square_p(observed, expected, note), alpha) << c.name << ": " << note;
+        EXPECT_NEAR(kept, 1.0 - double(refused) / N, 0.01) << c.name << ": pdf() is the kept samples' density";
+        const auto reflected = [&](const Bsdf& x) {
+            const auto bins = integrate_bins([&](const glm::vec3& w) { return double(x.eval_cos(wo, w).x); }, 10);
+            double t = 0;
+            for (double v : bins) t += v;
+            return t;
+        };
+        const double dropped_total = reflected(b), folded_total = reflected(folded);
+        EXPECT_LT(dropped_total, folded_total * 0.995) << c.name << ": dropping loses energy";
+        EXPECT_NEAR(weight_sum / N, dropped_total, 0.02 * dropped_total + 1e-4) << c.name;
     }
 }
