@@ -531,7 +531,8 @@ int main(int argc, char** argv) {
         else if (a == "--matched-only") matched_only = true;
         else if (a == "--noise") isolate = noise = true;
         else if (a == "--scenes") scenes = true;
-        else if (a == "--drop-below-surface") fold = false;
+        else if (a == "--drop-below-surface")
+            fold = false;
         else out_dir = a;
     }
     fs::create_directories(out_dir);

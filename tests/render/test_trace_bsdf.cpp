@@ -243,9 +243,11 @@ TEST(TraceBsdf, WithoutTheFoldDirectionsBelowTheSurfaceAreDropped) {
         }
         std::string note;
         EXPECT_GT(chi_square_p(observed, expected, note), alpha) << c.name << ": " << note;
-        EXPECT_NEAR(kept, 1.0 - double(refused) / N, 0.01) << c.name << ": pdf() is the kept samples' density";
+        EXPECT_NEAR(kept, 1.0 - double(refused) / N, 0.01)
+            << c.name << ": pdf() is the kept samples' density";
         const auto reflected = [&](const Bsdf& x) {
-            const auto bins = integrate_bins([&](const glm::vec3& w) { return double(x.eval_cos(wo, w).x); }, 10);
+            const auto bins =
+                integrate_bins([&](const glm::vec3& w) { return double(x.eval_cos(wo, w).x); }, 10);
             double t = 0;
             for (double v : bins) t += v;
             return t;
