@@ -117,6 +117,43 @@ Bsdf make_bsdf(const Case& c) {
     return b;
 }
 
+// What n samples of b from wo (uniform numbers from a seeded generator) came to.
+struct SampleRun {
+    std::vector<double> observed = std::vector<double>(kThetaBins * kPhiBins, 0.0);  // per bin_of() bin
+    int refused = 0;       // sample() returned false
+    int below = 0;         // below the geometric surface
+    int pdf_mismatch = 0;  // the sample's pdf is not pdf() of its direction
+    int folded = 0;        // where mirrored samples land (the mirror image is above the shading horizon)
+    glm::dvec3 weight_sum{0.0};  // of f_cos / pdf
+};
+
+SampleRun draw_samples(const Bsdf& b, const glm::vec3& wo, int n, uint32_t seed) {
+    SampleRun r;
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> U(0.f, 1.f);
+    for (int i = 0; i < n; ++i) {
+        const float u0 = U(rng), u1 = U(rng), ul = U(rng);
+        BsdfSample s;
+        if (!b.sample(wo, {u0, u1}, ul, s)) {
+            ++r.refused;
+            continue;
+        }
+        if (s.wi.z <= 0.f) ++r.below;
+        if (glm::dot(b.mirror(s.wi), b.n) > 0.f) ++r.folded;
+        if (std::abs(s.pdf - b.pdf(wo, s.wi)) > 1e-3f * s.pdf) ++r.pdf_mismatch;
+        r.observed[size_t(bin_of(s.wi))] += 1;
+        r.weight_sum += glm::dvec3(s.f_cos / s.pdf);
+    }
+    return r;
+}
+
+// The counts n samples following pdf() put in each bin (quadrature).
+std::vector<double> expected_counts(const Bsdf& b, const glm::vec3& wo, int n) {
+    std::vector<double> e = integrate_bins([&](const glm::vec3& w) { return b.pdf(wo, w); }, 10);
+    for (double& v : e) v *= n;
+    return e;
+}
+
 }  // namespace
 
 TEST(TraceBsdf, FramesBendOnlyWhereTheViewerIsBelowTheShadingHorizon) {
@@ -142,28 +179,12 @@ TEST(TraceBsdf, ChiSquareOfFoldedSamplingWithFarShadingNormals) {
         const Bsdf b = make_bsdf(c);
         const glm::vec3 wo = dir(c.wo_theta, c.wo_phi);
         const int N = 120000;
-        std::vector<double> observed(kThetaBins * kPhiBins, 0.0);
-        std::mt19937 rng(99);
-        std::uniform_real_distribution<float> U(0.f, 1.f);
-        int below = 0, pdf_mismatch = 0, folded = 0;
-        glm::dvec3 weight_sum(0.0);
-        for (int i = 0; i < N; ++i) {
-            const float u0 = U(rng), u1 = U(rng), ul = U(rng);
-            BsdfSample s;
-            if (!b.sample(wo, {u0, u1}, ul, s)) continue;
-            if (s.wi.z <= 0.f) ++below;
-            if (glm::dot(b.mirror(s.wi), b.n) > 0.f) ++folded;  // where mirrored samples land
-            if (std::abs(s.pdf - b.pdf(wo, s.wi)) > 1e-3f * s.pdf) ++pdf_mismatch;
-            observed[size_t(bin_of(s.wi))] += 1;
-            weight_sum += glm::dvec3(s.f_cos / s.pdf);
-        }
-        EXPECT_EQ(below, 0) << c.name << ": samples below the geometric surface";
-        EXPECT_GT(folded, N / 200) << c.name << ": the samples below ng come back folded";
-        EXPECT_LT(pdf_mismatch, N / 1000) << c.name;
-        std::vector<double> expected = integrate_bins([&](const glm::vec3& w) { return b.pdf(wo, w); }, 10);
-        for (double& e : expected) e *= N;
+        const SampleRun r = draw_samples(b, wo, N, 99);
+        EXPECT_EQ(r.below, 0) << c.name << ": samples below the geometric surface";
+        EXPECT_GT(r.folded, N / 200) << c.name << ": the samples below ng come back folded";
+        EXPECT_LT(r.pdf_mismatch, N / 1000) << c.name;
         std::string note;
-        EXPECT_GT(chi_square_p(observed, expected, note), alpha) << c.name << ": " << note;
+        EXPECT_GT(chi_square_p(r.observed, expected_counts(b, wo, N), note), alpha) << c.name << ": " << note;
 
         // Nothing is lost by folding: the folded BSDF over the geometric hemisphere reflects what the
         // shading-frame BRDF reflects over its own (quadrature), and the sampler's estimate agrees.
@@ -191,7 +212,7 @@ TEST(TraceBsdf, ChiSquareOfFoldedSamplingWithFarShadingNormals) {
             const glm::vec3 l = b.to_local(w);
             return b.eq3 ? b.brdf.eval_cos(lo, l) : b.diffuse * (std::max(0.f, l.z) * kInvPi);
         });
-        const glm::dvec3 estimate = weight_sum / double(N);
+        const glm::dvec3 estimate = r.weight_sum / double(N);
         for (int k = 0; k < 3; ++k) {
             EXPECT_NEAR(folded_total[k], shading_total[k], 2e-3 * shading_total[k] + 1e-5)
                 << c.name << " channel " << k;
@@ -215,35 +236,16 @@ TEST(TraceBsdf, WithoutTheFoldDirectionsBelowTheSurfaceAreDropped) {
         b.fold = false;
         const glm::vec3 wo = dir(c.wo_theta, c.wo_phi);
         const int N = 120000;
-        std::vector<double> observed(kThetaBins * kPhiBins, 0.0);
-        std::mt19937 rng(7);
-        std::uniform_real_distribution<float> U(0.f, 1.f);
-        int refused = 0, below = 0, pdf_mismatch = 0;
-        double weight_sum = 0;
-        for (int i = 0; i < N; ++i) {
-            const float u0 = U(rng), u1 = U(rng), ul = U(rng);
-            BsdfSample s;
-            if (!b.sample(wo, {u0, u1}, ul, s)) {
-                ++refused;
-                continue;
-            }
-            if (s.wi.z <= 0.f) ++below;
-            if (std::abs(s.pdf - b.pdf(wo, s.wi)) > 1e-3f * s.pdf) ++pdf_mismatch;
-            observed[size_t(bin_of(s.wi))] += 1;
-            weight_sum += s.f_cos.x / s.pdf;
-        }
-        EXPECT_EQ(below, 0) << c.name;
-        EXPECT_GT(refused, N / 200) << c.name << ": the samples below ng are dropped";
-        EXPECT_LT(pdf_mismatch, N / 1000) << c.name;
-        std::vector<double> expected = integrate_bins([&](const glm::vec3& w) { return b.pdf(wo, w); }, 10);
-        double kept = 0;
-        for (double& e : expected) {
-            kept += e;
-            e *= N;
-        }
+        const SampleRun r = draw_samples(b, wo, N, 7);
+        EXPECT_EQ(r.below, 0) << c.name;
+        EXPECT_GT(r.refused, N / 200) << c.name << ": the samples below ng are dropped";
+        EXPECT_LT(r.pdf_mismatch, N / 1000) << c.name;
+        const std::vector<double> expected = expected_counts(b, wo, N);
         std::string note;
-        EXPECT_GT(chi_square_p(observed, expected, note), alpha) << c.name << ": " << note;
-        EXPECT_NEAR(kept, 1.0 - double(refused) / N, 0.01)
+        EXPECT_GT(chi_square_p(r.observed, expected, note), alpha) << c.name << ": " << note;
+        double kept = 0;
+        for (double e : expected) kept += e / N;
+        EXPECT_NEAR(kept, 1.0 - double(r.refused) / N, 0.01)
             << c.name << ": pdf() is the kept samples' density";
         const auto reflected = [&](const Bsdf& x) {
             const auto bins =
@@ -254,6 +256,6 @@ TEST(TraceBsdf, WithoutTheFoldDirectionsBelowTheSurfaceAreDropped) {
         };
         const double dropped_total = reflected(b), folded_total = reflected(folded);
         EXPECT_LT(dropped_total, folded_total * 0.995) << c.name << ": dropping loses energy";
-        EXPECT_NEAR(weight_sum / N, dropped_total, 0.02 * dropped_total + 1e-4) << c.name;
+        EXPECT_NEAR(r.weight_sum.x / N, dropped_total, 0.02 * dropped_total + 1e-4) << c.name;
     }
 }
