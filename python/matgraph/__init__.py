@@ -180,9 +180,14 @@ __all__ = ["Error", "GraphError", "ParameterError", "ValidationError", "NodeErro
            "object_preview", "render", "load_scene", "merge_parts", "write_preview", "set_threads", "threads",
            "Scene", "Film", "core_version", "load_plugins", "load_material", "__version__"]
 
+def _native_thread_count() -> int:
+    """The threads of this process, Python's and native ones alike; -1 where the system does not say."""
+    return len(_os.listdir("/proc/self/task")) if _os.path.isdir("/proc/self/task") else -1
+
+
 #: The native threads of this process once matgraph and what it imports have loaded (some of their libraries
 #: start idle threads as they load), so that matgraph.batch can tell whether anything has started threads
 #: since, a Python node module imported below included (then it does not fork the process).
-_NATIVE_THREADS_AT_IMPORT = len(_os.listdir("/proc/self/task")) if _os.path.isdir("/proc/self/task") else -1
+_NATIVE_THREADS_AT_IMPORT = _native_thread_count()
 
 _import_python_node_modules()

@@ -120,9 +120,10 @@ def _may_fork_here() -> bool:
 
     import matgraph as mg
 
-    if threading.active_count() != 1 or not os.path.isdir("/proc/self/task"):
+    if threading.active_count() != 1:
         return False
-    return len(os.listdir("/proc/self/task")) == getattr(mg, "_NATIVE_THREADS_AT_IMPORT", -1)
+    now = mg._native_thread_count()
+    return now >= 0 and now == mg._NATIVE_THREADS_AT_IMPORT
 
 
 def _fork_the_server_from_here() -> bool:
