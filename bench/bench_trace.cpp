@@ -12,7 +12,8 @@
 // 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
-// --scenes: the Cornell box and a smooth low-poly mesh on a floor under a quad and a sky, by both renderers:
+// --scenes [--scene NAME]: the Cornell box, a smooth low-poly mesh on a floor under a quad and a sky, and Veach's MIS scene
+// (GGX plates, sphere lights), by both renderers:
 // agreement of the references (mean, 4x4 tiles, silhouettes) and the time matgraph needs to reach Cycles'
 // 64-spp error, into OUT_DIR/trace_scenes.csv and trace_equal_error.csv. --drop-below-surface (with
 // --scenes): matgraph drops the directions it would fold above the geometric surface, as Cycles does
@@ -74,6 +75,9 @@ bool read_rgb(const fs::path& f, int w, int h, std::vector<float>& out) {
 struct Matched {
     Scene scene;
     nlohmann::json blender;
+    // Sphere lights the camera sees (centre, radius): their pixels are masked before comparing (both
+    // renderers show them; their edges' noise from a radiance in the hundreds would swamp every error).
+    std::vector<glm::vec4> visible_spheres;
 };
 
 // Which parts of the matched scene a render has (the isolating variants leave some out).
@@ -307,38 +311,70 @@ void angle_weighted_normals(TriMesh& m) {
     compute_tangents(m);
 }
 
+// `roughness` > 0: a GGX reflector of colour `albedo` (Cycles' Glossy BSDF, MaterialSlot::ggx_alpha).
 void add_object(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name, const TriMesh& mesh,
-                glm::vec3 albedo) {
+                glm::vec3 albedo, float roughness = 0.f) {
     std::string err;
     const fs::path obj = dir / ("trace_" + scene + "_" + name + ".obj");
     save_obj(mesh, obj, err);
     TriMesh back;
     load_obj(obj, back, err);  // both renderers see exactly the file's geometry
     Scene& s = m.scene;
-    s.materials.push_back(MaterialSlot{name, albedo, nullptr, {}});
+    s.materials.push_back(MaterialSlot{name, albedo, nullptr, {}, roughness * roughness});
     s.objects.push_back(SceneObject{name, std::make_shared<const TriMesh>(std::move(back)), int(s.materials.size()) - 1});
-    m.blender["objects"].push_back({{"obj", fs::absolute(obj).string()}, {"diffuse", {albedo.x, albedo.y, albedo.z}}});
+    nlohmann::json item = {{"obj", fs::absolute(obj).string()}, {"diffuse", {albedo.x, albedo.y, albedo.z}}};
+    if (roughness > 0.f) item["roughness"] = roughness;
+    m.blender["objects"].push_back(item);
 }
 
-void set_camera_light(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, glm::vec3 corner, glm::vec3 e1, glm::vec3 e2,
-                      float radiance, float sky, int w, int h) {
+// A sphere light: matgraph's analytic one; for Cycles an emissive UV sphere (Cycles 3.4's point light of a
+// radius is a disc facing the shading point, which subtends less than the sphere: 6% at a distance of 4
+// radii), 128 x 64 faces, its radius scaled so that its area is the sphere's (the inscribed mesh's is 0.1%
+// smaller). Emission shader strength = radiance.
+void add_sphere_light(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name, glm::vec3 c,
+                      float radius, float radiance) {
+    m.scene.lights.push_back(Light::make_sphere(c, radius, glm::vec3(radiance)));
+    TriMesh mesh = make_sphere(1.f, 128, 64);
+    double area = 0;
+    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+        const glm::dvec3 a(mesh.positions[mesh.indices[t]]), b(mesh.positions[mesh.indices[t + 1]]),
+            d(mesh.positions[mesh.indices[t + 2]]);
+        area += 0.5 * glm::length(glm::cross(b - a, d - a));
+    }
+    const float r = radius * float(std::sqrt(4.0 * matgraph::kPiD / area));
+    transform_mesh(mesh, glm::mat4(r, 0, 0, 0, 0, r, 0, 0, 0, 0, r, 0, c.x, c.y, c.z, 1));
+    std::string err;
+    const fs::path obj = dir / ("trace_" + scene + "_" + name + ".obj");
+    save_obj(mesh, obj, err);
+    m.blender["objects"].push_back({{"obj", fs::absolute(obj).string()}, {"emission", radiance}});
+    m.visible_spheres.push_back(glm::vec4(c, radius));
+}
+
+void set_camera(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, int w, int h) {
     Scene& s = m.scene;
     s.camera.position = pos;
     s.camera.look_at = look;
     s.camera.fov_y_deg = fov;
     s.settings.width = w;
     s.settings.height = h;
-    s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
     m.blender["camera"] = {{"position", {pos.x, pos.y, pos.z}}, {"look_at", {look.x, look.y, look.z}}, {"fov", fov}};
+    m.blender["light"] = nullptr;
+    m.blender["environment"] = nullptr;
+    m.blender["width"] = w;
+    m.blender["height"] = h;
+}
+
+void set_camera_light(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, glm::vec3 corner, glm::vec3 e1, glm::vec3 e2,
+                      float radiance, float sky, int w, int h) {
+    Scene& s = m.scene;
+    set_camera(m, pos, look, fov, w, h);
+    s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
     m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
                           {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
-    m.blender["environment"] = nullptr;
     if (sky > 0.f) {
         s.environment = Environment::constant(glm::vec3(sky));
         m.blender["environment"] = {sky, sky, sky};
     }
-    m.blender["width"] = w;
-    m.blender["height"] = h;
 }
 
 // The Cornell box (after the Cornell data: white, red and green walls, two boxes, a ceiling light), 2 units.
@@ -376,6 +412,65 @@ Matched lowpoly_scene(const fs::path& dir, int w, int h) {
     set_camera_light(m, {0.f, 1.5f, 3.6f}, {0.f, 0.6f, 0.f}, 38.f, {0.6f, 2.8f, -0.2f}, {0.8f, 0.f, 0.f},
                      {0.f, 0.f, 0.8f}, 8.f, 0.3f, w, h);
     return m;
+}
+
+// After Veach's MIS scene (thesis, fig. 9.2): four glossy plates from nearly mirror-like to rough, tilted so
+// that the camera sees the lights' reflections across them, and four sphere lights of one power whose radii
+// span 20x, over a diffuse floor and back wall. Each plate is best sampled by a different strategy: BSDF
+// sampling for the sharp plates and big lights, light sampling for the rough plates and small lights.
+Matched veach_scene(const fs::path& dir, int w, int h) {
+    Matched m;
+    m.blender["objects"] = nlohmann::json::array();
+    add_object(m, dir, "veach", "floor", make_plane(12.f, 1), glm::vec3(0.4f));
+    TriMesh wall = make_plane(12.f, 1);
+    transform_mesh(wall, glm::mat4(1, 0, 0, 0, 0, 0, 1, 0, 0, -1, 0, 0, 0, 3, -3.5f, 1));  // +y normal -> +z
+    add_object(m, dir, "veach", "wall", wall, glm::vec3(0.4f));
+    const glm::vec3 cam(0.f, 2.f, 4.5f), lights_mid(0.f, 2.6f, -2.2f);
+    const float roughness[4] = {0.1f, 0.2f, 0.35f, 0.55f};
+    for (int i = 0; i < 4; ++i) {
+        const glm::vec3 c(0.f, 0.35f + 0.3f * i, 1.2f - 0.75f * i);
+        const glm::vec3 n = glm::normalize(glm::normalize(cam - c) + glm::normalize(lights_mid - c));
+        const glm::vec3 x(1, 0, 0), z = glm::cross(x, n);  // the plane's +y goes to n
+        TriMesh plate = make_plane(1.f, 1);
+        const glm::vec3 X = x * 3.6f, Z = z * 0.6f;
+        transform_mesh(plate, glm::mat4(X.x, X.y, X.z, 0, n.x, n.y, n.z, 0, Z.x, Z.y, Z.z, 0, c.x, c.y, c.z, 1));
+        add_object(m, dir, "veach", "plate" + std::to_string(i), plate, glm::vec3(0.7f), roughness[i]);
+    }
+    const float radii[4] = {0.03f, 0.1f, 0.25f, 0.6f};
+    for (int i = 0; i < 4; ++i)
+        add_sphere_light(m, dir, "veach", "light" + std::to_string(i), lights_mid + glm::vec3(-1.65f + 1.1f * i, 0, 0),
+                         radii[i], 0.5f / (radii[i] * radii[i]));  // one power for all
+    set_camera(m, cam, {0.f, 1.1f, 0.f}, 40.f, w, h);
+    return m;
+}
+
+// The pixels whose box (4 x 4 positions, as the box filter spreads them) sees one of `spheres` straight from
+// the camera, and their neighbours.
+std::vector<uint8_t> sphere_pixels(const Scene& s, const std::vector<glm::vec4>& spheres, int W, int H) {
+    std::vector<uint8_t> seen(size_t(W) * H, 0), out(seen.size(), 0);
+    const Camera& c = s.camera;
+    const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
+                    up = glm::cross(right, fwd);
+    const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int j = 0; j < 5 && !seen[size_t(y) * W + x]; ++j)
+                for (int i = 0; i < 5; ++i) {
+                    const float sx = (2.f * (x + i / 4.f) / W - 1.f) * th * aspect, sy = (1.f - 2.f * (y + j / 4.f) / H) * th;
+                    const glm::vec3 d = glm::normalize(fwd + right * sx + up * sy);
+                    for (const glm::vec4& sp : spheres) {
+                        const glm::vec3 oc = glm::vec3(sp) - c.position;
+                        const float along = glm::dot(oc, d), r = 1.05f * sp.w;
+                        if (along > 0.f && glm::dot(oc, oc) - along * along < r * r) seen[size_t(y) * W + x] = 1;
+                    }
+                }
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (seen[size_t(y) * W + x])
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx)
+                        if (x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H) out[size_t(y + dy) * W + x + dx] = 1;
+    return out;
 }
 
 // Mean of the region `px` (pixel indices) of an RGB image.
@@ -428,7 +523,7 @@ double time_to_error(const std::vector<std::pair<double, double>>& curve, double
     return curve.back().first * std::pow(curve.back().second / target, 2.0);
 }
 
-int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold) {
+int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, const std::string& only) {
     const int W = quick ? 96 : 160, H = quick ? 72 : 120, depth = 8, ref_spp = quick ? 256 : 4096;
     const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
     std::ofstream curves(out_dir / "trace_equal_error.csv"), summary(out_dir / "trace_scenes.csv");
@@ -436,8 +531,11 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold) {
     summary << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,matgraph_seconds_at_err,"
                "time_ratio\n";
     std::string err;
-    for (const std::string name : {"cornell", "lowpoly"}) {
-        Matched m = name == "cornell" ? cornell_scene(out_dir, W, H) : lowpoly_scene(out_dir, W, H);
+    for (const std::string name : {"cornell", "lowpoly", "veach"}) {
+        Matched m = name == "cornell" ? cornell_scene(out_dir, W, H)
+                    : name == "lowpoly" ? lowpoly_scene(out_dir, W, H)
+                                        : veach_scene(out_dir, W, H);
+        if (!only.empty() && only != name) continue;
         RenderOptions o = options_from_scene(m.scene);
         o.threads = 2;
         o.max_depth = depth;
@@ -456,10 +554,12 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold) {
         const bool have = have_blender && run_cycles(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
                           run_cycles(m.blender, out_dir, 1, depth, name + "_1spp", cy_1, s_1, 5);
         // Cycles 3.4 does not show area lights to camera rays; matgraph does. Pixels that see the light
-        // (radiance above 1.5, nothing else in these scenes comes near) and their neighbours are set to 0
-        // in every image before comparing.
+        // (radiance above 1.5, nothing else in the quad-lit scenes comes near) and their neighbours are set
+        // to 0 in every image before comparing; with sphere lights, the pixels that see them (the plates'
+        // highlights are brighter than 1.5 and are what that scene is about).
         std::vector<uint8_t> masked(size_t(W) * H, 0);
-        for (int y = 0; y < H; ++y)
+        if (!m.visible_spheres.empty()) masked = sphere_pixels(m.scene, m.visible_spheres, W, H);
+        for (int y = 0; y < H && m.visible_spheres.empty(); ++y)
             for (int x = 0; x < W; ++x)
                 if (ref.beauty[3 * (size_t(y) * W + x)] > 1.5f)
                     for (int dy = -1; dy <= 1; ++dy)
@@ -523,6 +623,7 @@ int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
     bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false, scenes = false;
     bool fold = true;
+    std::string only_scene;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--no-cycles") cycles = false;
@@ -533,12 +634,14 @@ int main(int argc, char** argv) {
         else if (a == "--scenes") scenes = true;
         else if (a == "--drop-below-surface")
             fold = false;
+        else if (a == "--scene" && i + 1 < argc)
+            only_scene = argv[++i];
         else out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
-    if (scenes) return run_scenes(out_dir, cycles, quick, fold);
+    if (scenes) return run_scenes(out_dir, cycles, quick, fold, only_scene);
 
     // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
     if (isolate) {

@@ -1,7 +1,8 @@
 # matgraph — bench/bench_cycles/render_cycles.py
 # Renders the bench_trace matched scene with Blender's Cycles, headless:
 #   blender -b --factory-startup -P render_cycles.py -- PARAMS.json
-# PARAMS.json (written by bench_trace) holds the OBJ files with their diffuse colours, the camera, one quad
+# PARAMS.json (written by bench_trace) holds the OBJ files with their materials (diffuse colour; with
+# "roughness", a GGX Glossy BSDF of that colour; "emission": an emitter of that radiance), the camera, one quad
 # area light, a constant environment, the image size, spp, bounces, threads and the output paths. Scene
 # coordinates are matgraph's (+y up) and are converted to Blender's (+z up) here: (x, y, z) -> (x, -z, y).
 # No denoising, no adaptive sampling, box pixel filter; the render time is written to a JSON file.
@@ -36,10 +37,24 @@ for i, item in enumerate(params["objects"]):
     for n in list(nodes):
         nodes.remove(n)
     out = nodes.new("ShaderNodeOutputMaterial")
-    bsdf = nodes.new("ShaderNodeBsdfDiffuse")
-    bsdf.inputs["Color"].default_value = (*item["diffuse"], 1.0)
-    bsdf.inputs["Roughness"].default_value = 0.0
-    mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    if "emission" in item:
+        # Mesh emission: radiance = strength (Cycles' area and point lights have their own power units).
+        bsdf = nodes.new("ShaderNodeEmission")
+        bsdf.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        bsdf.inputs["Strength"].default_value = item["emission"]
+        mat.node_tree.links.new(bsdf.outputs["Emission"], out.inputs["Surface"])
+    elif "roughness" in item:
+        # GGX without Fresnel, alpha = roughness^2: matgraph's MaterialSlot::ggx_alpha (render/ggx.h).
+        bsdf = nodes.new("ShaderNodeBsdfGlossy")
+        bsdf.distribution = "GGX"
+        bsdf.inputs["Color"].default_value = (*item["diffuse"], 1.0)
+        bsdf.inputs["Roughness"].default_value = item["roughness"]
+        mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    else:
+        bsdf = nodes.new("ShaderNodeBsdfDiffuse")
+        bsdf.inputs["Color"].default_value = (*item["diffuse"], 1.0)
+        bsdf.inputs["Roughness"].default_value = 0.0
+        mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
     for obj in set(bpy.data.objects) - before:
         obj.data.materials.clear()
         obj.data.materials.append(mat)
@@ -107,11 +122,15 @@ scene.cycles.use_adaptive_sampling = False
 scene.cycles.use_denoising = False
 scene.cycles.max_bounces = params["max_bounces"]
 scene.cycles.diffuse_bounces = params["max_bounces"]
-scene.cycles.glossy_bounces = 0
+# Glossy paths as matgraph traces them: every bounce may be glossy, glossy after diffuse is kept (Cycles'
+# "caustics" filter would drop it) and not blurred ("filter glossy"). Scenes without glossy surfaces are
+# unaffected.
+scene.cycles.glossy_bounces = params["max_bounces"]
 scene.cycles.transmission_bounces = 0
 scene.cycles.transparent_max_bounces = 0
-scene.cycles.caustics_reflective = False
+scene.cycles.caustics_reflective = True
 scene.cycles.caustics_refractive = False
+scene.cycles.blur_glossy = 0.0
 scene.cycles.sample_clamp_direct = 0.0
 scene.cycles.sample_clamp_indirect = 0.0
 scene.cycles.pixel_filter_type = "BOX"

@@ -60,13 +60,15 @@ void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::ve
 
 glm::vec3 Bsdf::local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
     if (wo.z <= 0.f || wi.z <= 0.f) return glm::vec3(0.f);
-    if (eq3) return brdf.eval_cos(wo, wi);
+    if (kind == Kind::eq3) return brdf.eval_cos(wo, wi);
+    if (kind == Kind::ggx) return ggx.eval_cos(wo, wi);
     return diffuse * (std::min(wi.z, 1.f) * kInvPi);
 }
 
 float Bsdf::local_pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     if (wo.z <= 0.f || wi.z <= 0.f) return 0.f;
-    if (eq3) return brdf.pdf(wo, wi);
+    if (kind == Kind::eq3) return brdf.pdf(wo, wi);
+    if (kind == Kind::ggx) return ggx.pdf(wo, wi);
     return std::min(wi.z, 1.f) * kInvPi;
 }
 
@@ -93,8 +95,8 @@ bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSam
     const glm::vec3 lo = to_local(wo);
     if (lo.z <= 0.f) return false;
     glm::vec3 wl;
-    if (eq3) {
-        const auto s = brdf.sample(lo, u, u_lobe);
+    if (kind != Kind::lambert) {
+        const auto s = kind == Kind::eq3 ? brdf.sample(lo, u, u_lobe) : ggx.sample(lo, u);
         if (!s || !(s->pdf > 0.f) || s->wi.z <= 0.f) return false;
         wl = s->wi;
     } else {
@@ -111,7 +113,7 @@ bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSam
     // Both terms of the folded BSDF for the final direction (whichever of the two was sampled).
     out.wi = wi;
     out.pdf = pdf(wo, wi);
-    out.f_cos = eq3 ? eval_cos(wo, wi) : diffuse * out.pdf;  // Lambert: f_cos' = albedo * pdf'
+    out.f_cos = lambert() ? diffuse * out.pdf : eval_cos(wo, wi);  // Lambert: f_cos' = albedo * pdf'
     return out.pdf > 0.f && std::isfinite(out.pdf);
 }
 

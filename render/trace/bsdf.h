@@ -1,6 +1,6 @@
 // matgraph — render/trace/bsdf.h
 // The BSDF at one shading point of the path tracer (Eq. 3 for the paper's materials, Lambert for plain
-// colours) and its treatment of shading normals.
+// colours, GGX for glossy ones) and its treatment of shading normals.
 //
 // An interpolated or mapped shading normal ns differs from the true (geometric) normal ng, so the shading
 // hemisphere (where the BRDF is defined) and the geometric one (where light can come from, for a surface
@@ -25,6 +25,7 @@
 #include <glm/glm.hpp>
 
 #include "render/brdf.h"
+#include "render/ggx.h"
 
 namespace matgraph::render::trace {
 
@@ -36,16 +37,18 @@ struct BsdfSample {
 };
 
 /// The BSDF at one point: a shading frame (t, b, n), the geometric normal ng on the viewer's side, and
-/// Eq. 3 or Lambert. All directions are world space and point away from the surface.
+/// Eq. 3, Lambert or GGX. All directions are world space and point away from the surface.
 struct Bsdf {
+    enum class Kind { lambert, eq3, ggx };
     /// The smallest cosine between the viewer and the shading normal (rule 1 above).
     static constexpr float kMinViewCos = 0.02f;
 
     glm::vec3 t{1, 0, 0}, b{0, 1, 0}, n{0, 0, 1};  ///< shading frame (n bent towards the viewer if needed)
     glm::vec3 ng{0, 0, 1};                         ///< geometric normal, wo . ng > 0
-    bool eq3 = false;
-    Eq3Brdf brdf;
-    glm::vec3 diffuse{0.f};  ///< Lambert albedo (when !eq3)
+    Kind kind = Kind::lambert;
+    Eq3Brdf brdf;            ///< when kind == eq3
+    glm::vec3 diffuse{0.f};  ///< Lambert albedo (when kind == lambert)
+    GgxBrdf ggx;             ///< when kind == ggx
     bool bent = false;       ///< n was bent towards the viewer
     /// Rule 2 on (the tracer's default). Off: a direction below ng is dropped (sample() fails, the mirrored
     /// terms are left out), as renderers without the fold do; RenderOptions::fold_below_surface.
@@ -69,11 +72,11 @@ struct Bsdf {
     glm::vec3 to_local(const glm::vec3& w) const { return {glm::dot(w, t), glm::dot(w, b), glm::dot(w, n)}; }
     glm::vec3 to_world(const glm::vec3& w) const { return t * w.x + b * w.y + n * w.z; }
     /// The first-hit albedo AOV.
-    glm::vec3 albedo() const { return eq3 ? brdf.diffuse : diffuse; }
+    glm::vec3 albedo() const { return kind == Kind::eq3 ? brdf.diffuse : kind == Kind::ggx ? ggx.color : diffuse; }
+    bool lambert() const { return kind == Kind::lambert; }
 
-private:
-    // The shading-frame BRDF times max(0, cos) and its sampling pdf (local directions; 0 below either
-    // shading horizon).
+    /// The shading-frame BRDF times max(0, cos) and its sampling pdf (local directions; 0 below either
+    /// shading horizon), before folding.
     glm::vec3 local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const;
     float local_pdf(const glm::vec3& wo, const glm::vec3& wi) const;
 };

@@ -119,8 +119,13 @@ void make_frame(const glm::vec3& n, glm::vec3& t, glm::vec3& b) {
 }
 
 glm::vec3 sample_cone(const glm::vec3& axis, float cos_max, const glm::vec2& u) {
-    const float cos_t = 1.f - u.x * (1.f - cos_max);
-    const float sin_t = std::sqrt(std::max(0.f, 1.f - cos_t * cos_t));
+    return sample_cone_by_height(axis, 1.f - cos_max, u);
+}
+
+glm::vec3 sample_cone_by_height(const glm::vec3& axis, float one_minus_cos_max, const glm::vec2& u) {
+    const float h = u.x * one_minus_cos_max;  // 1 - cos(theta), uniform
+    const float cos_t = 1.f - h;
+    const float sin_t = std::sqrt(std::max(0.f, h * (2.f - h)));
     const float phi = 2.f * kPi * u.y;
     glm::vec3 t, b;
     make_frame(axis, t, b);
@@ -261,6 +266,12 @@ float Light::selection_weight(const glm::vec3& p, const glm::vec3& n) const {
     return 0.f;
 }
 
+float Light::sphere_cone_height(float d2, float& cos_m) const {
+    const float sin2 = std::min(1.f, radius * radius / d2);
+    cos_m = std::sqrt(1.f - sin2);
+    return sin2 / (1.f + cos_m);
+}
+
 bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) const {
     switch (type) {
     case Type::directional:
@@ -282,14 +293,14 @@ bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) con
         const float d2 = glm::dot(dc, dc);
         if (d2 <= radius * radius * 1.0001f) return false;
         const float d = std::sqrt(d2);
-        const float sin2 = radius * radius / d2;
-        const float cos_m = std::sqrt(std::max(0.f, 1.f - sin2));
-        out.wi = sample_cone(dc / d, cos_m, u);
+        float cos_m;
+        const float h = sphere_cone_height(d2, cos_m);
+        out.wi = sample_cone_by_height(dc / d, h, u);
         float t;
         if (!intersect(p, out.wi, INFINITY, t)) t = d * cos_m;  // grazing: the tangent distance
         out.dist = t;
         out.radiance = radiance;
-        out.pdf = 1.f / (2.f * kPi * std::max(1e-7f, 1.f - cos_m));
+        out.pdf = 1.f / (2.f * kPi * std::max(1e-12f, h));
         out.delta = false;
         return true;
     }
@@ -318,14 +329,20 @@ bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) con
 
 bool Light::intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const {
     if (type == Type::sphere) {
+        // The discriminant as r^2 - (distance from the centre to the ray's line)^2, not b^2 - c: near a
+        // far sphere's silhouette b^2 and c are nearly equal and their difference kept few digits.
         const glm::vec3 oc = o - center;
         const float b = glm::dot(oc, d);
-        const float c = glm::dot(oc, oc) - radius * radius;
-        const float disc = b * b - c;
+        const glm::vec3 off_line = oc - b * d;
+        const float disc = radius * radius - glm::dot(off_line, off_line);
         if (disc < 0.f) return false;
-        const float s = std::sqrt(disc);
-        float tt = -b - s;
-        if (tt <= 1e-6f) tt = -b + s;
+        const float c = glm::dot(oc, oc) - radius * radius;
+        // The root away from zero directly, the other from the product of the roots (c).
+        const float q = -b - std::copysign(std::sqrt(disc), b);
+        float t0 = q != 0.f ? c / q : 0.f, t1 = q;
+        if (t0 > t1) std::swap(t0, t1);
+        float tt = t0;
+        if (tt <= 1e-6f) tt = t1;
         if (tt <= 1e-6f || tt >= tmax) return false;
         t = tt;
         return true;
@@ -356,8 +373,9 @@ glm::vec3 Light::emitted(const glm::vec3& p, const glm::vec3& d, float t, float&
     case Type::sphere: {
         const glm::vec3 dc = center - p;
         const float d2 = glm::dot(dc, dc);
-        const float cos_m = std::sqrt(std::max(0.f, 1.f - radius * radius / d2));
-        pdf = d2 > radius * radius ? 1.f / (2.f * kPi * std::max(1e-7f, 1.f - cos_m)) : 0.f;
+        float cos_m;
+        const float h = sphere_cone_height(d2, cos_m);
+        pdf = d2 > radius * radius ? 1.f / (2.f * kPi * std::max(1e-12f, h)) : 0.f;
         return radiance;
     }
     case Type::quad: {

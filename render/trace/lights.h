@@ -86,6 +86,11 @@ struct Light {
     /// corners). 0 only where the light cannot reach p's upper hemisphere at all (behind a one-sided quad,
     /// every corner below the horizon), so choosing lights in proportion to it stays unbiased.
     float selection_weight(const glm::vec3& p, const glm::vec3& n) const;
+
+private:
+    // 1 - cos of the angular radius of the sphere seen from squared distance d2 (> radius^2), as
+    // sin^2 / (1 + cos), which keeps its digits for small far spheres; `cos_m` gets the cosine.
+    float sphere_cone_height(float d2, float& cos_m) const;
 };
 
 /// Closed form for checks: the irradiance at p (unit normal n) from a quad light facing p, per unit of its
@@ -134,6 +139,9 @@ private:
 
 /// Uniform direction on the cone around `axis` with cos of half angle cos_max.
 glm::vec3 sample_cone(const glm::vec3& axis, float cos_max, const glm::vec2& u);
+/// The same cone given by 1 - cos_max, which keeps its precision for a cone a few milliradians wide (a small
+/// sphere light far away), where 1 - cos_max from cos_max has lost most of its digits.
+glm::vec3 sample_cone_by_height(const glm::vec3& axis, float one_minus_cos_max, const glm::vec2& u);
 /// An orthonormal frame (t, b) completing unit n.
 void make_frame(const glm::vec3& n, glm::vec3& t, glm::vec3& b);
 

@@ -1,6 +1,7 @@
 // matgraph — render/trace/scene.cpp
 #include "render/trace/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -10,6 +11,7 @@
 
 #include "core/json_strict.h"
 #include "core/limits.h"
+#include "render/ggx.h"
 #include "render/shading.h"
 
 namespace matgraph::render::trace {
@@ -238,8 +240,16 @@ bool parse_scene(const json& j, const std::filesystem::path& base_dir, const std
                         if (!make_material_slot(mat, slot.name, built, err)) errors.push_back(at + ": " + err);
                         slot.shading = built.shading;
                     }
+                } else if (r.vec3(m, "glossy", at, slot.diffuse)) {
+                    // GGX, roughness as Blender's (alpha = roughness^2).
+                    float roughness = 0.5f;
+                    r.number(m, "roughness", at, roughness);
+                    if (!(roughness > 0.f && roughness <= 1.f))
+                        errors.push_back(at + ".roughness: " + std::to_string(roughness) + " is not in (0, 1]");
+                    slot.ggx_alpha = std::max(roughness * roughness, GgxBrdf::kMinAlpha);
                 } else if (!r.vec3(m, "diffuse", at, slot.diffuse)) {
-                    errors.push_back(at + ": needs 'folder' (a material folder) or 'diffuse' ([r, g, b])");
+                    errors.push_back(at + ": needs 'folder' (a material folder), 'diffuse' ([r, g, b]) or 'glossy' "
+                                          "([r, g, b] with 'roughness')");
                 }
                 if (by_name.count(slot.name)) errors.push_back(at + ": duplicate material name '" + slot.name + "'");
                 by_name[slot.name] = int(out.materials.size());

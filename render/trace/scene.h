@@ -43,6 +43,9 @@ struct MaterialSlot {
     glm::vec3 diffuse{0.5f};                               ///< used when `shading` is null
     std::shared_ptr<const ShadingMaterial> shading;        ///< Eq. 3 material, or null for plain diffuse
     std::filesystem::path folder;                          ///< where it was loaded from ("" = inline)
+    /// Above 0 (and no `shading`): a GGX reflector of colour `diffuse` and this width (render/ggx.h; Cycles'
+    /// Glossy BSDF with roughness sqrt(ggx_alpha)) instead of Lambert.
+    float ggx_alpha = 0.f;
 };
 
 /// One mesh placed in the scene with a material slot.

@@ -144,11 +144,11 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
         rng.pair(first, u2.x, u2.y);
         rng.pair(first + 1, ub.x, ub.y);
         float unused, ulobe = 0.f, urr = 0.f;
-        if (sp.bsdf.eq3) rng.pair(first + 2, unused, ulobe);
+        if (sp.bsdf.kind == Bsdf::Kind::eq3) rng.pair(first + 2, unused, ulobe);
         if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
         rng.skip_pairs(4);
         float sel = 0.f, ux = 0.f;
-        const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, !sp.bsdf.eq3, u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
+        const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, sp.bsdf.lambert(), u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
         if (li >= 0) {
             const glm::vec2 ul2(ux, u2.y);
             LightSample ls;
@@ -167,7 +167,7 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
                     const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
                     ++rays;
                     if (ray_log_ && tfar > 0.f) ray_log_->push_back({orig, ls.wi, 0.f, tfar, true});
-                    if (tfar > 0.f && !lights_block(orig, ls.wi, tfar) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
+                    if (tfar > 0.f && !lights_block(orig, ls.wi, tfar, li) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
                         const float pl = ls.pdf * sel;
                         float w = 1.f;
                         if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, ls.wi));
@@ -193,7 +193,7 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
         prev_pdf = bs.pdf;
         prev_p = sp.p;
         prev_n = sp.ng;
-        prev_lambert = !sp.bsdf.eq3;
+        prev_lambert = sp.bsdf.lambert();
         o = sp.p + sp.ng * sp.offset;
         d = bs.wi;
         tnear = 0.f;
@@ -213,9 +213,14 @@ float Tracer::emission_weight(int bounce, float prev_pdf, float pdf_light, bool 
 // Area lights are surfaces: a shadow ray through one (from its emitting side, as camera and BSDF rays
 // see it) is blocked, as a BSDF ray there stops on the light. Without this, the sky behind a quad
 // leaked through it into next-event estimation.
-bool Tracer::lights_block(const glm::vec3& o, const glm::vec3& d, float tfar) const {
-    for (const Light& l : scene_.lights) {
-        if (l.type == Light::Type::directional) continue;
+// The light that was sampled (`sampled`) is not tested: the ray ends on its near side by construction,
+// and near its silhouette a second intersection from the offset origin finds that side closer than the
+// first (the quadratic loses its digits at grazing hits), which blocked 8% of a near sphere's samples
+// and made it light a floor 3% too dark there.
+bool Tracer::lights_block(const glm::vec3& o, const glm::vec3& d, float tfar, int sampled) const {
+    for (size_t i = 0; i < scene_.lights.size(); ++i) {
+        const Light& l = scene_.lights[i];
+        if (l.type == Light::Type::directional || int(i) == sampled) continue;
         float t;
         if (l.intersect(o, d, tfar, t)) return true;
     }
@@ -350,7 +355,7 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
     Bsdf& bs = sp.bsdf;
     glm::vec3 n = ns;
     if (slot.shading) {
-        bs.eq3 = true;
+        bs.kind = Bsdf::Kind::eq3;
         bs.brdf = slot.shading->brdf_at(sp.uv);
         if (normal_mapped_[hit.geom]) {
             const glm::vec3 nt = slot.shading->normal_at(sp.uv);
@@ -359,8 +364,12 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
             // A mapped normal the viewer sees from behind is bent like any other (set_frame).
             if (lp > 0.f && std::isfinite(lp) && glm::dot(np, ng) > 0.f) n = np / lp;
         }
+    } else if (slot.ggx_alpha > 0.f) {
+        bs.kind = Bsdf::Kind::ggx;
+        bs.ggx.color = slot.diffuse;
+        bs.ggx.alpha = slot.ggx_alpha;
     } else {
-        bs.eq3 = false;
+        bs.kind = Bsdf::Kind::lambert;
         bs.diffuse = slot.diffuse;
     }
     // The one treatment of shading normals for every BSDF (bsdf.h): bent towards the viewer where it

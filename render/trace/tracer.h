@@ -74,8 +74,8 @@ public:
 
     /// Area lights are surfaces: a shadow ray through one (from its emitting side, as camera and BSDF rays
     /// see it) is blocked, as a BSDF ray there stops on the light. Without this, the sky behind a quad
-    /// leaked through it into next-event estimation.
-    bool lights_block(const glm::vec3& o, const glm::vec3& d, float tfar) const;
+    /// leaked through it into next-event estimation. Light `sampled` (the one the ray goes to) is not tested.
+    bool lights_block(const glm::vec3& o, const glm::vec3& d, float tfar, int sampled) const;
 
     /// Selection weight of light i at (p, n); i == lights.size() is the environment.
     /// A constant environment over a Lambertian surface is not sampled as a light under MIS: cosine-weighted

@@ -76,18 +76,20 @@ glm::vec3 dir(float theta_deg, float phi_deg) {
 
 struct Case {
     std::string name;
-    bool eq3;
+    Bsdf::Kind kind;
     float ns_theta, ns_phi;  // the shading normal, degrees from the geometric normal +z
     float wo_theta, wo_phi;  // the viewer
 };
 
 std::vector<Case> cases() {
     return {
-        {"lambert, ns 50 deg off, viewer on its side", false, 50, 0, 30, 0},
-        {"lambert, ns 60 deg off, viewer behind ns (bent)", false, 60, 0, 70, 180},
-        {"eq3, ns 45 deg off, viewer on its side", true, 45, 0, 35, 20},
-        {"eq3, ns 55 deg off, viewer across", true, 55, 90, 60, 250},
-        {"eq3, ns 60 deg off, viewer behind ns (bent)", true, 60, 0, 75, 180},
+        {"lambert, ns 50 deg off, viewer on its side", Bsdf::Kind::lambert, 50, 0, 30, 0},
+        {"lambert, ns 60 deg off, viewer behind ns (bent)", Bsdf::Kind::lambert, 60, 0, 70, 180},
+        {"eq3, ns 45 deg off, viewer on its side", Bsdf::Kind::eq3, 45, 0, 35, 20},
+        {"eq3, ns 55 deg off, viewer across", Bsdf::Kind::eq3, 55, 90, 60, 250},
+        {"eq3, ns 60 deg off, viewer behind ns (bent)", Bsdf::Kind::eq3, 60, 0, 75, 180},
+        {"ggx, ns 45 deg off, viewer across ng (mirror below ng)", Bsdf::Kind::ggx, 45, 0, 10, 180},
+        {"ggx, ns 60 deg off, viewer behind ns (bent)", Bsdf::Kind::ggx, 60, 0, 75, 180},
     };
 }
 
@@ -106,11 +108,11 @@ Eq3Brdf eq3_brdf() {
 
 Bsdf make_bsdf(const Case& c) {
     Bsdf b;
-    b.eq3 = c.eq3;
-    if (c.eq3)
-        b.brdf = eq3_brdf();
-    else
-        b.diffuse = glm::vec3(0.7f, 0.5f, 0.3f);
+    b.kind = c.kind;
+    if (c.kind == Bsdf::Kind::eq3) b.brdf = eq3_brdf();
+    b.diffuse = glm::vec3(0.7f, 0.5f, 0.3f);
+    b.ggx.color = glm::vec3(0.9f, 0.8f, 0.6f);
+    b.ggx.alpha = 0.3f;
     const glm::vec3 ns = dir(c.ns_theta, c.ns_phi);
     b.set_frame(ns, glm::vec3(1, 0, 0) - ns * ns.x, glm::vec3(0, 1, 0), glm::vec3(0, 0, 1),
                 dir(c.wo_theta, c.wo_phi));
@@ -209,8 +211,7 @@ TEST(TraceBsdf, ChiSquareOfFoldedSamplingWithFarShadingNormals) {
         const glm::dvec3 folded_total = total(b.ng, [&](const glm::vec3& w) { return b.eval_cos(wo, w); });
         const glm::vec3 lo = b.to_local(wo);
         const glm::dvec3 shading_total = total(b.n, [&](const glm::vec3& w) {
-            const glm::vec3 l = b.to_local(w);
-            return b.eq3 ? b.brdf.eval_cos(lo, l) : b.diffuse * (std::max(0.f, l.z) * kInvPi);
+            return b.local_eval_cos(lo, b.to_local(w));
         });
         const glm::dvec3 estimate = r.weight_sum / double(N);
         for (int k = 0; k < 3; ++k) {
@@ -218,7 +219,7 @@ TEST(TraceBsdf, ChiSquareOfFoldedSamplingWithFarShadingNormals) {
                 << c.name << " channel " << k;
             EXPECT_NEAR(estimate[k], shading_total[k], 0.02 * shading_total[k] + 1e-4)
                 << c.name << " channel " << k;
-            if (!c.eq3) {
+            if (c.kind == Bsdf::Kind::lambert) {
                 EXPECT_NEAR(shading_total[k], b.diffuse[k], 2e-3);
             }
         }
@@ -257,5 +258,67 @@ TEST(TraceBsdf, WithoutTheFoldDirectionsBelowTheSurfaceAreDropped) {
         const double dropped_total = reflected(b), folded_total = reflected(folded);
         EXPECT_LT(dropped_total, folded_total * 0.995) << c.name << ": dropping loses energy";
         EXPECT_NEAR(r.weight_sum.x / N, dropped_total, 0.02 * dropped_total + 1e-4) << c.name;
+    }
+}
+
+// The GGX reflector itself (render/ggx.h), in its own frame. Weak white furnace (Heitz 2014): the visible
+// normals' density, D(h) G1(wo) / (4 cos wo) over the whole sphere of wi, integrates to 1, which holds only
+// when D is normalised and G1 is the Smith masking that belongs to it.
+TEST(GgxBrdf, WeakWhiteFurnaceIntegratesToOne) {
+    for (float alpha : {0.1f, 0.3f, 0.7f, 1.f})
+        for (float theta : {0.f, 30.f, 60.f, 80.f}) {
+            GgxBrdf g;
+            g.alpha = alpha;
+            const glm::vec3 wo = dir(theta, 40.f);
+            const int M = 1024;
+            double total = 0;
+            for (int i = 0; i < M; ++i) {
+                const double c = 1.0 - 2.0 * (i + 0.5) / M, sn = std::sqrt(std::max(0.0, 1 - c * c));
+                for (int j = 0; j < 2 * M; ++j) {
+                    const double p = (j + 0.5) * kPiD / M;
+                    const glm::vec3 wi(float(sn * std::cos(p)), float(sn * std::sin(p)), float(c));
+                    const glm::vec3 h = glm::normalize(wo + wi);
+                    total += g.distribution(h) * g.masking(wo) / (4.0 * wo.z) * (2.0 / M) * (kPiD / M);
+                }
+            }
+            EXPECT_NEAR(total, 1.0, 5e-3) << "alpha " << alpha << " theta " << theta;
+        }
+}
+
+// Sampling follows pdf() (chi-square), pdf() integrates to the fraction of samples that stay above the
+// surface, the sample's weight is f_cos / pdf = color * G1(wi), and f is reciprocal.
+TEST(GgxBrdf, SamplesFollowPdfAndCarryTheirWeight) {
+    struct G { float alpha, theta, phi; };
+    const std::vector<G> all = {{0.15f, 20.f, 0.f}, {0.3f, 50.f, 120.f}, {0.6f, 75.f, 200.f}, {1.f, 40.f, 300.f}};
+    const double sig = 1 - std::pow(1 - 0.01, 1.0 / double(all.size()));
+    for (const G& c : all) {
+        Bsdf b;  // flat frame: ns = ng = +z, so Bsdf's bins are the BRDF's own
+        b.kind = Bsdf::Kind::ggx;
+        b.ggx.color = glm::vec3(0.9f, 0.7f, 0.5f);
+        b.ggx.alpha = c.alpha;
+        b.set_frame({0, 0, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, dir(c.theta, c.phi));
+        const glm::vec3 wo = dir(c.theta, c.phi);
+        const std::string name = "alpha " + std::to_string(c.alpha) + " theta " + std::to_string(c.theta);
+        const int N = 150000;
+        const SampleRun r = draw_samples(b, wo, N, 3);
+        EXPECT_EQ(r.folded, 0) << name;
+        EXPECT_LT(r.pdf_mismatch, N / 1000) << name;
+        const std::vector<double> expected = expected_counts(b, wo, N);
+        std::string note;
+        EXPECT_GT(chi_square_p(r.observed, expected, note), sig) << name << ": " << note;
+        double kept = 0;
+        for (double e : expected) kept += e / N;
+        EXPECT_NEAR(kept, 1.0 - double(r.refused) / N, 0.01) << name;
+
+        std::mt19937 rng(11);
+        std::uniform_real_distribution<float> U(0.f, 1.f);
+        for (int i = 0; i < 2000; ++i) {
+            const auto s = b.ggx.sample(wo, {U(rng), U(rng)});
+            if (!s) continue;
+            const glm::vec3 w = s->f_cos / s->pdf;
+            EXPECT_NEAR(w.x, b.ggx.color.x * b.ggx.masking(s->wi), 1e-3f) << name;
+            const glm::vec3 there = b.ggx.eval_cos(wo, s->wi) / s->wi.z, back = b.ggx.eval_cos(s->wi, wo) / wo.z;
+            EXPECT_NEAR(there.y, back.y, 1e-4f * std::max(1.f, there.y)) << name << ": f(wo, wi) = f(wi, wo)";
+        }
     }
 }
