@@ -12,10 +12,10 @@
 // 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
-// --scenes [--scene NAME]: the Cornell box, a smooth low-poly mesh on a floor under a quad and a sky, and Veach's MIS scene
-// (GGX plates, sphere lights), by both renderers:
-// agreement of the references (mean, 4x4 tiles, silhouettes) and the time matgraph needs to reach Cycles'
-// 64-spp error, into OUT_DIR/trace_scenes.csv and trace_equal_error.csv. --drop-below-surface (with
+// --scenes [--scene NAME]: the Cornell box, a smooth low-poly mesh on a floor under a quad and a sky, and
+// Veach's MIS scene (GGX plates, sphere lights), by both renderers: agreement of the references (mean, 4x4
+// tiles, silhouettes) and the time matgraph needs to reach Cycles' 64-spp error, into
+// OUT_DIR/trace_scenes.csv and trace_equal_error.csv. --drop-below-surface (with
 // --scenes): matgraph drops the directions it would fold above the geometric surface, as Cycles does
 // (RenderOptions::fold_below_surface), to compare the two under one convention.
 // Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png. Timings of the matched
@@ -312,8 +312,8 @@ void angle_weighted_normals(TriMesh& m) {
 }
 
 // `roughness` > 0: a GGX reflector of colour `albedo` (Cycles' Glossy BSDF, MaterialSlot::ggx_alpha).
-void add_object(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name, const TriMesh& mesh,
-                glm::vec3 albedo, float roughness = 0.f) {
+void add_object(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name,
+                const TriMesh& mesh, glm::vec3 albedo, float roughness = 0.f) {
     std::string err;
     const fs::path obj = dir / ("trace_" + scene + "_" + name + ".obj");
     save_obj(mesh, obj, err);
@@ -331,8 +331,8 @@ void add_object(Matched& m, const fs::path& dir, const std::string& scene, const
 // radius is a disc facing the shading point, which subtends less than the sphere: 6% at a distance of 4
 // radii), 128 x 64 faces, its radius scaled so that its area is the sphere's (the inscribed mesh's is 0.1%
 // smaller). Emission shader strength = radiance.
-void add_sphere_light(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name, glm::vec3 c,
-                      float radius, float radiance) {
+void add_sphere_light(Matched& m, const fs::path& dir, const std::string& scene, const std::string& name,
+                      glm::vec3 c, float radius, float radiance) {
     m.scene.lights.push_back(Light::make_sphere(c, radius, glm::vec3(radiance)));
     TriMesh mesh = make_sphere(1.f, 128, 64);
     double area = 0;
@@ -364,13 +364,15 @@ void set_camera(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, int w, int
     m.blender["height"] = h;
 }
 
-void set_camera_light(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, glm::vec3 corner, glm::vec3 e1, glm::vec3 e2,
-                      float radiance, float sky, int w, int h) {
+void set_camera_light(Matched& m, glm::vec3 pos, glm::vec3 look, float fov, glm::vec3 corner, glm::vec3 e1,
+                      glm::vec3 e2, float radiance, float sky, int w, int h) {
     Scene& s = m.scene;
     set_camera(m, pos, look, fov, w, h);
     s.lights.push_back(Light::make_quad(corner, e1, e2, glm::vec3(radiance), false));
-    m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}}, {"edge1", {e1.x, e1.y, e1.z}},
-                          {"edge2", {e2.x, e2.y, e2.z}}, {"radiance", radiance}};
+    m.blender["light"] = {{"corner", {corner.x, corner.y, corner.z}},
+                          {"edge1", {e1.x, e1.y, e1.z}},
+                          {"edge2", {e2.x, e2.y, e2.z}},
+                          {"radiance", radiance}};
     if (sky > 0.f) {
         s.environment = Environment::constant(glm::vec3(sky));
         m.blender["environment"] = {sky, sky, sky};
@@ -433,13 +435,15 @@ Matched veach_scene(const fs::path& dir, int w, int h) {
         const glm::vec3 x(1, 0, 0), z = glm::cross(x, n);  // the plane's +y goes to n
         TriMesh plate = make_plane(1.f, 1);
         const glm::vec3 X = x * 3.6f, Z = z * 0.6f;
-        transform_mesh(plate, glm::mat4(X.x, X.y, X.z, 0, n.x, n.y, n.z, 0, Z.x, Z.y, Z.z, 0, c.x, c.y, c.z, 1));
+        transform_mesh(plate,
+                       glm::mat4(X.x, X.y, X.z, 0, n.x, n.y, n.z, 0, Z.x, Z.y, Z.z, 0, c.x, c.y, c.z, 1));
         add_object(m, dir, "veach", "plate" + std::to_string(i), plate, glm::vec3(0.7f), roughness[i]);
     }
     const float radii[4] = {0.03f, 0.1f, 0.25f, 0.6f};
     for (int i = 0; i < 4; ++i)
-        add_sphere_light(m, dir, "veach", "light" + std::to_string(i), lights_mid + glm::vec3(-1.65f + 1.1f * i, 0, 0),
-                         radii[i], 0.5f / (radii[i] * radii[i]));  // one power for all
+        add_sphere_light(m, dir, "veach", "light" + std::to_string(i),
+                         lights_mid + glm::vec3(-1.65f + 1.1f * i, 0, 0), radii[i],
+                         0.5f / (radii[i] * radii[i]));  // one power for all
     set_camera(m, cam, {0.f, 1.1f, 0.f}, 40.f, w, h);
     return m;
 }
@@ -449,19 +453,21 @@ Matched veach_scene(const fs::path& dir, int w, int h) {
 std::vector<uint8_t> sphere_pixels(const Scene& s, const std::vector<glm::vec4>& spheres, int W, int H) {
     std::vector<uint8_t> seen(size_t(W) * H, 0), out(seen.size(), 0);
     const Camera& c = s.camera;
-    const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
-                    up = glm::cross(right, fwd);
+    const glm::vec3 fwd = glm::normalize(c.look_at - c.position),
+                    right = glm::normalize(glm::cross(fwd, c.up)), up = glm::cross(right, fwd);
     const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int j = 0; j < 5 && !seen[size_t(y) * W + x]; ++j)
                 for (int i = 0; i < 5; ++i) {
-                    const float sx = (2.f * (x + i / 4.f) / W - 1.f) * th * aspect, sy = (1.f - 2.f * (y + j / 4.f) / H) * th;
+                    const float sx = (2.f * (x + i / 4.f) / W - 1.f) * th * aspect,
+                                sy = (1.f - 2.f * (y + j / 4.f) / H) * th;
                     const glm::vec3 d = glm::normalize(fwd + right * sx + up * sy);
                     for (const glm::vec4& sp : spheres) {
                         const glm::vec3 oc = glm::vec3(sp) - c.position;
                         const float along = glm::dot(oc, d), r = 1.05f * sp.w;
-                        if (along > 0.f && glm::dot(oc, oc) - along * along < r * r) seen[size_t(y) * W + x] = 1;
+                        if (along > 0.f && glm::dot(oc, oc) - along * along < r * r)
+                            seen[size_t(y) * W + x] = 1;
                     }
                 }
     for (int y = 0; y < H; ++y)
@@ -469,7 +475,8 @@ std::vector<uint8_t> sphere_pixels(const Scene& s, const std::vector<glm::vec4>&
             if (seen[size_t(y) * W + x])
                 for (int dy = -1; dy <= 1; ++dy)
                     for (int dx = -1; dx <= 1; ++dx)
-                        if (x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H) out[size_t(y + dy) * W + x + dx] = 1;
+                        if (x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H)
+                            out[size_t(y + dy) * W + x + dx] = 1;
     return out;
 }
 
@@ -532,7 +539,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                "time_ratio\n";
     std::string err;
     for (const std::string name : {"cornell", "lowpoly", "veach"}) {
-        Matched m = name == "cornell" ? cornell_scene(out_dir, W, H)
+        Matched m = name == "cornell"   ? cornell_scene(out_dir, W, H)
                     : name == "lowpoly" ? lowpoly_scene(out_dir, W, H)
                                         : veach_scene(out_dir, W, H);
         if (!only.empty() && only != name) continue;

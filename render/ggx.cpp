@@ -8,7 +8,9 @@
 
 namespace matgraph::render {
 
-float GgxBrdf::width() const { return std::clamp(alpha, kMinAlpha, 1.f); }
+float GgxBrdf::width() const {
+    return std::clamp(alpha, kMinAlpha, 1.f);
+}
 
 float GgxBrdf::distribution(const glm::vec3& m) const {
     if (m.z <= 0.f) return 0.f;

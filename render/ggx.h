@@ -25,7 +25,8 @@ struct GgxBrdf {
     glm::vec3 color{1.f};  ///< reflectance scale (Cycles' Color input), linear
     float alpha = 0.25f;   ///< GGX width, clamped to [kMinAlpha, 1] when used
 
-    /// D(m): the normal distribution, normalised so that the integral of D(m) cos(m) over the hemisphere is 1.
+    /// D(m): the normal distribution, normalised so that the integral of D(m) cos(m) over the hemisphere
+    /// is 1.
     float distribution(const glm::vec3& m) const;
     /// G1(w): Smith's masking for direction w (w.z > 0), in (0, 1].
     float masking(const glm::vec3& w) const;
@@ -37,7 +38,7 @@ struct GgxBrdf {
     /// surface (the pdf() of the directions it can produce then integrates to less than 1).
     std::optional<BrdfSample> sample(const glm::vec3& wo, const glm::vec2& u) const;
 
-private:
+  private:
     float width() const;
 };
 

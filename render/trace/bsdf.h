@@ -72,7 +72,9 @@ struct Bsdf {
     glm::vec3 to_local(const glm::vec3& w) const { return {glm::dot(w, t), glm::dot(w, b), glm::dot(w, n)}; }
     glm::vec3 to_world(const glm::vec3& w) const { return t * w.x + b * w.y + n * w.z; }
     /// The first-hit albedo AOV.
-    glm::vec3 albedo() const { return kind == Kind::eq3 ? brdf.diffuse : kind == Kind::ggx ? ggx.color : diffuse; }
+    glm::vec3 albedo() const {
+        return kind == Kind::eq3 ? brdf.diffuse : kind == Kind::ggx ? ggx.color : diffuse;
+    }
     bool lambert() const { return kind == Kind::lambert; }
 
     /// The shading-frame BRDF times max(0, cos) and its sampling pdf (local directions; 0 below either

@@ -87,7 +87,7 @@ struct Light {
     /// every corner below the horizon), so choosing lights in proportion to it stays unbiased.
     float selection_weight(const glm::vec3& p, const glm::vec3& n) const;
 
-private:
+  private:
     // 1 - cos of the angular radius of the sphere seen from squared distance d2 (> radius^2), as
     // sin^2 / (1 + cos), which keeps its digits for small far spheres; `cos_m` gets the cosine.
     float sphere_cone_height(float d2, float& cos_m) const;

@@ -245,11 +245,14 @@ bool parse_scene(const json& j, const std::filesystem::path& base_dir, const std
                     float roughness = 0.5f;
                     r.number(m, "roughness", at, roughness);
                     if (!(roughness > 0.f && roughness <= 1.f))
-                        errors.push_back(at + ".roughness: " + std::to_string(roughness) + " is not in (0, 1]");
+                        errors.push_back(at + ".roughness: " + std::to_string(roughness) +
+                                         " is not in (0, 1]");
                     slot.ggx_alpha = std::max(roughness * roughness, GgxBrdf::kMinAlpha);
                 } else if (!r.vec3(m, "diffuse", at, slot.diffuse)) {
-                    errors.push_back(at + ": needs 'folder' (a material folder), 'diffuse' ([r, g, b]) or 'glossy' "
-                                          "([r, g, b] with 'roughness')");
+                    errors.push_back(
+                        at +
+                        ": needs 'folder' (a material folder), 'diffuse' ([r, g, b]) or 'glossy' "
+                        "([r, g, b] with 'roughness')");
                 }
                 if (by_name.count(slot.name)) errors.push_back(at + ": duplicate material name '" + slot.name + "'");
                 by_name[slot.name] = int(out.materials.size());

@@ -148,7 +148,9 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
         if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
         rng.skip_pairs(4);
         float sel = 0.f, ux = 0.f;
-        const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, sp.bsdf.lambert(), u2.x, sel, ux, cache ? wcache : nullptr, wtotal) : -1;
+        const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, sp.bsdf.lambert(), u2.x, sel, ux,
+                                                       cache ? wcache : nullptr, wtotal)
+                                        : -1;
         if (li >= 0) {
             const glm::vec2 ul2(ux, u2.y);
             LightSample ls;
@@ -167,7 +169,8 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
                     const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
                     ++rays;
                     if (ray_log_ && tfar > 0.f) ray_log_->push_back({orig, ls.wi, 0.f, tfar, true});
-                    if (tfar > 0.f && !lights_block(orig, ls.wi, tfar, li) && !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
+                    if (tfar > 0.f && !lights_block(orig, ls.wi, tfar, li) &&
+                        !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
                         const float pl = ls.pdf * sel;
                         float w = 1.f;
                         if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, ls.wi));

@@ -325,14 +325,27 @@ TEST(TraceIntegrator, DirectionalLightOnLambertianPlaneIsExact) {
 TEST(TraceIntegrator, AreaLightsOnLambertianFloorMatchClosedForms) {
     struct Case { const char* name; Light light; float sky; };
     const std::vector<Case> cases = {
-        {"overhead", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(2.f), false), 0.f},
-        {"overhead+sky", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(2.f), false), 0.25f},
+        {"overhead",
+         Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f),
+                          glm::vec3(2.f), false),
+         0.f},
+        {"overhead+sky",
+         Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f),
+                          glm::vec3(2.f), false),
+         0.25f},
         // A dim quad in front of a bright sky: the quad must hide the sky from shadow rays too.
-        {"dim quad, bright sky", Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f), glm::vec3(0.2f), false), 1.f},
-        {"cut by the horizon", Light::make_quad(glm::vec3(-0.5f, -0.3f, -0.4f), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0), glm::vec3(3.f), false), 0.f},
+        {"dim quad, bright sky",
+         Light::make_quad(glm::vec3(-0.6f, 0.5f, -0.6f), glm::vec3(1.2f, 0, 0), glm::vec3(0, 0, 1.2f),
+                          glm::vec3(0.2f), false),
+         1.f},
+        {"cut by the horizon",
+         Light::make_quad(glm::vec3(-0.5f, -0.3f, -0.4f), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0),
+                          glm::vec3(3.f), false),
+         0.f},
         // Sphere lights beside the view, wholly above the floor: E = pi L (r / d)^2 cos(theta).
         {"near sphere", Light::make_sphere(glm::vec3(1.2f, 0.45f, 0.5f), 0.35f, glm::vec3(2.f)), 0.f},
-        {"small sphere, sky", Light::make_sphere(glm::vec3(-1.5f, 1.f, 0.2f), 0.05f, glm::vec3(300.f)), 0.25f},
+        {"small sphere, sky", Light::make_sphere(glm::vec3(-1.5f, 1.f, 0.2f), 0.05f, glm::vec3(300.f)),
+         0.25f},
     };
     const int W = 32, B = 4;
     const float albedo = 0.5f;
@@ -484,31 +497,35 @@ TEST(TraceIntegrator, StrategiesAgreeWithAreaLights) {
     MaterialSlot glossy{"glossy", glm::vec3(0.8f, 0.7f, 0.6f), nullptr, {}};
     glossy.ggx_alpha = 0.09f;
     for (const MaterialSlot& slot : {eq3_slot(painted_material()), glossy}) {
-    Scene s = plane_scene(slot);
-    s.lights.push_back(Light::make_quad(glm::vec3(-0.5f, 1.5f, -0.5f), glm::vec3(0, 0, 1), glm::vec3(1, 0, 0), glm::vec3(4.f), false));
-    s.lights.push_back(Light::make_sphere(glm::vec3(1.f, 1.f, 1.f), 0.3f, glm::vec3(6.f, 3.f, 1.f)));
-    s.lights.push_back(Light::make_directional(glm::vec3(-1, 2, 0), glm::vec3(1.f), 5.f));
-    s.environment = Environment::constant(glm::vec3(0.2f));
-    glm::dvec3 means[3];
-    int i = 0;
-    for (Strategy st : {Strategy::mis, Strategy::bsdf, Strategy::light}) {
-        RenderOptions o = opts(16, 256);
-        o.strategy = st;
-        o.max_depth = 1;
-        RenderResult r;
-        std::string err;
-        ASSERT_TRUE(trace::render(s, o, r, err)) << err;
-        ASSERT_TRUE(all_finite(r));
-        glm::dvec3 m(0.0);
-        for (int k = 0; k < 256; ++k)
-            if (r.depth[k] > 0.f) m += glm::dvec3(r.beauty[3 * k], r.beauty[3 * k + 1], r.beauty[3 * k + 2]);
-        means[i++] = m / 256.0;
-    }
-    for (int c = 0; c < 3; ++c) {
-        // BSDF sampling alone finds the small sphere and the 5-degree sun rarely: it is the noisiest.
-        EXPECT_NEAR(means[1][c], means[0][c], 0.06 * means[0][c]) << slot.name << ": bsdf vs mis, channel " << c;
-        EXPECT_NEAR(means[2][c], means[0][c], 0.03 * means[0][c]) << slot.name << ": light vs mis, channel " << c;
-    }
+        Scene s = plane_scene(slot);
+        s.lights.push_back(Light::make_quad(glm::vec3(-0.5f, 1.5f, -0.5f), glm::vec3(0, 0, 1),
+                                            glm::vec3(1, 0, 0), glm::vec3(4.f), false));
+        s.lights.push_back(Light::make_sphere(glm::vec3(1.f, 1.f, 1.f), 0.3f, glm::vec3(6.f, 3.f, 1.f)));
+        s.lights.push_back(Light::make_directional(glm::vec3(-1, 2, 0), glm::vec3(1.f), 5.f));
+        s.environment = Environment::constant(glm::vec3(0.2f));
+        glm::dvec3 means[3];
+        int i = 0;
+        for (Strategy st : {Strategy::mis, Strategy::bsdf, Strategy::light}) {
+            RenderOptions o = opts(16, 256);
+            o.strategy = st;
+            o.max_depth = 1;
+            RenderResult r;
+            std::string err;
+            ASSERT_TRUE(trace::render(s, o, r, err)) << err;
+            ASSERT_TRUE(all_finite(r));
+            glm::dvec3 m(0.0);
+            for (int k = 0; k < 256; ++k)
+                if (r.depth[k] > 0.f)
+                    m += glm::dvec3(r.beauty[3 * k], r.beauty[3 * k + 1], r.beauty[3 * k + 2]);
+            means[i++] = m / 256.0;
+        }
+        for (int c = 0; c < 3; ++c) {
+            // BSDF sampling alone finds the small sphere and the 5-degree sun rarely: it is the noisiest.
+            EXPECT_NEAR(means[1][c], means[0][c], 0.06 * means[0][c])
+                << slot.name << ": bsdf vs mis, channel " << c;
+            EXPECT_NEAR(means[2][c], means[0][c], 0.03 * means[0][c])
+                << slot.name << ": light vs mis, channel " << c;
+        }
     }
 }
 
@@ -718,7 +735,9 @@ TEST(TraceScene, ErrorsAreClearMessages) {
     EXPECT_NE(e.find("materials[0]"), std::string::npos) << e;
     e = try_scene(R"({"version": 1, "objects": [ )");
     EXPECT_NE(e.find("invalid JSON"), std::string::npos) << e;
-    e = try_scene(head + R"("materials": [{"name": "g", "glossy": [0.9, 0.9, 0.9], "roughness": 1.5}], "objects": [{"shape": "plane", "material": "g"}]})");
+    e = try_scene(
+        head +
+        R"("materials": [{"name": "g", "glossy": [0.9, 0.9, 0.9], "roughness": 1.5}], "objects": [{"shape": "plane", "material": "g"}]})");
     EXPECT_NE(e.find("materials[0].roughness"), std::string::npos) << e;
     e = try_scene(head + R"("objects": [{"shape": "plane"}], "lights": [{"type": "laser"}]})");
     EXPECT_NE(e.find("lights[0].type"), std::string::npos) << e;

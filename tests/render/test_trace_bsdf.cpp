@@ -210,9 +210,8 @@ TEST(TraceBsdf, ChiSquareOfFoldedSamplingWithFarShadingNormals) {
         };
         const glm::dvec3 folded_total = total(b.ng, [&](const glm::vec3& w) { return b.eval_cos(wo, w); });
         const glm::vec3 lo = b.to_local(wo);
-        const glm::dvec3 shading_total = total(b.n, [&](const glm::vec3& w) {
-            return b.local_eval_cos(lo, b.to_local(w));
-        });
+        const glm::dvec3 shading_total =
+            total(b.n, [&](const glm::vec3& w) { return b.local_eval_cos(lo, b.to_local(w)); });
         const glm::dvec3 estimate = r.weight_sum / double(N);
         for (int k = 0; k < 3; ++k) {
             EXPECT_NEAR(folded_total[k], shading_total[k], 2e-3 * shading_total[k] + 1e-5)
@@ -288,8 +287,11 @@ TEST(GgxBrdf, WeakWhiteFurnaceIntegratesToOne) {
 // Sampling follows pdf() (chi-square), pdf() integrates to the fraction of samples that stay above the
 // surface, the sample's weight is f_cos / pdf = color * G1(wi), and f is reciprocal.
 TEST(GgxBrdf, SamplesFollowPdfAndCarryTheirWeight) {
-    struct G { float alpha, theta, phi; };
-    const std::vector<G> all = {{0.15f, 20.f, 0.f}, {0.3f, 50.f, 120.f}, {0.6f, 75.f, 200.f}, {1.f, 40.f, 300.f}};
+    struct G {
+        float alpha, theta, phi;
+    };
+    const std::vector<G> all = {
+        {0.15f, 20.f, 0.f}, {0.3f, 50.f, 120.f}, {0.6f, 75.f, 200.f}, {1.f, 40.f, 300.f}};
     const double sig = 1 - std::pow(1 - 0.01, 1.0 / double(all.size()));
     for (const G& c : all) {
         Bsdf b;  // flat frame: ns = ng = +z, so Bsdf's bins are the BRDF's own
@@ -317,7 +319,8 @@ TEST(GgxBrdf, SamplesFollowPdfAndCarryTheirWeight) {
             if (!s) continue;
             const glm::vec3 w = s->f_cos / s->pdf;
             EXPECT_NEAR(w.x, b.ggx.color.x * b.ggx.masking(s->wi), 1e-3f) << name;
-            const glm::vec3 there = b.ggx.eval_cos(wo, s->wi) / s->wi.z, back = b.ggx.eval_cos(s->wi, wo) / wo.z;
+            const glm::vec3 there = b.ggx.eval_cos(wo, s->wi) / s->wi.z,
+                            back = b.ggx.eval_cos(s->wi, wo) / wo.z;
             EXPECT_NEAR(there.y, back.y, 1e-4f * std::max(1.f, there.y)) << name << ": f(wo, wi) = f(wi, wo)";
         }
     }
