@@ -210,9 +210,9 @@ TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
             EXPECT_EQ(L, ls.radiance);
         }
     }
-    // A small far sphere (0.1 degrees across, as the smallest light of bench_trace's Veach scene): the pdf
-    // of its cone is that of the exact solid angle, 2 pi (1 - cos), to 1e-4 (from cos in float it was 1e-3
-    // off), and its samples hit it.
+    // A small far sphere (0.23 degrees across; the smallest light of bench_trace's Veach scene is 0.9): the
+    // pdf of its cone is that of the exact solid angle, 2 pi (1 - cos), to 1e-4 (from cos in float it was
+    // 1.3% off), and its samples hit it.
     {
         const Light tiny = Light::make_sphere(glm::vec3(0.f, 5.f, 0.f), 0.01f, glm::vec3(100.f));
         const glm::vec3 p(0.3f, 0.f, 0.2f);
