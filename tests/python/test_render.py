@@ -69,6 +69,15 @@ def test_render_with_material(material, repo):
     assert np.isfinite(img).all() and img.max() > 0
 
 
+def test_the_glossy_sample_scene_renders_its_plates_as_ggx(repo):
+    # samples/scenes/veach_mis.json: diffuse walls (0.4) and four GGX plates (colour 0.7, the albedo AOV).
+    out = mg.render(repo / "samples/scenes/veach_mis.json", spp=4, width=32, height=24, aovs=True)
+    assert np.isfinite(out["beauty"]).all() and out["beauty"].max() > 1.0  # lights and their highlights
+    albedo = out["albedo"][..., 0].ravel()
+    assert (np.abs(albedo - 0.7) < 1e-4).sum() > 40, "pixels wholly on a plate"
+    assert (np.abs(albedo - 0.4) < 1e-4).sum() > 100, "pixels wholly on the floor or wall"
+
+
 def test_render_aovs_and_progress(material, repo):
     seen = []
     out = mg.render(repo / "samples/scenes/sphere_sky.json", material=material, spp=2, width=16, height=12,
