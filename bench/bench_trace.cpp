@@ -153,15 +153,21 @@ bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, 
     return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
 }
 
+// The direction of the camera ray through image position (fx, fy) in pixels (matgraph's pinhole camera).
+glm::vec3 pixel_direction(const Camera& c, int W, int H, float fx, float fy) {
+    const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
+                    up = glm::cross(right, fwd);
+    const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
+    const float sx = (2.f * fx / W - 1.f) * th * aspect, sy = (1.f - 2.f * fy / H) * th;
+    return glm::normalize(fwd + right * sx + up * sy);
+}
+
 // The closed-form image of a variant with the floor alone or the sphere alone (no interreflection, no
 // shadows): albedo/pi * irradiance from the quad and/or the constant sky, the sky where camera rays miss;
 // each pixel the mean of 4x4 positions (the box filter). The sphere is the exact one the mesh approximates.
 std::vector<float> closed_form(const Scene& s, int W, int H, bool floor, glm::vec3 albedo, float sky) {
     std::vector<float> img(size_t(W) * H * 3, 0.f);
     const Camera& c = s.camera;
-    const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
-                    up = glm::cross(right, fwd);
-    const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
     const glm::dvec3 centre(-0.8, 0.6, 0.0);
     const double radius = 0.6;
     for (int y = 0; y < H; ++y)
@@ -169,9 +175,8 @@ std::vector<float> closed_form(const Scene& s, int W, int H, bool floor, glm::ve
             glm::dvec3 acc(0.0);
             for (int j = 0; j < 4; ++j)
                 for (int i = 0; i < 4; ++i) {
-                    const float sx = (2.f * (x + (i + 0.5f) / 4) / W - 1.f) * th * aspect;
-                    const float sy = (1.f - 2.f * (y + (j + 0.5f) / 4) / H) * th;
-                    const glm::dvec3 d = glm::normalize(glm::dvec3(fwd + right * sx + up * sy)), o(c.position);
+                    const glm::dvec3 d(pixel_direction(c, W, H, x + (i + 0.5f) / 4, y + (j + 0.5f) / 4)),
+                        o(c.position);
                     double t = -1;
                     glm::dvec3 n(0, 1, 0);
                     if (floor) {
@@ -335,13 +340,7 @@ void add_sphere_light(Matched& m, const fs::path& dir, const std::string& scene,
                       glm::vec3 c, float radius, float radiance) {
     m.scene.lights.push_back(Light::make_sphere(c, radius, glm::vec3(radiance)));
     TriMesh mesh = make_sphere(1.f, 128, 64);
-    double area = 0;
-    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
-        const glm::dvec3 a(mesh.positions[mesh.indices[t]]), b(mesh.positions[mesh.indices[t + 1]]),
-            d(mesh.positions[mesh.indices[t + 2]]);
-        area += 0.5 * glm::length(glm::cross(b - a, d - a));
-    }
-    const float r = radius * float(std::sqrt(4.0 * matgraph::kPiD / area));
+    const float r = radius * float(std::sqrt(4.0 * matgraph::kPiD / mesh.area()));
     transform_mesh(mesh, glm::mat4(r, 0, 0, 0, 0, r, 0, 0, 0, 0, r, 0, c.x, c.y, c.z, 1));
     std::string err;
     const fs::path obj = dir / ("trace_" + scene + "_" + name + ".obj");
@@ -448,21 +447,16 @@ Matched veach_scene(const fs::path& dir, int w, int h) {
     return m;
 }
 
-// The pixels whose box (4 x 4 positions, as the box filter spreads them) sees one of `spheres` straight from
-// the camera, and their neighbours.
+// The pixels whose box (5 x 5 positions over it, edges included) sees one of `spheres` straight from the
+// camera.
 std::vector<uint8_t> sphere_pixels(const Scene& s, const std::vector<glm::vec4>& spheres, int W, int H) {
-    std::vector<uint8_t> seen(size_t(W) * H, 0), out(seen.size(), 0);
+    std::vector<uint8_t> seen(size_t(W) * H, 0);
     const Camera& c = s.camera;
-    const glm::vec3 fwd = glm::normalize(c.look_at - c.position),
-                    right = glm::normalize(glm::cross(fwd, c.up)), up = glm::cross(right, fwd);
-    const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int j = 0; j < 5 && !seen[size_t(y) * W + x]; ++j)
                 for (int i = 0; i < 5; ++i) {
-                    const float sx = (2.f * (x + i / 4.f) / W - 1.f) * th * aspect,
-                                sy = (1.f - 2.f * (y + j / 4.f) / H) * th;
-                    const glm::vec3 d = glm::normalize(fwd + right * sx + up * sy);
+                    const glm::vec3 d = pixel_direction(c, W, H, x + i / 4.f, y + j / 4.f);
                     for (const glm::vec4& sp : spheres) {
                         const glm::vec3 oc = glm::vec3(sp) - c.position;
                         const float along = glm::dot(oc, d), r = 1.05f * sp.w;
@@ -470,14 +464,7 @@ std::vector<uint8_t> sphere_pixels(const Scene& s, const std::vector<glm::vec4>&
                             seen[size_t(y) * W + x] = 1;
                     }
                 }
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x)
-            if (seen[size_t(y) * W + x])
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dx = -1; dx <= 1; ++dx)
-                        if (x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H)
-                            out[size_t(y + dy) * W + x + dx] = 1;
-    return out;
+    return seen;
 }
 
 // Mean of the region `px` (pixel indices) of an RGB image.
@@ -539,10 +526,10 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                "time_ratio\n";
     std::string err;
     for (const std::string name : {"cornell", "lowpoly", "veach"}) {
+        if (!only.empty() && only != name) continue;  // before the scene writes its OBJ files
         Matched m = name == "cornell"   ? cornell_scene(out_dir, W, H)
                     : name == "lowpoly" ? lowpoly_scene(out_dir, W, H)
                                         : veach_scene(out_dir, W, H);
-        if (!only.empty() && only != name) continue;
         RenderOptions o = options_from_scene(m.scene);
         o.threads = 2;
         o.max_depth = depth;
@@ -564,11 +551,13 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
         // (radiance above 1.5, nothing else in the quad-lit scenes comes near) and their neighbours are set
         // to 0 in every image before comparing; with sphere lights, the pixels that see them (the plates'
         // highlights are brighter than 1.5 and are what that scene is about).
-        std::vector<uint8_t> masked(size_t(W) * H, 0);
-        if (!m.visible_spheres.empty()) masked = sphere_pixels(m.scene, m.visible_spheres, W, H);
-        for (int y = 0; y < H && m.visible_spheres.empty(); ++y)
+        std::vector<uint8_t> sees_light(size_t(W) * H, 0), masked(sees_light.size(), 0);
+        if (!m.visible_spheres.empty()) sees_light = sphere_pixels(m.scene, m.visible_spheres, W, H);
+        else
+            for (size_t k = 0; k < sees_light.size(); ++k) sees_light[k] = ref.beauty[3 * k] > 1.5f;
+        for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x)
-                if (ref.beauty[3 * (size_t(y) * W + x)] > 1.5f)
+                if (sees_light[size_t(y) * W + x])
                     for (int dy = -1; dy <= 1; ++dy)
                         for (int dx = -1; dx <= 1; ++dx)
                             if (x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H) masked[size_t(y + dy) * W + x + dx] = 1;

@@ -26,16 +26,9 @@ float GgxBrdf::masking(const glm::vec3& w) const {
     return 2.f * w.z / (w.z + std::sqrt(a2 * (1.f - c2) + c2));
 }
 
-glm::vec3 GgxBrdf::eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
-    if (wo.z <= 0.f || wi.z <= 0.f) return glm::vec3(0.f);
-    const glm::vec3 h = wo + wi;
-    const float lh = glm::length(h);
-    if (!(lh > 0.f)) return glm::vec3(0.f);
-    const float v = distribution(h / lh) * masking(wo) * masking(wi) / (4.f * wo.z);
-    return std::isfinite(v) ? color * v : glm::vec3(0.f);
-}
-
-float GgxBrdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
+// D(h) G1(wo) / (4 cos wo): the density of the visible normals reflected into wi, which is pdf() and, times
+// G1(wi), f_cos. 0 unless both are above the surface.
+float GgxBrdf::reflected_visible_normals(const glm::vec3& wo, const glm::vec3& wi) const {
     if (wo.z <= 0.f || wi.z <= 0.f) return 0.f;
     const glm::vec3 h = wo + wi;
     const float lh = glm::length(h);
@@ -43,6 +36,12 @@ float GgxBrdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     const float p = distribution(h / lh) * masking(wo) / (4.f * wo.z);
     return std::isfinite(p) ? p : 0.f;
 }
+
+glm::vec3 GgxBrdf::eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
+    return color * (reflected_visible_normals(wo, wi) * masking(wi));
+}
+
+float GgxBrdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const { return reflected_visible_normals(wo, wi); }
 
 std::optional<BrdfSample> GgxBrdf::sample(const glm::vec3& wo, const glm::vec2& u) const {
     if (wo.z <= 0.f) return std::nullopt;
@@ -64,7 +63,7 @@ std::optional<BrdfSample> GgxBrdf::sample(const glm::vec3& wo, const glm::vec2& 
     BrdfSample out;
     out.wi = glm::normalize(wi);
     out.pdf = pdf(wo, out.wi);
-    out.f_cos = eval_cos(wo, out.wi);
+    out.f_cos = color * (out.pdf * masking(out.wi));
     out.from_specular = true;
     if (!(out.pdf > 0.f)) return std::nullopt;
     return out;

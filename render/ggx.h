@@ -40,6 +40,7 @@ struct GgxBrdf {
 
   private:
     float width() const;
+    float reflected_visible_normals(const glm::vec3& wo, const glm::vec3& wi) const;
 };
 
 }  // namespace matgraph::render
