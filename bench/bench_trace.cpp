@@ -153,6 +153,36 @@ bool run_cycles(nlohmann::json params, const fs::path& dir, int spp, int depth, 
     return read_rgb(params["output"].get<std::string>(), params["width"], params["height"], img);
 }
 
+// Cycles' reference of a scene: one render, or, with several emissive meshes, one render per emitter with
+// the others' emission at 0 (still there, black and opaque), summed. Cycles 3.4 picks mesh-light
+// triangles by area alone, so in one render the smallest of Veach's spheres (0.2% of the emitting area, a
+// quarter of the power) gets 0.2% of the light samples and stays grainy at 4096 spp; alone it gets them
+// all. Light transport is linear in the emission, so the sum is the full scene. Each pass takes
+// spp / emitters samples: the same time as the single render.
+bool run_cycles_reference(const nlohmann::json& params, const fs::path& dir, int spp, int depth,
+                          const std::string& tag, std::vector<float>& img, double& seconds, int seed) {
+    std::vector<size_t> emitters;
+    for (size_t i = 0; i < params["objects"].size(); ++i)
+        if (params["objects"][i].contains("emission")) emitters.push_back(i);
+    if (emitters.size() < 2) return run_cycles(params, dir, spp, depth, tag, img, seconds, seed);
+    img.clear();
+    seconds = 0;
+    for (size_t k = 0; k < emitters.size(); ++k) {
+        nlohmann::json p = params;
+        for (size_t j = 0; j < emitters.size(); ++j)
+            if (j != k) p["objects"][emitters[j]]["emission"] = 0.0;
+        std::vector<float> part;
+        double s = 0;
+        const int pass_spp = std::max(1, spp / int(emitters.size()));
+        if (!run_cycles(p, dir, pass_spp, depth, tag + "_emitter" + std::to_string(k), part, s, seed + int(k)))
+            return false;
+        if (img.empty()) img.assign(part.size(), 0.f);
+        for (size_t i = 0; i < part.size(); ++i) img[i] += part[i];
+        seconds += s;
+    }
+    return true;
+}
+
 // The direction of the camera ray through image position (fx, fy) in pixels (matgraph's pinhole camera).
 glm::vec3 pixel_direction(const Camera& c, int W, int H, float fx, float fy) {
     const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
@@ -545,7 +575,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
         write_exr(ref, out_dir / ("trace_" + name + "_matgraph_ref.exr"), err);
         std::vector<float> cy_ref, cy_1, cy_img;
         double s_ref = 0, s_1 = 0;
-        const bool have = have_blender && run_cycles(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
+        const bool have = have_blender && run_cycles_reference(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
                           run_cycles(m.blender, out_dir, 1, depth, name + "_1spp", cy_1, s_1, 5);
         // Cycles 3.4 does not show area lights to camera rays; matgraph does. Pixels that see the light
         // (radiance above 1.5, nothing else in the quad-lit scenes comes near) and their neighbours are set
@@ -632,7 +662,17 @@ int main(int argc, char** argv) {
             fold = false;
         else if (a == "--scene" && i + 1 < argc)
             only_scene = argv[++i];
-        else out_dir = a;
+        else if (!a.empty() && a[0] == '-') {
+            // An unknown flag is not an output folder: say so instead of benchmarking into "./--help".
+            const bool help = a == "--help" || a == "-h";
+            std::fprintf(help ? stdout : stderr,
+                         "usage: bench_trace [OUT_DIR] [--no-cycles] [--quick] [--isolate | --noise | --matched-only]\n"
+                         "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach] [--drop-below-surface]\n"
+                         "                   [--no-cycles] [--quick]\n"
+                         "OUT_DIR defaults to bench/results.%s\n",
+                         help ? "" : ("\nbench_trace: unknown option " + a).c_str());
+            return help ? 0 : 2;
+        } else out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;

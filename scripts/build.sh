@@ -1,11 +1,14 @@
 #!/bin/bash
 # Configures and builds matgraph. Usage: scripts/build.sh [BUILD_DIR] [extra cmake args...]
-# MATGRAPH_SANITIZE=1 builds with ASan+UBSan (into build-asan by default, without Python and benchmarks).
+# MATGRAPH_SANITIZE=1 builds with Clang 16 and ASan+UBSan, the tests and the libFuzzer targets together
+# (into build-asan by default, without Python and benchmarks): one instrumented build serves both CI steps.
+# MATGRAPH_BUILD_TARGETS="a b" builds only those targets.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${MATGRAPH_SANITIZE:-0}" == 1 ]]; then
   dir=${1:-build-asan}
-  extra=(-DMATGRAPH_SANITIZE=ON -DMATGRAPH_BUILD_PYTHON=OFF -DMATGRAPH_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo)
+  extra=(-DCMAKE_CXX_COMPILER=clang++-16 -DMATGRAPH_SANITIZE=ON -DMATGRAPH_BUILD_FUZZ=ON -DMATGRAPH_BUILD_PYTHON=OFF
+         -DMATGRAPH_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo)
 else
   dir=${1:-build}
   extra=(-DCMAKE_BUILD_TYPE=Release)
@@ -31,4 +34,6 @@ if [[ ! -f $web/dist/index.html ]] ||
   fi
 fi
 cmake -S . -B "$dir" -G Ninja -DMATGRAPH_PYTHON=/usr/bin/python3 "${extra[@]}" "$@"
-cmake --build "$dir" -j "$jobs"
+targets=()
+for t in ${MATGRAPH_BUILD_TARGETS:-}; do targets+=(--target "$t"); done
+cmake --build "$dir" -j "$jobs" "${targets[@]}"

@@ -1,30 +1,23 @@
 #!/bin/bash
-# Builds the libFuzzer targets of tests/fuzz (Clang 16, ASan + UBSan, into build-fuzz/) and runs each for
-# SECONDS (default 30). Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
+# Builds the libFuzzer targets of tests/fuzz (Clang 16, ASan + UBSan: the instrumented build of
+# `MATGRAPH_SANITIZE=1 scripts/build.sh`, in build-asan/) and runs each for SECONDS (default 30).
+# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 # Seeds: tests/fuzz/seeds/<target>/ plus files from samples/ (graphs, scenes, the lights file) and small
-# images made from the sample photo. The growing corpus stays in build-fuzz/corpus/<target>/; crashes land
-# in build-fuzz/crashes/<target>/. Prints one line per target (executions, coverage, corpus) and writes them
-# to build-fuzz/fuzz_summary.csv. Exits non-zero when any target crashes, leaks or times out.
+# images made from the sample photo. The growing corpus stays in build-asan/corpus/<target>/; crashes land
+# in build-asan/crashes/<target>/. Prints one line per target (executions, coverage, corpus) and writes them
+# to build-asan/fuzz_summary.csv. Exits non-zero when any target crashes, leaks or times out.
 # MATGRAPH_FUZZ_JOBS=N runs N targets at once (the long run: MATGRAPH_FUZZ_JOBS=2 scripts/fuzz.sh 1800).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-30}
 shift || true
-dir=${MATGRAPH_FUZZ_DIR:-build-fuzz}
+dir=${MATGRAPH_FUZZ_DIR:-build-asan}
 all=(fuzz_graph_file fuzz_scene fuzz_material_json fuzz_lights fuzz_obj fuzz_image)
 targets=("$@")
 (( ${#targets[@]} )) || targets=("${all[@]}")
-jobs=$(nproc 2>/dev/null || echo 2)
 
-extra=()
-if command -v ccache >/dev/null 2>&1; then
-  export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$PWD}"
-  extra+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
-fi
-cmake -S . -B "$dir" -G Ninja -DCMAKE_CXX_COMPILER=clang++-16 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DMATGRAPH_SANITIZE=ON -DMATGRAPH_BUILD_FUZZ=ON -DMATGRAPH_BUILD_TESTS=OFF -DMATGRAPH_BUILD_PYTHON=OFF \
-  -DMATGRAPH_BUILD_BENCH=OFF "${extra[@]}" >/dev/null
-cmake --build "$dir" -j "$jobs" --target "${targets[@]}"
+# The same configuration as the sanitizer test run, so that after it (as in CI) nothing is rebuilt.
+MATGRAPH_SANITIZE=1 MATGRAPH_BUILD_TARGETS="${targets[*]}" ./scripts/build.sh "$dir" >/dev/null
 
 # Seeds from the repository.
 seeds="$dir/seeds"
@@ -46,11 +39,7 @@ if command -v oiiotool >/dev/null 2>&1; then
 fi
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:allocator_may_return_null=1}
-export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/tests/lsan.supp:print_suppressions=0}
-if [[ -z ${ASAN_SYMBOLIZER_PATH:-} ]] && command -v llvm-symbolizer >/dev/null 2>&1; then
-  export ASAN_SYMBOLIZER_PATH=$(command -v llvm-symbolizer)
-fi
-export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+source scripts/sanitizer-env.sh
 summary="$dir/fuzz_summary.csv"
 parallel=${MATGRAPH_FUZZ_JOBS:-1}
 # Seconds one input may take before it counts as a hang. A long run at `nice 19` beside other work gets a

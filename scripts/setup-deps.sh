@@ -10,7 +10,7 @@ PACKAGES=(
   libglm-dev libembree-dev libtbb-dev libtinyobjloader-dev
   libgtest-dev libgmock-dev nlohmann-json3-dev pybind11-dev
   python3 python3-dev python3-numpy python3-pytest python3-matplotlib python3-mypy python3-tqdm python3-distributed python3-dask
-  clang-16 libclang-rt-16-dev libfuzzer-16-dev
+  clang-16 libclang-rt-16-dev libfuzzer-16-dev llvm-16
   libcpp-httplib-dev chromium
 )
 # Node.js and npm: Debian's packages, unless a Node.js with its own npm is already installed (NodeSource's

@@ -98,13 +98,13 @@ TEST(NormalConvention, AbstainsWithoutMixedDerivative) {
 
 TEST(NormalConvention, AbstainsOnNoise) {
     // Independent smooth random slopes: not the normals of any height field.
-    const int n = 128;
+    constexpr int n = 128;
     std::mt19937 rng(7);
     std::normal_distribution<float> g(0.f, 1.f);
     std::vector<float> p(n * n), q(n * n);
     for (auto& v : p) v = g(rng);
     for (auto& v : q) v = g(rng);
-    auto blur = [n](std::vector<float>& f) {
+    auto blur = [](std::vector<float>& f) {
         for (int pass = 0; pass < 3; ++pass) {
             std::vector<float> o(f.size());
             for (int y = 0; y < n; ++y)
