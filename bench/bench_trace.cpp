@@ -174,7 +174,8 @@ bool run_cycles_reference(const nlohmann::json& params, const fs::path& dir, int
         std::vector<float> part;
         double s = 0;
         const int pass_spp = std::max(1, spp / int(emitters.size()));
-        if (!run_cycles(p, dir, pass_spp, depth, tag + "_emitter" + std::to_string(k), part, s, seed + int(k)))
+        if (!run_cycles(p, dir, pass_spp, depth, tag + "_emitter" + std::to_string(k), part, s,
+                        seed + int(k)))
             return false;
         if (img.empty()) img.assign(part.size(), 0.f);
         for (size_t i = 0; i < part.size(); ++i) img[i] += part[i];
@@ -575,8 +576,10 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
         write_exr(ref, out_dir / ("trace_" + name + "_matgraph_ref.exr"), err);
         std::vector<float> cy_ref, cy_1, cy_img;
         double s_ref = 0, s_1 = 0;
-        const bool have = have_blender && run_cycles_reference(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
-                          run_cycles(m.blender, out_dir, 1, depth, name + "_1spp", cy_1, s_1, 5);
+        const bool have =
+            have_blender &&
+            run_cycles_reference(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
+            run_cycles(m.blender, out_dir, 1, depth, name + "_1spp", cy_1, s_1, 5);
         // Cycles 3.4 does not show area lights to camera rays; matgraph does. Pixels that see the light
         // (radiance above 1.5, nothing else in the quad-lit scenes comes near) and their neighbours are set
         // to 0 in every image before comparing; with sphere lights, the pixels that see them (the plates'
@@ -666,13 +669,16 @@ int main(int argc, char** argv) {
             // An unknown flag is not an output folder: say so instead of benchmarking into "./--help".
             const bool help = a == "--help" || a == "-h";
             std::fprintf(help ? stdout : stderr,
-                         "usage: bench_trace [OUT_DIR] [--no-cycles] [--quick] [--isolate | --noise | --matched-only]\n"
-                         "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach] [--drop-below-surface]\n"
+                         "usage: bench_trace [OUT_DIR] [--no-cycles] [--quick] [--isolate | --noise | "
+                         "--matched-only]\n"
+                         "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach] "
+                         "[--drop-below-surface]\n"
                          "                   [--no-cycles] [--quick]\n"
                          "OUT_DIR defaults to bench/results.%s\n",
                          help ? "" : ("\nbench_trace: unknown option " + a).c_str());
             return help ? 0 : 2;
-        } else out_dir = a;
+        } else
+            out_dir = a;
     }
     fs::create_directories(out_dir);
     std::string err;
