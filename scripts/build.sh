@@ -7,8 +7,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${MATGRAPH_SANITIZE:-0}" == 1 ]]; then
   dir=${1:-build-asan}
+  # Line tables are all the sanitizers' reports need, and full debug info is much of the compile time.
   extra=(-DCMAKE_CXX_COMPILER=clang++-16 -DMATGRAPH_SANITIZE=ON -DMATGRAPH_BUILD_FUZZ=ON -DMATGRAPH_BUILD_PYTHON=OFF
-         -DMATGRAPH_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo)
+         -DMATGRAPH_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo
+         "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -gline-tables-only -DNDEBUG")
 else
   dir=${1:-build}
   extra=(-DCMAKE_BUILD_TYPE=Release)
