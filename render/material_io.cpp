@@ -431,8 +431,8 @@ bool save_material(const Material& m, const fs::path& dir_in, std::string& error
             const Map* map;
             Kind kind;
             bool is_index = false, is_specular = false;
-            json entry;
-            std::string error;
+            json entry{};
+            std::string error{};
             bool written = false;
         };
         std::vector<Job> jobs = {{"height", &m.height, Kind::data},
