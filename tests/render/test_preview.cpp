@@ -148,7 +148,9 @@ TEST(PreviewSheet, LabelsMatchTheFontsTextDrawnOverTheUnlabelledSheet) {
             }
     }
     const bool font = OIIO::ImageBufAlgo::text_size("1", 12, "DejaVuSans").defined();
-    if (font) EXPECT_GT(differing_from_plain, 9 * 10) << "each viewport shows its number";
+    if (font) {
+        EXPECT_GT(differing_from_plain, 9 * 10) << "each viewport shows its number";
+    }
 }
 
 // Textured maps and normal mapping: the centre pixel is Eq. 3 evaluated at the centre's uv in the frame of N'.
