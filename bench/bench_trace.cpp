@@ -167,13 +167,13 @@ bool run_cycles_reference(const nlohmann::json& params, const fs::path& dir, int
     if (emitters.size() < 2) return run_cycles(params, dir, spp, depth, tag, img, seconds, seed);
     img.clear();
     seconds = 0;
+    const int pass_spp = std::max(1, spp / int(emitters.size()));
     for (size_t k = 0; k < emitters.size(); ++k) {
         nlohmann::json p = params;
         for (size_t j = 0; j < emitters.size(); ++j)
             if (j != k) p["objects"][emitters[j]]["emission"] = 0.0;
         std::vector<float> part;
         double s = 0;
-        const int pass_spp = std::max(1, spp / int(emitters.size()));
         if (!run_cycles(p, dir, pass_spp, depth, tag + "_emitter" + std::to_string(k), part, s,
                         seed + int(k)))
             return false;
