@@ -15,9 +15,10 @@
 // --scenes [--scene NAME]: the Cornell box, a smooth low-poly mesh on a floor under a quad and a sky, and
 // Veach's MIS scene (GGX plates, sphere lights), by both renderers: agreement of the references (mean, 4x4
 // tiles, silhouettes) and the time matgraph needs to reach Cycles' 64-spp error, into
-// OUT_DIR/trace_scenes.csv and trace_equal_error.csv. --drop-below-surface (with
-// --scenes): matgraph drops the directions it would fold above the geometric surface, as Cycles does
-// (RenderOptions::fold_below_surface), to compare the two under one convention.
+// OUT_DIR/trace_scenes.csv and trace_equal_error.csv. matgraph is compared under Cycles' convention for
+// directions below the geometric surface (dropped: RenderOptions::fold_below_surface off), and a second
+// matgraph reference with its default fold says per region how much light the fold keeps that the drop
+// loses. --fold (with --scenes): the comparison and the timed runs use the fold too.
 // Writes OUT_DIR/trace_*.csv; bench/plot_trace.py draws docs/charts/trace_*.png. Timings of the matched
 // scene are the best of 3 runs (the machine may be shared).
 #include <algorithm>
@@ -548,13 +549,32 @@ double time_to_error(const std::vector<std::pair<double, double>>& curve, double
     return curve.back().first * std::pow(curve.back().second / target, 2.0);
 }
 
+// The largest deviation from 1 of region mean ratios a / b over the tiles, and the silhouettes' ratio.
+struct RegionAgreement {
+    double worst_tile = 0, silhouettes = 0;
+};
+RegionAgreement compare_regions(const RenderResult& regions_of, const std::vector<float>& a,
+                                const std::vector<float>& b) {
+    RegionAgreement r;
+    for (const auto& [rname, px] : bench_regions(regions_of)) {
+        const double ma = region_mean(a, px), mb = region_mean(b, px);
+        if (mb <= 0) continue;
+        if (rname == "silhouettes")
+            r.silhouettes = ma / mb;
+        else
+            r.worst_tile = std::max(r.worst_tile, std::abs(ma / mb - 1.0));
+    }
+    return r;
+}
+
 int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, const std::string& only) {
     const int W = quick ? 96 : 160, H = quick ? 72 : 120, depth = 8, ref_spp = quick ? 256 : 4096;
     const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
     std::ofstream curves(out_dir / "trace_equal_error.csv"), summary(out_dir / "trace_scenes.csv");
     curves << "scene,renderer,spp,seconds,rel_rmse\n";
-    summary << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,matgraph_seconds_at_err,"
-               "time_ratio\n";
+    summary
+        << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,"
+           "matgraph_seconds_at_err,time_ratio,fold_mean_ratio,fold_max_region_dev,fold_silhouette_ratio\n";
     std::string err;
     for (const std::string name : {"cornell", "lowpoly", "veach"}) {
         if (!only.empty() && only != name) continue;  // before the scene writes its OBJ files
@@ -574,6 +594,16 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
             return 1;
         }
         write_exr(ref, out_dir / ("trace_" + name + "_matgraph_ref.exr"), err);
+        // The renderer's default (the fold) against the convention compared with Cycles, same seed.
+        RenderResult fold_ref;
+        if (!fold) {
+            RenderOptions of = o;
+            of.fold_below_surface = true;
+            if (!trace::render(m.scene, of, fold_ref, err)) {
+                std::fprintf(stderr, "bench_trace: %s\n", err.c_str());
+                return 1;
+            }
+        }
         std::vector<float> cy_ref, cy_1, cy_img;
         double s_ref = 0, s_1 = 0;
         const bool have =
@@ -599,6 +629,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                 if (masked[k]) img[3 * k] = img[3 * k + 1] = img[3 * k + 2] = 0.f;
         };
         mask(ref.beauty);
+        if (!fold) mask(fold_ref.beauty);
         if (have) mask(cy_ref);
         std::vector<float> both = ref.beauty;
         if (have)
@@ -625,23 +656,27 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                 if (spp == 64) e64 = e, t64 = t;
             }
         }
-        double dev = 0, sil = 0;
-        if (have) {
-            for (const auto& [rname, px] : bench_regions(ref)) {
-                const double a = region_mean(ref.beauty, px), b = region_mean(cy_ref, px);
-                if (b <= 0) continue;
-                if (rname == "silhouettes") sil = a / b;
-                else dev = std::max(dev, std::abs(a / b - 1.0));
-            }
-        }
+        const RegionAgreement agree = have ? compare_regions(ref, ref.beauty, cy_ref) : RegionAgreement{};
+        const double dev = agree.worst_tile, sil = agree.silhouettes;
         const double mr = have ? mean(ref.beauty) / mean(cy_ref) : 0.0;
+        RegionAgreement by_fold;
+        double fold_mr = 0;
+        if (!fold) {
+            by_fold = compare_regions(ref, fold_ref.beauty, ref.beauty);
+            fold_mr = mean(fold_ref.beauty) / mean(ref.beauty);
+        }
         const double t_mg = have ? time_to_error(mg_curve, e64) : 0.0;
-        std::printf("%s: %dx%d, references %d spp: mean matgraph/cycles %.4f, worst tile %.4f, silhouettes %.4f\n",
-                    name.c_str(), W, H, ref_spp, mr, dev, sil);
+        std::printf(
+            "%s: %dx%d, references %d spp%s: mean matgraph/cycles %.4f, worst tile %.4f, silhouettes %.4f\n",
+            name.c_str(), W, H, ref_spp, fold ? " (matgraph folding)" : "", mr, dev, sil);
+        if (!fold)
+            std::printf("%s: matgraph's fold / drop: mean %.4f, worst tile %.4f, silhouettes %.4f\n",
+                        name.c_str(), fold_mr, by_fold.worst_tile, by_fold.silhouettes);
         std::printf("%s: cycles 64 spp rel RMSE %.4f in %.3f s (sampling); matgraph reaches it in %.3f s = %.2fx\n",
                     name.c_str(), e64, t64, t_mg, t64 > 0 ? t_mg / t64 : 0.0);
-        summary << name << "," << mr << "," << dev << "," << sil << "," << e64 << "," << t64 << "," << t_mg << ","
-                << (t64 > 0 ? t_mg / t64 : 0.0) << "\n";
+        summary << name << "," << mr << "," << dev << "," << sil << "," << e64 << "," << t64 << "," << t_mg
+                << "," << (t64 > 0 ? t_mg / t64 : 0.0) << "," << fold_mr << "," << by_fold.worst_tile << ","
+                << by_fold.silhouettes << "\n";
     }
     return 0;
 }
@@ -651,7 +686,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
 int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
     bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false, scenes = false;
-    bool fold = true;
+    bool fold = false;  // --scenes: Cycles' convention unless --fold
     std::string only_scene;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -661,8 +696,8 @@ int main(int argc, char** argv) {
         else if (a == "--matched-only") matched_only = true;
         else if (a == "--noise") isolate = noise = true;
         else if (a == "--scenes") scenes = true;
-        else if (a == "--drop-below-surface")
-            fold = false;
+        else if (a == "--fold")
+            fold = true;
         else if (a == "--scene" && i + 1 < argc)
             only_scene = argv[++i];
         else if (!a.empty() && a[0] == '-') {
@@ -672,7 +707,7 @@ int main(int argc, char** argv) {
                          "usage: bench_trace [OUT_DIR] [--no-cycles] [--quick] [--isolate | --noise | "
                          "--matched-only]\n"
                          "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach] "
-                         "[--drop-below-surface]\n"
+                         "[--fold]\n"
                          "                   [--no-cycles] [--quick]\n"
                          "OUT_DIR defaults to bench/results.%s\n",
                          help ? "" : ("\nbench_trace: unknown option " + a).c_str());

@@ -66,6 +66,11 @@ for i, item in enumerate(params["objects"]):
         # smooth normals it matches (1.000), as does a Blender UV sphere primitive. On these meshes (sphere:
         # vn = the exact normal, cloth: area-weighted) both normals agree to well under a degree.
         obj.data.use_auto_smooth = bool(params.get("custom_normals", False))
+        # Cycles moves a shadow ray's origin from a flat facet towards the smooth surface its normals
+        # describe (Hanika's shadow-terminator fix, on by default at 0.1 in 3.4), which lights the shadowed
+        # side of a low-poly mesh more than its true geometry does. matgraph traces the true facets.
+        obj.cycles.shadow_terminator_geometry_offset = 0.0
+        obj.cycles.shadow_terminator_offset = 0.0
 
 # Camera.
 cam_data = bpy.data.cameras.new("cam")

@@ -39,7 +39,7 @@ struct RenderOptions {
     int displacement_level = 0;  ///< 0 = automatic per object: its projected size (tessellation.h)
     /// Directions the shading-frame BSDF sends below the geometric surface are folded above it (bsdf.h,
     /// rule 2; energy kept). false drops them, as Cycles does: only for comparisons with such renderers
-    /// (bench_trace --scenes --drop-below-surface), since it darkens smooth low-poly meshes.
+    /// (bench_trace --scenes compares under that convention), since it darkens smooth low-poly meshes.
     bool fold_below_surface = true;
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores
