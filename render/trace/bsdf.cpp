@@ -9,24 +9,37 @@
 
 namespace matgraph::render::trace {
 
+namespace {
+
+// sin and cos of |x| <= pi/4 from their Taylor series to x^9 and x^10: the first terms left out are below
+// 2e-9, under float's rounding. The concentric map's angles never leave that range, and libm's sincosf
+// was a sixth of the cost of a Lambert sample.
+void sincos_quarter(float x, float& s, float& c) {
+    const float x2 = x * x;
+    s = x * (1.f + x2 * (-1.f / 6.f + x2 * (1.f / 120.f + x2 * (-1.f / 5040.f + x2 * (1.f / 362880.f)))));
+    c = 1.f + x2 * (-0.5f + x2 * (1.f / 24.f + x2 * (-1.f / 720.f + x2 * (1.f / 40320.f + x2 * (-1.f / 3628800.f)))));
+}
+
+}  // namespace
+
 glm::vec3 sample_cosine_hemisphere(const glm::vec2& u) {
     const float a = 2.f * u.x - 1.f, c = 2.f * u.y - 1.f;
-    float r = 0.f, phi = 0.f;
-    if (a == 0.f && c == 0.f) {
-        r = 0.f;
-    } else if (std::abs(a) > std::abs(c)) {
-        r = a;
-        phi = (kPi / 4.f) * (c / a);
+    float x = 0.f, y = 0.f;
+    if (a == 0.f && c == 0.f) return {0.f, 0.f, 1.f};
+    float s, co;
+    if (std::abs(a) > std::abs(c)) {
+        sincos_quarter((kPi / 4.f) * (c / a), s, co);  // phi = pi/4 c/a
+        x = a * co;
+        y = a * s;
     } else {
-        r = c;
-        phi = kPi / 2.f - (kPi / 4.f) * (a / c);
+        sincos_quarter((kPi / 4.f) * (a / c), s, co);  // phi = pi/2 - pi/4 a/c: cos and sin swap
+        x = c * s;
+        y = c * co;
     }
-    const float x = r * std::cos(phi), y = r * std::sin(phi);
     return {x, y, std::sqrt(std::max(0.f, 1.f - x * x - y * y))};
 }
 
-void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::vec3& b_hint,
-                     const glm::vec3& ng_, const glm::vec3& wo) {
+void Bsdf::bend_normal(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec3& wo) {
     ng = ng_;
     n = ns;
     bent = false;
@@ -44,6 +57,11 @@ void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::ve
         n = glm::dot(nb, ng) > 0.f ? nb : ng;
         bent = true;
     }
+}
+
+void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::vec3& b_hint,
+                     const glm::vec3& ng_, const glm::vec3& wo) {
+    bend_normal(ns, ng_, wo);
     glm::vec3 tp = t_hint - n * glm::dot(n, t_hint);
     const float lt = glm::length(tp);
     if (lt > 1e-6f) {
@@ -56,6 +74,11 @@ void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::ve
     if (glm::dot(bp, b_hint) < 0.f) bp = -bp;
     t = tp;
     b = bp;
+}
+
+void Bsdf::set_isotropic_frame(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec3& wo) {
+    bend_normal(ns, ng_, wo);
+    make_frame(n, t, b);
 }
 
 glm::vec3 Bsdf::local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
@@ -72,7 +95,20 @@ float Bsdf::local_pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     return std::min(wi.z, 1.f) * kInvPi;
 }
 
+// Lambert's f_cos' / albedo = pdf' (cosine sampling is exact), from the shading cosines alone: no local frame.
+float Bsdf::lambert_pdf(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (glm::dot(wi, ng) <= 0.f || glm::dot(wo, n) <= 0.f) return 0.f;
+    const float c = glm::dot(wi, n);
+    float p = c > 0.f ? std::min(c, 1.f) : 0.f;
+    if (fold) {
+        const float cm = glm::dot(mirror(wi), n);
+        if (cm > 0.f) p += std::min(cm, 1.f);
+    }
+    return p * kInvPi;
+}
+
 glm::vec3 Bsdf::eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (lambert()) return diffuse * lambert_pdf(wo, wi);
     if (glm::dot(wi, ng) <= 0.f) return glm::vec3(0.f);
     const glm::vec3 lo = to_local(wo);
     glm::vec3 f = local_eval_cos(lo, to_local(wi));
@@ -83,6 +119,7 @@ glm::vec3 Bsdf::eval_cos(const glm::vec3& wo, const glm::vec3& wi) const {
 }
 
 float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
+    if (lambert()) return lambert_pdf(wo, wi);
     if (glm::dot(wi, ng) <= 0.f) return 0.f;
     const glm::vec3 lo = to_local(wo);
     float p = local_pdf(lo, to_local(wi));
@@ -92,14 +129,15 @@ float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
 }
 
 bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSample& out) const {
-    const glm::vec3 lo = to_local(wo);
-    if (lo.z <= 0.f) return false;
     glm::vec3 wl;
     if (kind != Kind::lambert) {
+        const glm::vec3 lo = to_local(wo);
+        if (lo.z <= 0.f) return false;
         const auto s = kind == Kind::eq3 ? brdf.sample(lo, u, u_lobe) : ggx.sample(lo, u);
         if (!s || !(s->pdf > 0.f) || s->wi.z <= 0.f) return false;
         wl = s->wi;
     } else {
+        if (glm::dot(wo, n) <= 0.f) return false;
         wl = sample_cosine_hemisphere(u);
         if (wl.z <= 0.f) return false;
     }

@@ -59,6 +59,9 @@ struct Bsdf {
     /// geometric normal `ng_` and the viewer direction `wo` (wo . ng_ > 0). Applies rule 1.
     void set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::vec3& b_hint,
                    const glm::vec3& ng_, const glm::vec3& wo);
+    /// The same for a BSDF that does not turn about n (Lambert, isotropic GGX): any tangent will do, so
+    /// none is interpolated; t and b are an orthonormal basis about the final normal.
+    void set_isotropic_frame(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec3& wo);
 
     /// f_cos'(wo, wi); 0 when wi is not above the geometric surface.
     glm::vec3 eval_cos(const glm::vec3& wo, const glm::vec3& wi) const;
@@ -81,6 +84,10 @@ struct Bsdf {
     /// shading horizon), before folding.
     glm::vec3 local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const;
     float local_pdf(const glm::vec3& wo, const glm::vec3& wi) const;
+
+private:
+    void bend_normal(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec3& wo);  ///< rule 1
+    float lambert_pdf(const glm::vec3& wo, const glm::vec3& wi) const;
 };
 
 /// A cosine-weighted direction about +z from u in [0,1)^2 (concentric disc mapping); pdf = z / pi.

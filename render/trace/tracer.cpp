@@ -339,27 +339,41 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
     const float lns = glm::length(ns);
     ns = lns > 0.f ? ns / lns : ng;
     sp.uv = b0 * m.uvs[i0] + b1 * m.uvs[i1] + b2 * m.uvs[i2];
-    const glm::vec4 t4 = b0 * m.tangents[i0] + b1 * m.tangents[i1] + b2 * m.tangents[i2];
-    const float hand = m.tangents[i0].w < 0.f ? -1.f : 1.f;
-    glm::vec3 t = glm::vec3(t4) - ns * glm::dot(ns, glm::vec3(t4));
-    const float lt = glm::length(t);
-    if (lt > 1e-8f) {
-        t /= lt;
-    } else {
-        glm::vec3 unused;
-        make_frame(ns, t, unused);
-    }
-    glm::vec3 b = hand * glm::cross(ns, t);  // +v
+    const glm::vec3 ns_mesh = ns;  // +v is the mesh's, on whichever side the viewer is
     // Two-sided: face the incoming ray.
     const glm::vec3 wo = -rd;
     if (glm::dot(ng, wo) < 0.f) ng = -ng;
     if (glm::dot(ns, ng) < 0.f) ns = -ns;
     sp.ng = ng;
     Bsdf& bs = sp.bsdf;
-    glm::vec3 n = ns;
-    if (slot.shading) {
+    if (!slot.shading) {
+        if (slot.ggx_alpha > 0.f) {
+            bs.kind = Bsdf::Kind::ggx;
+            bs.ggx.color = slot.diffuse;
+            bs.ggx.alpha = slot.ggx_alpha;
+        } else {
+            bs.kind = Bsdf::Kind::lambert;
+            bs.diffuse = slot.diffuse;
+        }
+        // The one treatment of shading normals for every BSDF (bsdf.h): bent towards the viewer where it
+        // sees the shading normal from behind; directions folded above ng.
+        bs.set_isotropic_frame(ns, ng, wo);
+    } else {
+        // Eq. 3's rotation map and the normal map live in the tangent frame of the uv mapping.
+        const glm::vec4 t4 = b0 * m.tangents[i0] + b1 * m.tangents[i1] + b2 * m.tangents[i2];
+        const float hand = m.tangents[i0].w < 0.f ? -1.f : 1.f;
+        glm::vec3 t = glm::vec3(t4) - ns * glm::dot(ns, glm::vec3(t4));
+        const float lt = glm::length(t);
+        if (lt > 1e-8f) {
+            t /= lt;
+        } else {
+            glm::vec3 unused;
+            make_frame(ns, t, unused);
+        }
+        const glm::vec3 b = hand * glm::cross(ns_mesh, t);  // +v
         bs.kind = Bsdf::Kind::eq3;
         bs.brdf = slot.shading->brdf_at(sp.uv);
+        glm::vec3 n = ns;
         if (normal_mapped_[hit.geom]) {
             const glm::vec3 nt = slot.shading->normal_at(sp.uv);
             const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
@@ -367,17 +381,8 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
             // A mapped normal the viewer sees from behind is bent like any other (set_frame).
             if (lp > 0.f && std::isfinite(lp) && glm::dot(np, ng) > 0.f) n = np / lp;
         }
-    } else if (slot.ggx_alpha > 0.f) {
-        bs.kind = Bsdf::Kind::ggx;
-        bs.ggx.color = slot.diffuse;
-        bs.ggx.alpha = slot.ggx_alpha;
-    } else {
-        bs.kind = Bsdf::Kind::lambert;
-        bs.diffuse = slot.diffuse;
+        bs.set_frame(n, t, b, ng, wo);
     }
-    // The one treatment of shading normals for every BSDF (bsdf.h): bent towards the viewer where it
-    // sees the shading normal from behind; directions folded above ng.
-    bs.set_frame(n, t, b, ng, wo);
     bs.fold = opt_.fold_below_surface;
     (void)ro;
 }
