@@ -17,7 +17,8 @@ namespace {
 void sincos_quarter(float x, float& s, float& c) {
     const float x2 = x * x;
     s = x * (1.f + x2 * (-1.f / 6.f + x2 * (1.f / 120.f + x2 * (-1.f / 5040.f + x2 * (1.f / 362880.f)))));
-    c = 1.f + x2 * (-0.5f + x2 * (1.f / 24.f + x2 * (-1.f / 720.f + x2 * (1.f / 40320.f + x2 * (-1.f / 3628800.f)))));
+    c = 1.f + x2 * (-0.5f +
+                    x2 * (1.f / 24.f + x2 * (-1.f / 720.f + x2 * (1.f / 40320.f + x2 * (-1.f / 3628800.f)))));
 }
 
 }  // namespace
@@ -95,7 +96,8 @@ float Bsdf::local_pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     return std::min(wi.z, 1.f) * kInvPi;
 }
 
-// Lambert's f_cos' / albedo = pdf' (cosine sampling is exact), from the shading cosines alone: no local frame.
+// Lambert's f_cos' / albedo = pdf' (cosine sampling is exact), from the shading cosines alone: no local
+// frame.
 float Bsdf::lambert_pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     if (glm::dot(wi, ng) <= 0.f || glm::dot(wo, n) <= 0.f) return 0.f;
     const float c = glm::dot(wi, n);

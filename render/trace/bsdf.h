@@ -85,7 +85,7 @@ struct Bsdf {
     glm::vec3 local_eval_cos(const glm::vec3& wo, const glm::vec3& wi) const;
     float local_pdf(const glm::vec3& wo, const glm::vec3& wi) const;
 
-private:
+  private:
     void bend_normal(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec3& wo);  ///< rule 1
     float lambert_pdf(const glm::vec3& wo, const glm::vec3& wi) const;
 };

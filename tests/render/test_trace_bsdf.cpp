@@ -334,8 +334,10 @@ TEST(TraceBsdf, CosineSamplesLieOnTheConcentricMap) {
             const glm::vec2 u(std::min(i / 64.f, 0.9999999f), std::min(j / 64.f, 0.9999999f));
             const double a = 2.0 * u.x - 1.0, c = 2.0 * u.y - 1.0;
             double r = 0, phi = 0;
-            if (std::abs(a) > std::abs(c)) r = a, phi = kPiD / 4 * (c / a);
-            else if (c != 0) r = c, phi = kPiD / 2 - kPiD / 4 * (a / c);
+            if (std::abs(a) > std::abs(c))
+                r = a, phi = kPiD / 4 * (c / a);
+            else if (c != 0)
+                r = c, phi = kPiD / 2 - kPiD / 4 * (a / c);
             const glm::vec3 w = sample_cosine_hemisphere(u);
             worst = std::max({worst, std::abs(w.x - r * std::cos(phi)), std::abs(w.y - r * std::sin(phi))});
             EXPECT_NEAR(glm::length(w), 1.0, 1e-5) << u.x << " " << u.y;
