@@ -40,6 +40,15 @@ glm::vec3 sample_cosine_hemisphere(const glm::vec2& u) {
     return {x, y, std::sqrt(std::max(0.f, 1.f - x * x - y * y))};
 }
 
+glm::vec3 orthogonal_tangent(const glm::vec3& n, const glm::vec3& hint, float min_length) {
+    glm::vec3 t = hint - n * glm::dot(n, hint);
+    const float lt = glm::length(t);
+    if (lt > min_length) return t / lt;
+    glm::vec3 unused;
+    make_frame(n, t, unused);
+    return t;
+}
+
 void Bsdf::bend_normal(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec3& wo) {
     ng = ng_;
     n = ns;
@@ -63,14 +72,7 @@ void Bsdf::bend_normal(const glm::vec3& ns, const glm::vec3& ng_, const glm::vec
 void Bsdf::set_frame(const glm::vec3& ns, const glm::vec3& t_hint, const glm::vec3& b_hint,
                      const glm::vec3& ng_, const glm::vec3& wo) {
     bend_normal(ns, ng_, wo);
-    glm::vec3 tp = t_hint - n * glm::dot(n, t_hint);
-    const float lt = glm::length(tp);
-    if (lt > 1e-6f) {
-        tp /= lt;
-    } else {
-        glm::vec3 unused;
-        make_frame(n, tp, unused);
-    }
+    const glm::vec3 tp = orthogonal_tangent(n, t_hint, 1e-6f);
     glm::vec3 bp = glm::cross(n, tp);
     if (glm::dot(bp, b_hint) < 0.f) bp = -bp;
     t = tp;

@@ -90,6 +90,10 @@ struct Bsdf {
     float lambert_pdf(const glm::vec3& wo, const glm::vec3& wi) const;
 };
 
+/// `hint` made orthogonal to the unit vector n and normalised; where it is within `min_length` of parallel
+/// to n, any unit vector orthogonal to n.
+glm::vec3 orthogonal_tangent(const glm::vec3& n, const glm::vec3& hint, float min_length);
+
 /// A cosine-weighted direction about +z from u in [0,1)^2 (concentric disc mapping); pdf = z / pi.
 glm::vec3 sample_cosine_hemisphere(const glm::vec2& u);
 

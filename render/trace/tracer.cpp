@@ -362,14 +362,7 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
         // Eq. 3's rotation map and the normal map live in the tangent frame of the uv mapping.
         const glm::vec4 t4 = b0 * m.tangents[i0] + b1 * m.tangents[i1] + b2 * m.tangents[i2];
         const float hand = m.tangents[i0].w < 0.f ? -1.f : 1.f;
-        glm::vec3 t = glm::vec3(t4) - ns * glm::dot(ns, glm::vec3(t4));
-        const float lt = glm::length(t);
-        if (lt > 1e-8f) {
-            t /= lt;
-        } else {
-            glm::vec3 unused;
-            make_frame(ns, t, unused);
-        }
+        const glm::vec3 t = orthogonal_tangent(ns, glm::vec3(t4), 1e-8f);
         const glm::vec3 b = hand * glm::cross(ns_mesh, t);  // +v
         bs.kind = Bsdf::Kind::eq3;
         bs.brdf = slot.shading->brdf_at(sp.uv);
