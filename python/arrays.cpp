@@ -101,7 +101,7 @@ py::object value_to_python(const Value& v) {
     if (auto* c = v.get<Curve>()) {
         py::list pts;
         for (const auto& p : c->points) pts.append(py::make_tuple(p.x, p.y));
-        return std::move(pts);
+        return pts;
     }
     if (v.empty()) return py::none();
     raise("Error", "a value of port type '" + v.type() + "' cannot be passed to Python");
@@ -168,12 +168,12 @@ py::object json_to_python(const nlohmann::json& j) {
     case nlohmann::json::value_t::array: {
         py::list l;
         for (const auto& v : j) l.append(json_to_python(v));
-        return std::move(l);
+        return l;
     }
     case nlohmann::json::value_t::object: {
         py::dict d;
         for (const auto& [k, v] : j.items()) d[py::str(k)] = json_to_python(v);
-        return std::move(d);
+        return d;
     }
     default: return py::none();
     }

@@ -284,8 +284,11 @@ TEST_F(GraphStudioTest, ManyRandomEditsKeepMemoryFlat) {
     std::string error;
     ASSERT_TRUE(read_graph(graph_file(), original, error)) << error;
     const char* env = std::getenv("MATGRAPH_SOAK_EDITS");
-    const int total = env && std::atoi(env) > 0 ? std::atoi(env) : 600;
-    const int warm_up = total / 4;
+    const int total = env && std::atoi(env) > 0 ? std::atoi(env) : 1200;
+    // The server's caches fill over the first few hundred edits (RSS after 150 edits rose 3-6 MB more by
+    // edit 600, which made a quarter too short a warm-up, and under 1 MB from 600 to 2400), so the growth
+    // is measured over the second half. A leak of 10 KB per edit still shows as 6 MB.
+    const int warm_up = total / 2;
     std::mt19937 rng(29);
     test::ResidentGrowth rss_growth(warm_up);
     for (int i = 0; i < total; ++i) {
