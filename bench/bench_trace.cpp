@@ -28,9 +28,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
 #include <vector>
 
+#include <embree3/rtcore.h>
 #include <OpenImageIO/imagebuf.h>
 #include <nlohmann/json.hpp>
 
@@ -192,6 +194,95 @@ glm::vec3 pixel_direction(const Camera& c, int W, int H, float fx, float fy) {
     const float th = std::tan(0.5f * c.fov_y_deg * kPi / 180.f), aspect = float(W) / H;
     const float sx = (2.f * fx / W - 1.f) * th * aspect, sy = (1.f - 2.f * fy / H) * th;
     return glm::normalize(fwd + right * sx + up * sy);
+}
+
+// What coherent packets would save on camera rays: the scene's primary rays (spp jittered rays per pixel,
+// in scanline order) traced on one thread through rtcIntersect1 one by one and through rtcIntersect8 in
+// packets of 8 neighbouring pixels, each the best of 3 runs, in a scene of its own built as matgraph's.
+struct PrimaryRayRates {
+    double single = 0, packets = 0;  // rays per second
+    bool same_hits = false;          // both found the same number of hits
+};
+PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int spp) {
+    PrimaryRayRates out;
+    if (W % 8 != 0) return out;
+    RTCDevice dev = rtcNewDevice(nullptr);
+    RTCScene sc = rtcNewScene(dev);
+    rtcSetSceneBuildQuality(sc, RTC_BUILD_QUALITY_HIGH);
+    for (const auto& o : scene.objects) {
+        const TriMesh& m = *o.mesh;
+        RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                              3 * sizeof(float), m.positions.size()));
+        auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                  3 * sizeof(uint32_t), m.triangle_count()));
+        for (size_t k = 0; k < m.positions.size(); ++k)
+            for (int c = 0; c < 3; ++c) v[3 * k + c] = m.positions[k][c];
+        std::copy(m.indices.begin(), m.indices.end(), ix);
+        rtcCommitGeometry(g);
+        rtcAttachGeometry(sc, g);
+        rtcReleaseGeometry(g);
+    }
+    rtcCommitScene(sc);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> jitter(0.f, 1.f);
+    std::vector<glm::vec3> dirs;
+    dirs.reserve(size_t(W) * H * spp);
+    for (int s = 0; s < spp; ++s)
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                dirs.push_back(pixel_direction(scene.camera, W, H, x + jitter(rng), y + jitter(rng)));
+    const glm::vec3 org = scene.camera.position;
+    auto timed = [](auto&& trace) {
+        double best = 1e30;
+        uint64_t hits = 0;
+        for (int r = 0; r < 3; ++r) {
+            const auto t0 = std::chrono::steady_clock::now();
+            hits = trace();
+            best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        }
+        return std::make_pair(best, hits);
+    };
+    const auto [t1, h1] = timed([&] {
+        uint64_t hits = 0;
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        for (const glm::vec3& d : dirs) {
+            RTCRayHit rh{};
+            rh.ray = {org.x, org.y, org.z, 0.f, d.x, d.y, d.z, 0.f, INFINITY, 0xFFFFFFFFu, 0, 0};
+            rh.hit.geomID = rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+            rtcIntersect1(sc, &ctx, &rh);
+            hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+        }
+        return hits;
+    });
+    const auto [t8, h8] = timed([&] {
+        uint64_t hits = 0;
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        alignas(32) const int valid[8] = {-1, -1, -1, -1, -1, -1, -1, -1};
+        alignas(32) RTCRayHit8 rh;
+        for (size_t base = 0; base < dirs.size(); base += 8) {
+            for (int l = 0; l < 8; ++l) {
+                const glm::vec3& d = dirs[base + l];
+                rh.ray.org_x[l] = org.x, rh.ray.org_y[l] = org.y, rh.ray.org_z[l] = org.z;
+                rh.ray.dir_x[l] = d.x, rh.ray.dir_y[l] = d.y, rh.ray.dir_z[l] = d.z;
+                rh.ray.tnear[l] = 0.f, rh.ray.tfar[l] = INFINITY, rh.ray.time[l] = 0.f;
+                rh.ray.mask[l] = 0xFFFFFFFFu, rh.ray.id[l] = 0, rh.ray.flags[l] = 0;
+                rh.hit.geomID[l] = rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+            }
+            rtcIntersect8(valid, sc, &ctx, &rh);
+            for (int l = 0; l < 8; ++l) hits += rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+        }
+        return hits;
+    });
+    rtcReleaseScene(sc);
+    rtcReleaseDevice(dev);
+    out.single = t1 > 0 ? dirs.size() / t1 : 0;
+    out.packets = t8 > 0 ? dirs.size() / t8 : 0;
+    out.same_hits = h1 == h8;
+    return out;
 }
 
 // The closed-form image of a variant with the floor alone or the sphere alone (no interreflection, no
@@ -835,6 +926,12 @@ int main(int argc, char** argv) {
             "raw Embree on matgraph's own rays (rtcIntersect1 + rtcOccluded1), %d threads: %.3g rays/s; "
             "matgraph/raw = %.2f\n",
             threads, embree_same, mg_rays / embree_same);
+        const PrimaryRayRates primary = measure_primary_packets(m.scene, W, H, spp);
+        std::printf("raw Embree on %dx%d x %d spp camera rays, 1 thread: rtcIntersect1 %.3g rays/s, rtcIntersect8 "
+                    "(8 neighbouring pixels) %.3g rays/s = %.2fx%s\n",
+                    W, H, spp, primary.single, primary.packets,
+                    primary.single > 0 ? primary.packets / primary.single : 0.0,
+                    primary.same_hits ? "" : " (hit counts differ)");
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
