@@ -32,8 +32,8 @@
 #include <string>
 #include <vector>
 
-#include <embree3/rtcore.h>
 #include <OpenImageIO/imagebuf.h>
+#include <embree3/rtcore.h>
 #include <nlohmann/json.hpp>
 
 #include "render/shading.h"
@@ -214,8 +214,8 @@ PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int sp
         RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
         auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                                               3 * sizeof(float), m.positions.size()));
-        auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                  3 * sizeof(uint32_t), m.triangle_count()));
+        auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), m.triangle_count()));
         for (size_t k = 0; k < m.positions.size(); ++k)
             for (int c = 0; c < 3; ++c) v[3 * k + c] = m.positions[k][c];
         std::copy(m.indices.begin(), m.indices.end(), ix);
@@ -239,7 +239,8 @@ PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int sp
         for (int r = 0; r < 3; ++r) {
             const auto t0 = std::chrono::steady_clock::now();
             hits = trace();
-            best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+            best =
+                std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         }
         return std::make_pair(best, hits);
     };
@@ -927,11 +928,12 @@ int main(int argc, char** argv) {
             "matgraph/raw = %.2f\n",
             threads, embree_same, mg_rays / embree_same);
         const PrimaryRayRates primary = measure_primary_packets(m.scene, W, H, spp);
-        std::printf("raw Embree on %dx%d x %d spp camera rays, 1 thread: rtcIntersect1 %.3g rays/s, rtcIntersect8 "
-                    "(8 neighbouring pixels) %.3g rays/s = %.2fx%s\n",
-                    W, H, spp, primary.single, primary.packets,
-                    primary.single > 0 ? primary.packets / primary.single : 0.0,
-                    primary.same_hits ? "" : " (hit counts differ)");
+        std::printf(
+            "raw Embree on %dx%d x %d spp camera rays, 1 thread: rtcIntersect1 %.3g rays/s, rtcIntersect8 "
+            "(8 neighbouring pixels) %.3g rays/s = %.2fx%s\n",
+            W, H, spp, primary.single, primary.packets,
+            primary.single > 0 ? primary.packets / primary.single : 0.0,
+            primary.same_hits ? "" : " (hit counts differ)");
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
