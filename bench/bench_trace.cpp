@@ -38,6 +38,7 @@
 
 #include "render/shading.h"
 #include "core/math.h"
+#include "render/trace/embree_scene.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
 #include "render/trace/scene.h"
@@ -198,7 +199,7 @@ glm::vec3 pixel_direction(const Camera& c, int W, int H, float fx, float fy) {
 
 // What coherent packets would save on camera rays: the scene's primary rays (spp jittered rays per pixel,
 // in scanline order) traced on one thread through rtcIntersect1 one by one and through rtcIntersect8 in
-// packets of 8 neighbouring pixels, each the best of 3 runs, in a scene of its own built as matgraph's.
+// packets of 8 neighbouring pixels, each the best of 3 runs, in an EmbreeScene as the tracer builds it.
 struct PrimaryRayRates {
     double single = 0, packets = 0;  // rays per second
     bool same_hits = false;          // both found the same number of hits
@@ -206,24 +207,11 @@ struct PrimaryRayRates {
 PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int spp) {
     PrimaryRayRates out;
     if (W % 8 != 0) return out;
-    RTCDevice dev = rtcNewDevice(nullptr);
-    RTCScene sc = rtcNewScene(dev);
-    rtcSetSceneBuildQuality(sc, RTC_BUILD_QUALITY_HIGH);
-    for (const auto& o : scene.objects) {
-        const TriMesh& m = *o.mesh;
-        RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
-        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                              3 * sizeof(float), m.positions.size()));
-        auto* ix = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
-            g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), m.triangle_count()));
-        for (size_t k = 0; k < m.positions.size(); ++k)
-            for (int c = 0; c < 3; ++c) v[3 * k + c] = m.positions[k][c];
-        std::copy(m.indices.begin(), m.indices.end(), ix);
-        rtcCommitGeometry(g);
-        rtcAttachGeometry(sc, g);
-        rtcReleaseGeometry(g);
-    }
-    rtcCommitScene(sc);
+    std::vector<std::shared_ptr<const TriMesh>> meshes;
+    for (const auto& o : scene.objects) meshes.push_back(o.mesh);
+    EmbreeScene es;
+    std::string err;
+    if (!es.build(meshes, err)) return out;
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> jitter(0.f, 1.f);
     std::vector<glm::vec3> dirs;
@@ -246,15 +234,7 @@ PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int sp
     };
     const auto [t1, h1] = timed([&] {
         uint64_t hits = 0;
-        RTCIntersectContext ctx;
-        rtcInitIntersectContext(&ctx);
-        for (const glm::vec3& d : dirs) {
-            RTCRayHit rh{};
-            rh.ray = {org.x, org.y, org.z, 0.f, d.x, d.y, d.z, 0.f, INFINITY, 0xFFFFFFFFu, 0, 0};
-            rh.hit.geomID = rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-            rtcIntersect1(sc, &ctx, &rh);
-            hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
-        }
+        for (const glm::vec3& d : dirs) hits += es.intersect(org, d, 0.f).found();
         return hits;
     });
     const auto [t8, h8] = timed([&] {
@@ -273,13 +253,11 @@ PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int sp
                 rh.ray.mask[l] = 0xFFFFFFFFu, rh.ray.id[l] = 0, rh.ray.flags[l] = 0;
                 rh.hit.geomID[l] = rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
             }
-            rtcIntersect8(valid, sc, &ctx, &rh);
+            rtcIntersect8(valid, es.handle(), &ctx, &rh);
             for (int l = 0; l < 8; ++l) hits += rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
         }
         return hits;
     });
-    rtcReleaseScene(sc);
-    rtcReleaseDevice(dev);
     out.single = t1 > 0 ? dirs.size() / t1 : 0;
     out.packets = t8 > 0 ? dirs.size() / t8 : 0;
     out.same_hits = h1 == h8;

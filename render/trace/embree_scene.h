@@ -40,6 +40,8 @@ public:
     bool occluded(const glm::vec3& o, const glm::vec3& d, float tnear, float tfar) const;
 
     const TriMesh& mesh(unsigned i) const { return *meshes_[i]; }
+    /// The built Embree scene, for queries this class does not wrap (bench_trace's ray packets).
+    RTCScene handle() const { return scene_; }
     glm::vec3 lower() const { return lo_; }
     glm::vec3 upper() const { return hi_; }
 
