@@ -36,8 +36,8 @@
 #include <embree3/rtcore.h>
 #include <nlohmann/json.hpp>
 
-#include "render/shading.h"
 #include "core/math.h"
+#include "render/shading.h"
 #include "render/trace/embree_scene.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
