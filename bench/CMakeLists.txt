@@ -6,7 +6,7 @@ foreach(_src ${_bench_srcs})
   target_link_libraries(${_name} PRIVATE matgraph_nodes TBB::tbb)
   target_compile_definitions(${_name} PRIVATE MATGRAPH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(_name STREQUAL "bench_trace")
-    target_link_libraries(${_name} PRIVATE embree)  # its camera-ray packet measurement calls Embree directly
+    target_link_libraries(${_name} PRIVATE embree)  # it uses EmbreeScene, whose header includes Embree's
   endif()
   if(_name STREQUAL "bench_studio")
     target_link_libraries(${_name} PRIVATE matgraph_studio PkgConfig::HTTPLIB)

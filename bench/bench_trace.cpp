@@ -26,6 +26,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -33,7 +34,6 @@
 #include <vector>
 
 #include <OpenImageIO/imagebuf.h>
-#include <embree3/rtcore.h>
 #include <nlohmann/json.hpp>
 
 #include "core/math.h"
@@ -197,16 +197,17 @@ glm::vec3 pixel_direction(const Camera& c, int W, int H, float fx, float fy) {
     return glm::normalize(fwd + right * sx + up * sy);
 }
 
-// What coherent packets would save on camera rays: the scene's primary rays (spp jittered rays per pixel,
-// in scanline order) traced on one thread through rtcIntersect1 one by one and through rtcIntersect8 in
-// packets of 8 neighbouring pixels, each the best of 3 runs, in an EmbreeScene as the tracer builds it.
+// What coherent packets save on camera rays: the scene's primary rays (spp jittered rays per pixel,
+// pixels in scanline order) traced on one thread through rtcIntersect1 one by one and through
+// EmbreeScene::intersect8 in packets of 8 samples of one pixel, as the tracer groups them; each the best
+// of 3 runs, in an EmbreeScene as the tracer builds it.
 struct PrimaryRayRates {
     double single = 0, packets = 0;  // rays per second
-    bool same_hits = false;          // both found the same number of hits
+    bool same_hits = false;          // both found the same hits, bit for bit
 };
 PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int spp) {
     PrimaryRayRates out;
-    if (W % 8 != 0) return out;
+    if (spp % 8 != 0) return out;
     std::vector<std::shared_ptr<const TriMesh>> meshes;
     for (const auto& o : scene.objects) meshes.push_back(o.mesh);
     EmbreeScene es;
@@ -216,51 +217,38 @@ PrimaryRayRates measure_primary_packets(const Scene& scene, int W, int H, int sp
     std::uniform_real_distribution<float> jitter(0.f, 1.f);
     std::vector<glm::vec3> dirs;
     dirs.reserve(size_t(W) * H * spp);
-    for (int s = 0; s < spp; ++s)
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int s = 0; s < spp; ++s)
                 dirs.push_back(pixel_direction(scene.camera, W, H, x + jitter(rng), y + jitter(rng)));
     const glm::vec3 org = scene.camera.position;
+    std::vector<EmbreeScene::Hit> hits1(dirs.size()), hits8(dirs.size());
     auto timed = [](auto&& trace) {
         double best = 1e30;
-        uint64_t hits = 0;
         for (int r = 0; r < 3; ++r) {
             const auto t0 = std::chrono::steady_clock::now();
-            hits = trace();
+            trace();
             best =
                 std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         }
-        return std::make_pair(best, hits);
+        return best;
     };
-    const auto [t1, h1] = timed([&] {
-        uint64_t hits = 0;
-        for (const glm::vec3& d : dirs) hits += es.intersect(org, d, 0.f).found();
-        return hits;
+    const double t1 = timed([&] {
+        for (size_t i = 0; i < dirs.size(); ++i) hits1[i] = es.intersect(org, dirs[i], 0.f);
     });
-    const auto [t8, h8] = timed([&] {
-        uint64_t hits = 0;
-        RTCIntersectContext ctx;
-        rtcInitIntersectContext(&ctx);
-        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-        alignas(32) const int valid[8] = {-1, -1, -1, -1, -1, -1, -1, -1};
-        alignas(32) RTCRayHit8 rh;
-        for (size_t base = 0; base < dirs.size(); base += 8) {
-            for (int l = 0; l < 8; ++l) {
-                const glm::vec3& d = dirs[base + l];
-                rh.ray.org_x[l] = org.x, rh.ray.org_y[l] = org.y, rh.ray.org_z[l] = org.z;
-                rh.ray.dir_x[l] = d.x, rh.ray.dir_y[l] = d.y, rh.ray.dir_z[l] = d.z;
-                rh.ray.tnear[l] = 0.f, rh.ray.tfar[l] = INFINITY, rh.ray.time[l] = 0.f;
-                rh.ray.mask[l] = 0xFFFFFFFFu, rh.ray.id[l] = 0, rh.ray.flags[l] = 0;
-                rh.hit.geomID[l] = rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-            }
-            rtcIntersect8(valid, es.handle(), &ctx, &rh);
-            for (int l = 0; l < 8; ++l) hits += rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
-        }
-        return hits;
+    const double t8 = timed([&] {
+        const bool valid[8] = {true, true, true, true, true, true, true, true};
+        const glm::vec3 orgs[8] = {org, org, org, org, org, org, org, org};
+        const float tnear[8] = {};
+        for (size_t base = 0; base < dirs.size(); base += 8)
+            es.intersect8(valid, 8, orgs, &dirs[base], tnear, &hits8[base]);
     });
     out.single = t1 > 0 ? dirs.size() / t1 : 0;
     out.packets = t8 > 0 ? dirs.size() / t8 : 0;
-    out.same_hits = h1 == h8;
+    out.same_hits = std::equal(hits1.begin(), hits1.end(), hits8.begin(), [](const auto& a, const auto& b) {
+        return a.geom == b.geom && a.prim == b.prim && std::memcmp(&a.t, &b.t, sizeof(float)) == 0 &&
+               std::memcmp(&a.u, &b.u, sizeof(float)) == 0 && std::memcmp(&a.v, &b.v, sizeof(float)) == 0;
+    });
     return out;
 }
 
@@ -908,10 +896,10 @@ int main(int argc, char** argv) {
         const PrimaryRayRates primary = measure_primary_packets(m.scene, W, H, spp);
         std::printf(
             "raw Embree on %dx%d x %d spp camera rays, 1 thread: rtcIntersect1 %.3g rays/s, rtcIntersect8 "
-            "(8 neighbouring pixels) %.3g rays/s = %.2fx%s\n",
+            "(8 samples of one pixel) %.3g rays/s = %.2fx%s\n",
             W, H, spp, primary.single, primary.packets,
             primary.single > 0 ? primary.packets / primary.single : 0.0,
-            primary.same_hits ? "" : " (hit counts differ)");
+            primary.same_hits ? ", the same hits bit for bit" : " (HITS DIFFER)");
         std::vector<float> cy, cy_ref, cy_1;
         double cy_s = 0, cy_ref_s = 0, cy_1_s = 0;
         const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;

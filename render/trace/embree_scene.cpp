@@ -104,4 +104,62 @@ bool EmbreeScene::occluded(const glm::vec3& o, const glm::vec3& d, float tnear, 
     return r.tfar < 0.f;
 }
 
+namespace {
+
+// Fills lanes [0, count) of an Embree packet (RTCRay8 or the ray of an RTCRayHit8) and its valid mask.
+template <class Ray8>
+void fill_packet(Ray8& r, int* mask, const bool* valid, int count, const glm::vec3* o, const glm::vec3* d,
+                 const float* tnear, const float* tfar) {
+    for (int l = 0; l < 8; ++l) {
+        const bool on = l < count && valid[l];
+        mask[l] = on ? -1 : 0;
+        const glm::vec3 ol = on ? o[l] : glm::vec3(0.f), dl = on ? d[l] : glm::vec3(0.f, 0.f, 1.f);
+        r.org_x[l] = ol.x, r.org_y[l] = ol.y, r.org_z[l] = ol.z;
+        r.dir_x[l] = dl.x, r.dir_y[l] = dl.y, r.dir_z[l] = dl.z;
+        r.tnear[l] = on && tnear ? tnear[l] : 0.f;
+        r.tfar[l] = on && tfar ? tfar[l] : INFINITY;
+        r.time[l] = 0.f;
+        r.mask[l] = 0xFFFFFFFFu, r.id[l] = 0, r.flags[l] = 0;
+    }
+}
+
+}  // namespace
+
+void EmbreeScene::intersect8(const bool* valid, int count, const glm::vec3* o, const glm::vec3* d,
+                             const float* tnear, Hit* out) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(32) int mask[8];
+    alignas(32) RTCRayHit8 rh;
+    fill_packet(rh.ray, mask, valid, count, o, d, tnear, nullptr);
+    for (int l = 0; l < 8; ++l) rh.hit.geomID[l] = rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect8(mask, scene_, &ctx, &rh);
+    for (int l = 0; l < count; ++l) {
+        if (!mask[l]) continue;
+        Hit h;
+        if (rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID) {
+            h.t = rh.ray.tfar[l];
+            h.geom = rh.hit.geomID[l];
+            h.prim = rh.hit.primID[l];
+            h.u = rh.hit.u[l];
+            h.v = rh.hit.v[l];
+        }
+        out[l] = h;
+    }
+}
+
+void EmbreeScene::occluded8(const bool* valid, int count, const glm::vec3* o, const glm::vec3* d,
+                            const float* tfar, bool* out) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(32) int mask[8];
+    alignas(32) RTCRay8 r;
+    fill_packet(r, mask, valid, count, o, d, nullptr, tfar);
+    rtcOccluded8(mask, scene_, &ctx, &r);
+    for (int l = 0; l < count; ++l)
+        if (mask[l]) out[l] = r.tfar[l] < 0.f;
+}
+
 }  // namespace matgraph::render::trace

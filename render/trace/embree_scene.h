@@ -39,6 +39,14 @@ public:
     /// Whether anything lies on o + t d, t in [tnear, tfar].
     bool occluded(const glm::vec3& o, const glm::vec3& d, float tnear, float tfar) const;
 
+    /// The closest hits of up to 8 coherent rays as one Embree packet (rtcIntersect8): ray i is traced
+    /// where valid[i], i < count, and its hit written to out[i].
+    void intersect8(const bool* valid, int count, const glm::vec3* o, const glm::vec3* d, const float* tnear,
+                    Hit* out) const;
+    /// occluded() of up to 8 coherent rays (t in [0, tfar[i]]) as one packet (rtcOccluded8).
+    void occluded8(const bool* valid, int count, const glm::vec3* o, const glm::vec3* d, const float* tfar,
+                   bool* out) const;
+
     const TriMesh& mesh(unsigned i) const { return *meshes_[i]; }
     /// The built Embree scene, for queries this class does not wrap (bench_trace's ray packets).
     RTCScene handle() const { return scene_; }

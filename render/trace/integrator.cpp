@@ -144,17 +144,22 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
                         const size_t j = size_t(y - y0) * TW + (x - x0);  // this film's pixel
                         if (done[j]) continue;
                         FixedSum* q = film.pixel(j);
-                        for (int s = pass_start; s < pass_end; ++s) {
-                            glm::vec3 alb, nrm;
-                            float dep;
-                            glm::vec3 c = tracer.trace_path(uint32_t(k), uint32_t(s), x, y, alb, nrm, dep, row_rays);
-                            if (!finite3(c) || c.x < 0.f || c.y < 0.f || c.z < 0.f) {
-                                c = glm::vec3(0.f);  // counted as a black sample, so the estimate stays finite
-                                ++row_rejected;
+                        // A pixel's samples go in groups that share Embree packets; a group's results
+                        // are those of its samples traced one by one.
+                        for (int s = pass_start; s < pass_end; s += kPathLanes) {
+                            const int n = std::min(kPathLanes, pass_end - s);
+                            PathResult r[kPathLanes];
+                            tracer.trace_paths(uint32_t(k), uint32_t(s), n, x, y, r, row_rays);
+                            for (int i = 0; i < n; ++i) {
+                                glm::vec3 c = r[i].radiance;
+                                if (!finite3(c) || c.x < 0.f || c.y < 0.f || c.z < 0.f) {
+                                    c = glm::vec3(0.f);  // counted as a black sample, so the estimate stays finite
+                                    ++row_rejected;
+                                }
+                                add_sample(q, c, r[i].albedo, r[i].normal, r[i].depth);
+                                ++film.count[j];
+                                ++row_samples;
                             }
-                            add_sample(q, c, alb, nrm, dep);
-                            ++film.count[j];
-                            ++row_samples;
                         }
                         if (adaptive && film.count[j] >= opt.min_spp) {
                             const double n = film.count[j], mean = from_fixed(q[kSumLum], kSumLum) / n;

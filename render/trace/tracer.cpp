@@ -2,6 +2,8 @@
 #include "render/trace/tracer.h"
 
 #include <algorithm>
+#include <new>
+#include <type_traits>
 
 #include "core/math.h"
 #include "render/shading.h"
@@ -9,6 +11,13 @@
 namespace matgraph::render::trace {
 
 namespace {
+
+// The lanes' stages are called from one place each: inlined there, a path's state stays in registers.
+#if defined(__GNUC__)
+#define MG_ALWAYS_INLINE [[gnu::always_inline]] inline
+#else
+#define MG_ALWAYS_INLINE inline
+#endif
 
 float power_heuristic(float a, float b) {
     const float a2 = a * a, b2 = b * b;
@@ -58,150 +67,230 @@ bool Tracer::build(std::string& error) {
     return true;
 }
 
-// One camera path; returns radiance and writes first-hit AOVs.
-glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
-                             float& depth, uint64_t& rays) const {
-    PixelSampler rng(pixel, sample, opt_.seed);
-    albedo = normal = glm::vec3(0.f);
-    depth = 0.f;
-    glm::vec3 o, d;
-    camera_ray(px, py, rng, o, d);
-    glm::vec3 L(0.f), beta(1.f);
+// One camera path between the stages of trace_paths(): where it is, what it carries, and the shadow ray
+// its current vertex asked for.
+struct Tracer::PathLane {
+    PixelSampler rng;
+    glm::vec3 o{0.f}, d{0.f};
+    float tnear = 0.f;
+    glm::vec3 L{0.f}, beta{1.f};
     float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
-    glm::vec3 prev_p(0.f), prev_n(0.f, 0.f, 1.f);  // the vertex that made it and its geometric normal
+    glm::vec3 prev_p{0.f}, prev_n{0.f, 0.f, 1.f};  // the vertex that made it and its geometric normal
     bool prev_lambert = false;                       // and whether its BSDF was Lambert
     // The light-choice weights next-event estimation computed at that vertex (when few enough lights),
     // for the MIS weights of what its BSDF ray hits.
     float wcache[kCachedLights];
     float wtotal = 0.f;
+    PathResult* out = nullptr;
+    // The vertex being shaded: its point, the numbers drawn for its BSDF sample and roulette, and the
+    // next-event contribution that arrives unless the shadow ray (so, sd, stfar) is blocked.
+    SurfacePoint sp;
+    glm::vec2 ub{0.f};
+    float ulobe = 0.f, urr = 0.f;
+    bool shadow = false;
+    glm::vec3 so{0.f}, sd{0.f}, nee{0.f};
+    float stfar = 0.f;
+
+    PathLane(uint32_t pixel, uint32_t sample, uint32_t seed) : rng(pixel, sample, seed) {}
+};
+
+// What the ray of `p` found: light it reached (the path ends there) or the surface, shaded, with the
+// next-event estimate prepared up to its shadow ray. False when the path ends.
+MG_ALWAYS_INLINE bool Tracer::begin_vertex(PathLane& p, const EmbreeScene::Hit& hit, int bounce, uint64_t& rays) const {
+    const glm::vec3& o = p.o;
+    const glm::vec3& d = p.d;
+    p.shadow = false;
+    if (ray_log_) ray_log_->push_back({o, d, p.tnear, INFINITY, false});
     const bool cache = light_count_ <= kCachedLights;
     auto hit_probability = [&](int i) {
-        if (!cache) return light_probability(prev_p, prev_n, prev_lambert, i);
-        return wtotal > 0.f ? wcache[i] / wtotal : 0.f;
+        if (!cache) return light_probability(p.prev_p, p.prev_n, p.prev_lambert, i);
+        return p.wtotal > 0.f ? p.wcache[i] / p.wtotal : 0.f;
     };
     const bool use_nee = opt_.strategy != Strategy::bsdf;
     const bool count_hits = opt_.strategy != Strategy::light;
-    float tnear = 0.f;
-    for (int bounce = 0;; ++bounce) {
-        const auto hit = embree_.intersect(o, d, tnear);
-        ++rays;
-        if (ray_log_) ray_log_->push_back({o, d, tnear, INFINITY, false});
-        // Area lights closer than the surface.
-        int light_hit = -1;
-        float t_light = hit.t;
-        for (size_t i = 0; i < scene_.lights.size(); ++i) {
-            float t;
-            if (scene_.lights[i].intersect(o, d, t_light, t)) {
-                t_light = t;
-                light_hit = int(i);
-            }
+    // Area lights closer than the surface.
+    int light_hit = -1;
+    float t_light = hit.t;
+    for (size_t i = 0; i < scene_.lights.size(); ++i) {
+        float t;
+        if (scene_.lights[i].intersect(o, d, t_light, t)) {
+            t_light = t;
+            light_hit = int(i);
         }
-        if (light_hit >= 0) {
-            float pdf_l;
-            const glm::vec3 Le = scene_.lights[light_hit].emitted(o, d, t_light, pdf_l);
-            if (bounce > 0) pdf_l *= hit_probability(light_hit);
-            L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
-            break;
-        }
-        if (!hit.found()) {
-            if (scene_.environment.active()) {
-                const glm::vec3 Le = scene_.environment.eval(d);
-                const float pdf_e = bounce > 0 ? scene_.environment.pdf_at(prev_n, d) *
-                                                     hit_probability(int(scene_.lights.size()))
-                                               : 0.f;
-                L += beta * Le * emission_weight(bounce, prev_pdf, pdf_e, count_hits, use_nee);
-            }
-            for (size_t i = 0; i < scene_.lights.size(); ++i) {
-                const Light& l = scene_.lights[i];
-                if (l.type != Light::Type::directional || l.is_delta()) continue;
-                float pdf_l;
-                const glm::vec3 Le = l.emitted(o, d, INFINITY, pdf_l);
-                if (bounce > 0) pdf_l *= hit_probability(int(i));
-                if (Le.x > 0.f || Le.y > 0.f || Le.z > 0.f)
-                    L += beta * Le * emission_weight(bounce, prev_pdf, pdf_l, count_hits, use_nee);
-            }
-            break;
-        }
-        if (bounce >= opt_.max_depth) break;
-
-        SurfacePoint sp;
-        shade(hit, o, d, sp);
-        const glm::vec3 wo = -d;
-        if (bounce == 0) {
-            albedo = sp.bsdf.albedo();
-            normal = sp.bsdf.n;
-            depth = hit.t;
-        }
-
-        // Next-event estimation: one light, chosen in proportion to its estimated unoccluded
-        // contribution here (selection_weight), by the first number of the light pair, which is then
-        // rescaled to sample the chosen light: each light's samples stay a stratified set.
-        // Each bounce draws four 2-D pairs: (light choice + position, position), BSDF direction,
-        // (unused, lobe), (roulette, unused).
-        // The last two pairs are computed only where they are used (lobe: Eq. 3; roulette: from rr_depth).
-        const uint32_t first = rng.dimension() >> 1;
-        glm::vec2 u2, ub;
-        rng.pair(first, u2.x, u2.y);
-        rng.pair(first + 1, ub.x, ub.y);
-        float unused, ulobe = 0.f, urr = 0.f;
-        if (sp.bsdf.kind == Bsdf::Kind::eq3) rng.pair(first + 2, unused, ulobe);
-        if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, urr, unused);
-        rng.skip_pairs(4);
-        float sel = 0.f, ux = 0.f;
-        const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, sp.bsdf.lambert(), u2.x, sel, ux,
-                                                       cache ? wcache : nullptr, wtotal)
-                                        : -1;
-        if (li >= 0) {
-            const glm::vec2 ul2(ux, u2.y);
-            LightSample ls;
-            bool ok = false;
-            if (li < int(scene_.lights.size())) {
-                ok = scene_.lights[li].sample(sp.p, ul2, ls);
-            } else {
-                ok = scene_.environment.sample_at(sp.ng, ul2, ls.wi, ls.radiance, ls.pdf);
-                ls.dist = INFINITY;
-                ls.delta = false;
-            }
-            if (ok && ls.pdf > 0.f && (use_nee || ls.delta) && glm::dot(ls.wi, sp.ng) > 0.f) {
-                const glm::vec3 f = sp.bsdf.eval_cos(wo, ls.wi);
-                if (f.x > 0.f || f.y > 0.f || f.z > 0.f) {
-                    const glm::vec3 orig = sp.p + sp.ng * sp.offset;
-                    const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
-                    ++rays;
-                    if (ray_log_ && tfar > 0.f) ray_log_->push_back({orig, ls.wi, 0.f, tfar, true});
-                    if (tfar > 0.f && !lights_block(orig, ls.wi, tfar, li) &&
-                        !embree_.occluded(orig, ls.wi, 0.f, tfar)) {
-                        const float pl = ls.pdf * sel;
-                        float w = 1.f;
-                        if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, ls.wi));
-                        L += beta * f * ls.radiance * (w / pl);
-                    }
-                }
-            }
-        }
-
-        // Continue the path by sampling the BSDF.
-        // Directions the shading frame sends below the geometric surface come back folded (bsdf.h).
-        BsdfSample bs;
-        if (!sp.bsdf.sample(wo, ub, ulobe, bs)) break;
-        beta *= bs.f_cos / bs.pdf;
-        if (!finite3(beta)) break;
-        if (bounce + 1 >= opt_.rr_depth) {
-            // Survival probability = the largest throughput channel, up to 1: a path that still carries all
-            // its energy is never cut (a cap at 0.95 cut 5% of those at every bounce).
-            const float q = std::min(1.f, std::max({beta.x, beta.y, beta.z}));
-            if (urr >= q) break;
-            beta /= q;
-        }
-        prev_pdf = bs.pdf;
-        prev_p = sp.p;
-        prev_n = sp.ng;
-        prev_lambert = sp.bsdf.lambert();
-        o = sp.p + sp.ng * sp.offset;
-        d = bs.wi;
-        tnear = 0.f;
     }
-    return L;
+    if (light_hit >= 0) {
+        float pdf_l;
+        const glm::vec3 Le = scene_.lights[light_hit].emitted(o, d, t_light, pdf_l);
+        if (bounce > 0) pdf_l *= hit_probability(light_hit);
+        p.L += p.beta * Le * emission_weight(bounce, p.prev_pdf, pdf_l, count_hits, use_nee);
+        return false;
+    }
+    if (!hit.found()) {
+        if (scene_.environment.active()) {
+            const glm::vec3 Le = scene_.environment.eval(d);
+            const float pdf_e = bounce > 0 ? scene_.environment.pdf_at(p.prev_n, d) *
+                                                 hit_probability(int(scene_.lights.size()))
+                                           : 0.f;
+            p.L += p.beta * Le * emission_weight(bounce, p.prev_pdf, pdf_e, count_hits, use_nee);
+        }
+        for (size_t i = 0; i < scene_.lights.size(); ++i) {
+            const Light& l = scene_.lights[i];
+            if (l.type != Light::Type::directional || l.is_delta()) continue;
+            float pdf_l;
+            const glm::vec3 Le = l.emitted(o, d, INFINITY, pdf_l);
+            if (bounce > 0) pdf_l *= hit_probability(int(i));
+            if (Le.x > 0.f || Le.y > 0.f || Le.z > 0.f)
+                p.L += p.beta * Le * emission_weight(bounce, p.prev_pdf, pdf_l, count_hits, use_nee);
+        }
+        return false;
+    }
+    if (bounce >= opt_.max_depth) return false;
+
+    SurfacePoint& sp = p.sp;
+    shade(hit, o, d, sp);
+    const glm::vec3 wo = -d;
+    if (bounce == 0) {
+        p.out->albedo = sp.bsdf.albedo();
+        p.out->normal = sp.bsdf.n;
+        p.out->depth = hit.t;
+    }
+
+    // Next-event estimation: one light, chosen in proportion to its estimated unoccluded
+    // contribution here (selection_weight), by the first number of the light pair, which is then
+    // rescaled to sample the chosen light: each light's samples stay a stratified set.
+    // Each bounce draws four 2-D pairs: (light choice + position, position), BSDF direction,
+    // (unused, lobe), (roulette, unused).
+    // The last two pairs are computed only where they are used (lobe: Eq. 3; roulette: from rr_depth).
+    PixelSampler& rng = p.rng;
+    const uint32_t first = rng.dimension() >> 1;
+    glm::vec2 u2;
+    rng.pair(first, u2.x, u2.y);
+    rng.pair(first + 1, p.ub.x, p.ub.y);
+    float unused;
+    p.ulobe = p.urr = 0.f;
+    if (sp.bsdf.kind == Bsdf::Kind::eq3) rng.pair(first + 2, unused, p.ulobe);
+    if (bounce + 1 >= opt_.rr_depth) rng.pair(first + 3, p.urr, unused);
+    rng.skip_pairs(4);
+    float sel = 0.f, ux = 0.f;
+    const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, sp.bsdf.lambert(), u2.x, sel, ux,
+                                                   cache ? p.wcache : nullptr, p.wtotal)
+                                    : -1;
+    if (li < 0) return true;
+    const glm::vec2 ul2(ux, u2.y);
+    LightSample ls;
+    bool ok = false;
+    if (li < int(scene_.lights.size())) {
+        ok = scene_.lights[li].sample(sp.p, ul2, ls);
+    } else {
+        ok = scene_.environment.sample_at(sp.ng, ul2, ls.wi, ls.radiance, ls.pdf);
+        ls.dist = INFINITY;
+        ls.delta = false;
+    }
+    if (!ok || !(ls.pdf > 0.f) || !(use_nee || ls.delta) || !(glm::dot(ls.wi, sp.ng) > 0.f)) return true;
+    const glm::vec3 f = sp.bsdf.eval_cos(wo, ls.wi);
+    if (!(f.x > 0.f || f.y > 0.f || f.z > 0.f)) return true;
+    const glm::vec3 orig = sp.p + sp.ng * sp.offset;
+    const float tfar = std::isfinite(ls.dist) ? ls.dist * (1.f - 1e-4f) - sp.offset : INFINITY;
+    ++rays;
+    if (!(tfar > 0.f)) return true;
+    if (ray_log_) ray_log_->push_back({orig, ls.wi, 0.f, tfar, true});
+    if (lights_block(orig, ls.wi, tfar, li)) return true;
+    const float pl = ls.pdf * sel;
+    float w = 1.f;
+    if (!ls.delta && count_hits) w = power_heuristic(pl, sp.bsdf.pdf(wo, ls.wi));
+    p.nee = p.beta * f * ls.radiance * (w / pl);  // this order of products keeps renders as they were
+    p.so = orig;
+    p.sd = ls.wi;
+    p.stfar = tfar;
+    p.shadow = true;
+    return true;
+}
+
+// Adds the next-event estimate unless its shadow ray was blocked, then continues the path by sampling the
+// BSDF. False when the path ends.
+MG_ALWAYS_INLINE bool Tracer::end_vertex(PathLane& p, bool blocked, int bounce) const {
+    if (p.shadow && !blocked) p.L += p.nee;
+    const SurfacePoint& sp = p.sp;
+    const glm::vec3 wo = -p.d;
+    // Directions the shading frame sends below the geometric surface come back folded (bsdf.h).
+    BsdfSample bs;
+    if (!sp.bsdf.sample(wo, p.ub, p.ulobe, bs)) return false;
+    p.beta *= bs.f_cos / bs.pdf;
+    if (!finite3(p.beta)) return false;
+    if (bounce + 1 >= opt_.rr_depth) {
+        // Survival probability = the largest throughput channel, up to 1: a path that still carries all
+        // its energy is never cut (a cap at 0.95 cut 5% of those at every bounce).
+        const float q = std::min(1.f, std::max({p.beta.x, p.beta.y, p.beta.z}));
+        if (p.urr >= q) return false;
+        p.beta /= q;
+    }
+    p.prev_pdf = bs.pdf;
+    p.prev_p = sp.p;
+    p.prev_n = sp.ng;
+    p.prev_lambert = sp.bsdf.lambert();
+    p.o = sp.p + sp.ng * sp.offset;
+    p.d = bs.wi;
+    p.tnear = 0.f;
+    return true;
+}
+
+glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
+                             float& depth, uint64_t& rays) const {
+    PathResult r;
+    trace_paths(pixel, sample, 1, px, py, &r, rays);
+    albedo = r.albedo;
+    normal = r.normal;
+    depth = r.depth;
+    return r.radiance;
+}
+
+// The paths advance in lockstep, one vertex at a time. At the camera, the samples of one pixel start
+// close together, so their camera rays and first shadow rays go to Embree as one packet; later rays
+// have scattered and go one by one (a packet of unrelated rays is slower than single rays).
+void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int px, int py, PathResult* out,
+                         uint64_t& rays) const {
+    count = std::clamp(count, 0, kPathLanes);
+    // Raw storage: only `count` lanes are constructed (zeroing all eight cost more than a packet saves).
+    alignas(PathLane) unsigned char storage[kPathLanes][sizeof(PathLane)];
+    PathLane* lane[kPathLanes];
+    for (int i = 0; i < count; ++i) {
+        lane[i] = new (storage[i]) PathLane(pixel, first_sample + uint32_t(i), opt_.seed);
+        lane[i]->out = &out[i];
+        out[i] = PathResult();
+        camera_ray(px, py, lane[i]->rng, lane[i]->o, lane[i]->d);
+    }
+    // The first vertex in lockstep, its two rays as packets.
+    bool alive[kPathLanes] = {}, wants[kPathLanes] = {}, blocked[kPathLanes] = {};
+    std::fill(alive, alive + count, true);
+    EmbreeScene::Hit hits[kPathLanes];
+    if (count > 1) {
+        glm::vec3 o[kPathLanes], d[kPathLanes];
+        float t[kPathLanes];
+        for (int i = 0; i < count; ++i) o[i] = lane[i]->o, d[i] = lane[i]->d, t[i] = lane[i]->tnear;
+        embree_.intersect8(alive, count, o, d, t, hits);
+        int shadows = 0;
+        for (int i = 0; i < count; ++i) {
+            ++rays;
+            alive[i] = begin_vertex(*lane[i], hits[i], 0, rays);
+            wants[i] = alive[i] && lane[i]->shadow;
+            shadows += wants[i];
+            o[i] = lane[i]->so, d[i] = lane[i]->sd, t[i] = lane[i]->stfar;
+        }
+        if (shadows > 0) embree_.occluded8(wants, count, o, d, t, blocked);
+        for (int i = 0; i < count; ++i)
+            if (alive[i]) alive[i] = end_vertex(*lane[i], wants[i] && blocked[i], 0);
+    }
+    // The rest of each path alone: its rays have scattered, and one path's state stays in registers.
+    for (int i = 0; i < count; ++i) {
+        PathLane& p = *lane[i];
+        for (int bounce = count > 1 ? 1 : 0; alive[i]; ++bounce) {
+            ++rays;
+            if (!begin_vertex(p, embree_.intersect(p.o, p.d, p.tnear), bounce, rays)) break;
+            alive[i] = end_vertex(p, p.shadow && embree_.occluded(p.so, p.sd, 0.f, p.stfar), bounce);
+        }
+    }
+    for (int i = 0; i < count; ++i) out[i].radiance = lane[i]->L;
+    static_assert(std::is_trivially_destructible_v<PathLane>, "lanes are never destroyed");
 }
 
 // `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have

@@ -26,6 +26,15 @@ namespace matgraph::render::trace {
 /// Up to this many lights (environment included) keep their choice weights per path vertex.
 inline constexpr int kCachedLights = 16;
 
+/// Most camera paths trace_paths() advances together: the width of one Embree packet.
+inline constexpr int kPathLanes = 8;
+
+/// What one camera path brings back: its radiance and the first hit's AOVs (0 where it saw no surface).
+struct PathResult {
+    glm::vec3 radiance{0.f}, albedo{0.f}, normal{0.f};
+    float depth = 0.f;
+};
+
 inline bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
 /// One ray a path traced: a closest-hit ray (tfar infinite) or a shadow ray (occlusion up to tfar).
@@ -59,6 +68,12 @@ public:
     glm::vec3 trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
                          float& depth, uint64_t& rays) const;
 
+    /// `count` (up to kPathLanes) camera paths through pixel (px, py), samples first_sample,
+    /// first_sample + 1, ...: the same results as trace_path() on each. Their camera rays and first shadow
+    /// rays are traced as Embree packets.
+    void trace_paths(uint32_t pixel, uint32_t first_sample, int count, int px, int py, PathResult* out,
+                     uint64_t& rays) const;
+
     const EmbreeScene& embree() const { return embree_; }
     /// Keeps every ray trace_path() sends to Embree in `log` (null: none, the default). For measuring Embree
     /// on the rays a render traces; the log is not synchronised, so trace from one thread while it is set.
@@ -68,6 +83,14 @@ public:
     const std::vector<ObjectGeometry>& geometry() const { return geometry_; }
 
   private:
+    struct PathLane;
+    /// What the ray of path `p` found: the light it reached (the path ends: false) or the surface, shaded,
+    /// with the next-event estimate prepared up to its shadow ray.
+    bool begin_vertex(PathLane& p, const EmbreeScene::Hit& hit, int bounce, uint64_t& rays) const;
+    /// Adds the next-event estimate unless its shadow ray was `blocked`, then samples the BSDF for the
+    /// next ray. False when the path ends.
+    bool end_vertex(PathLane& p, bool blocked, int bounce) const;
+
     /// `pdf_light` is the solid-angle pdf with which next-event estimation at the previous vertex would have
     /// produced this direction, light choice included.
     float emission_weight(int bounce, float prev_pdf, float pdf_light, bool count_hits, bool use_nee) const;

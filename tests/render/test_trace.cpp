@@ -561,6 +561,36 @@ TEST(TraceIntegrator, IdenticalForOneAndTwoThreads) {
     EXPECT_NE(r1.beauty, r3.beauty);
 }
 
+// A pixel's samples are traced in groups whose camera and first shadow rays go to Embree as packets
+// (rtcIntersect8, rtcOccluded8); with batch = 1 every group is one path and every ray a single one. The
+// two images must be the same bit for bit: otherwise tiles and sample ranges, which cut the groups
+// differently, would not merge into the whole render. 13 samples make a full group and a partial one;
+// two candidate lights make the lanes' shadow rays go to different lights.
+TEST(TraceIntegrator, PacketsOfSamplesGiveTheImageOfSingleRays) {
+    Scene s = plane_scene(eq3_slot(painted_material()));
+    s.objects.push_back(SceneObject{"ball", std::make_shared<const TriMesh>([] {
+                                        TriMesh m = make_sphere(0.4f, 24, 12);
+                                        transform_mesh(m, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.2f, 0.4f, 0, 1));
+                                        return m;
+                                    }()),
+                                    0});
+    s.lights.push_back(Light::make_sphere(glm::vec3(1.f, 2.f, 1.f), 0.3f, glm::vec3(5.f)));
+    s.environment = Environment::from_pixels(std::vector<float>(16 * 8 * 3, 0.5f), 16, 8, 1.f, 0.f);
+    RenderOptions o = opts(24, 13);
+    o.batch = 13;
+    RenderResult grouped, single;
+    std::string err;
+    ASSERT_TRUE(trace::render(s, o, grouped, err)) << err;
+    o.batch = 1;
+    ASSERT_TRUE(trace::render(s, o, single, err)) << err;
+    EXPECT_EQ(grouped.rays, single.rays);
+    EXPECT_EQ(grouped.beauty, single.beauty);
+    EXPECT_EQ(grouped.albedo, single.albedo);
+    EXPECT_EQ(grouped.normal, single.normal);
+    EXPECT_EQ(grouped.depth, single.depth);
+    EXPECT_TRUE(all_finite(grouped));
+}
+
 // Adaptive sampling: the uniform background converges at once and stops at min_spp; the noisy object
 // takes more samples.
 TEST(TraceIntegrator, AdaptiveSamplingStopsEasyPixelsEarly) {
