@@ -75,7 +75,7 @@ struct Tracer::PathLane {
     float tnear = 0.f;
     glm::vec3 L{0.f}, beta{1.f};
     float prev_pdf = 0.f;  // solid-angle pdf of the BSDF sample that made the current ray (0 = camera)
-    glm::vec3 prev_p{0.f}, prev_n{0.f, 0.f, 1.f};  // the vertex that made it and its geometric normal
+    glm::vec3 prev_p{0.f}, prev_n{0.f, 0.f, 1.f};    // the vertex that made it and its geometric normal
     bool prev_lambert = false;                       // and whether its BSDF was Lambert
     // The light-choice weights next-event estimation computed at that vertex (when few enough lights),
     // for the MIS weights of what its BSDF ray hits.
@@ -96,7 +96,8 @@ struct Tracer::PathLane {
 
 // What the ray of `p` found: light it reached (the path ends there) or the surface, shaded, with the
 // next-event estimate prepared up to its shadow ray. False when the path ends.
-MG_ALWAYS_INLINE bool Tracer::begin_vertex(PathLane& p, const EmbreeScene::Hit& hit, int bounce, uint64_t& rays) const {
+MG_ALWAYS_INLINE bool Tracer::begin_vertex(PathLane& p, const EmbreeScene::Hit& hit, int bounce,
+                                           uint64_t& rays) const {
     const glm::vec3& o = p.o;
     const glm::vec3& d = p.d;
     p.shadow = false;
@@ -234,8 +235,8 @@ MG_ALWAYS_INLINE bool Tracer::end_vertex(PathLane& p, bool blocked, int bounce) 
     return true;
 }
 
-glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo, glm::vec3& normal,
-                             float& depth, uint64_t& rays) const {
+glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, glm::vec3& albedo,
+                             glm::vec3& normal, float& depth, uint64_t& rays) const {
     PathResult r;
     trace_paths(pixel, sample, 1, px, py, &r, rays);
     albedo = r.albedo;

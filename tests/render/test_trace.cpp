@@ -568,12 +568,13 @@ TEST(TraceIntegrator, IdenticalForOneAndTwoThreads) {
 // two candidate lights make the lanes' shadow rays go to different lights.
 TEST(TraceIntegrator, PacketsOfSamplesGiveTheImageOfSingleRays) {
     Scene s = plane_scene(eq3_slot(painted_material()));
-    s.objects.push_back(SceneObject{"ball", std::make_shared<const TriMesh>([] {
-                                        TriMesh m = make_sphere(0.4f, 24, 12);
-                                        transform_mesh(m, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.2f, 0.4f, 0, 1));
-                                        return m;
-                                    }()),
-                                    0});
+    s.objects.push_back(
+        SceneObject{"ball", std::make_shared<const TriMesh>([] {
+                        TriMesh m = make_sphere(0.4f, 24, 12);
+                        transform_mesh(m, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.2f, 0.4f, 0, 1));
+                        return m;
+                    }()),
+                    0});
     s.lights.push_back(Light::make_sphere(glm::vec3(1.f, 2.f, 1.f), 0.3f, glm::vec3(5.f)));
     s.environment = Environment::from_pixels(std::vector<float>(16 * 8 * 3, 0.5f), 16, 8, 1.f, 0.f);
     RenderOptions o = opts(24, 13);
