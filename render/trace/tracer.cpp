@@ -248,6 +248,10 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
 // The paths advance in lockstep, one vertex at a time. At the camera, the samples of one pixel start
 // close together, so their camera rays and first shadow rays go to Embree as one packet; later rays
 // have scattered and go one by one (a packet of unrelated rays is slower than single rays).
+// Vertices traced in lockstep with packets. One: in the matched scene of bench_trace, packets for the
+// second vertex too made a 64-spp render 13% slower (0.346 s against 0.306 s), for the third 24%; rays that
+// have scattered once are faster one by one.
+static constexpr int kLockstepBounces = 1;
 void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int px, int py, PathResult* out,
                          uint64_t& rays) const {
     count = std::clamp(count, 0, kPathLanes);
@@ -260,31 +264,34 @@ void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int p
         out[i] = PathResult();
         camera_ray(px, py, lane[i]->rng, lane[i]->o, lane[i]->d);
     }
-    // The first vertex in lockstep, its two rays as packets.
+    // The first vertex (kLockstepBounces) in lockstep, its rays as packets.
     bool alive[kPathLanes] = {}, wants[kPathLanes] = {}, blocked[kPathLanes] = {};
     std::fill(alive, alive + count, true);
     EmbreeScene::Hit hits[kPathLanes];
-    if (count > 1) {
+    const int lockstep = count > 1 ? kLockstepBounces : 0;
+    for (int bounce = 0; bounce < lockstep; ++bounce) {
         glm::vec3 o[kPathLanes], d[kPathLanes];
         float t[kPathLanes];
         for (int i = 0; i < count; ++i) o[i] = lane[i]->o, d[i] = lane[i]->d, t[i] = lane[i]->tnear;
         embree_.intersect8(alive, count, o, d, t, hits);
         int shadows = 0;
         for (int i = 0; i < count; ++i) {
+            wants[i] = false;
+            if (!alive[i]) continue;
             ++rays;
-            alive[i] = begin_vertex(*lane[i], hits[i], 0, rays);
+            alive[i] = begin_vertex(*lane[i], hits[i], bounce, rays);
             wants[i] = alive[i] && lane[i]->shadow;
             shadows += wants[i];
             o[i] = lane[i]->so, d[i] = lane[i]->sd, t[i] = lane[i]->stfar;
         }
         if (shadows > 0) embree_.occluded8(wants, count, o, d, t, blocked);
         for (int i = 0; i < count; ++i)
-            if (alive[i]) alive[i] = end_vertex(*lane[i], wants[i] && blocked[i], 0);
+            if (alive[i]) alive[i] = end_vertex(*lane[i], wants[i] && blocked[i], bounce);
     }
     // The rest of each path alone: its rays have scattered, and one path's state stays in registers.
     for (int i = 0; i < count; ++i) {
         PathLane& p = *lane[i];
-        for (int bounce = count > 1 ? 1 : 0; alive[i]; ++bounce) {
+        for (int bounce = lockstep; alive[i]; ++bounce) {
             ++rays;
             if (!begin_vertex(p, embree_.intersect(p.o, p.d, p.tnear), bounce, rays)) break;
             alive[i] = end_vertex(p, p.shadow && embree_.occluded(p.so, p.sd, 0.f, p.stfar), bounce);
