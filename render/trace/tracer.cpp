@@ -250,7 +250,8 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
 // have scattered and go one by one (a packet of unrelated rays is slower than single rays).
 // Vertices traced in lockstep with packets. One: in the matched scene of bench_trace, packets for the
 // second vertex too made a 64-spp render 13% slower (0.346 s against 0.306 s), for the third 24%; rays that
-// have scattered once are faster one by one.
+// have scattered once are faster one by one. Tracing only the second vertex's shadow rays as packets was
+// still 2.5% slower (0.634-0.638 s against 0.617-0.622 s on a loaded machine).
 static constexpr int kLockstepBounces = 1;
 void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int px, int py, PathResult* out,
                          uint64_t& rays) const {
