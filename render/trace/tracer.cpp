@@ -245,13 +245,13 @@ glm::vec3 Tracer::trace_path(uint32_t pixel, uint32_t sample, int px, int py, gl
     return r.radiance;
 }
 
-// The paths advance in lockstep, one vertex at a time. At the camera, the samples of one pixel start
-// close together, so their camera rays and first shadow rays go to Embree as one packet; later rays
-// have scattered and go one by one (a packet of unrelated rays is slower than single rays).
-// Vertices traced in lockstep with packets. One: in the matched scene of bench_trace, packets for the
-// second vertex too made a 64-spp render 13% slower (0.346 s against 0.306 s), for the third 24%; rays that
-// have scattered once are faster one by one. Tracing only the second vertex's shadow rays as packets was
-// still 2.5% slower (0.634-0.638 s against 0.617-0.622 s on a loaded machine).
+// The first kLockstepBounces vertices of the paths advance in lockstep: the samples of one pixel start
+// close together, so their camera rays and first shadow rays go to Embree as one packet each. Then each
+// path goes on alone, its rays one by one.
+// One vertex, as measured on the matched scene of bench_trace: packets for the second vertex too made a
+// 64-spp render 13% slower (0.346 s against 0.306 s), for the third 24%; packets for only the second
+// vertex's shadow rays, 2.5% slower (0.634-0.638 s against 0.617-0.622 s, loaded machine). Rays that have
+// scattered once are faster one by one.
 static constexpr int kLockstepBounces = 1;
 void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int px, int py, PathResult* out,
                          uint64_t& rays) const {
@@ -265,7 +265,6 @@ void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int p
         out[i] = PathResult();
         camera_ray(px, py, lane[i]->rng, lane[i]->o, lane[i]->d);
     }
-    // The first vertex (kLockstepBounces) in lockstep, its rays as packets.
     bool alive[kPathLanes] = {}, wants[kPathLanes] = {}, blocked[kPathLanes] = {};
     std::fill(alive, alive + count, true);
     EmbreeScene::Hit hits[kPathLanes];
