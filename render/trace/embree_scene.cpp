@@ -123,13 +123,18 @@ void fill_packet(Ray8& r, int* mask, const bool* valid, int count, const glm::ve
     }
 }
 
+RTCIntersectContext coherent_context() {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    return ctx;
+}
+
 }  // namespace
 
 void EmbreeScene::intersect8(const bool* valid, int count, const glm::vec3* o, const glm::vec3* d,
                              const float* tnear, Hit* out) const {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    RTCIntersectContext ctx = coherent_context();
     alignas(32) int mask[8];
     alignas(32) RTCRayHit8 rh;
     fill_packet(rh.ray, mask, valid, count, o, d, tnear, nullptr);
@@ -151,9 +156,7 @@ void EmbreeScene::intersect8(const bool* valid, int count, const glm::vec3* o, c
 
 void EmbreeScene::occluded8(const bool* valid, int count, const glm::vec3* o, const glm::vec3* d,
                             const float* tfar, bool* out) const {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    RTCIntersectContext ctx = coherent_context();
     alignas(32) int mask[8];
     alignas(32) RTCRay8 r;
     fill_packet(r, mask, valid, count, o, d, nullptr, tfar);

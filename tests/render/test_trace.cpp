@@ -529,7 +529,10 @@ TEST(TraceIntegrator, StrategiesAgreeWithAreaLights) {
     }
 }
 
-TEST(TraceIntegrator, IdenticalForOneAndTwoThreads) {
+namespace {
+
+// A ball on the painted plane under a sphere light and a constant environment (two candidate lights).
+Scene ball_on_painted_plane() {
     Scene s = plane_scene(eq3_slot(painted_material()));
     s.objects.push_back(SceneObject{"ball", std::make_shared<const TriMesh>([] {
                                         TriMesh m = make_sphere(0.4f, 24, 12);
@@ -539,6 +542,13 @@ TEST(TraceIntegrator, IdenticalForOneAndTwoThreads) {
                                     0});
     s.lights.push_back(Light::make_sphere(glm::vec3(1.f, 2.f, 1.f), 0.3f, glm::vec3(5.f)));
     s.environment = Environment::from_pixels(std::vector<float>(16 * 8 * 3, 0.5f), 16, 8, 1.f, 0.f);
+    return s;
+}
+
+}  // namespace
+
+TEST(TraceIntegrator, IdenticalForOneAndTwoThreads) {
+    Scene s = ball_on_painted_plane();
     s.camera.aperture_radius = 0.05f;
     RenderOptions o = opts(24, 8, 1);
     o.target_error = 0.05f;
@@ -567,16 +577,7 @@ TEST(TraceIntegrator, IdenticalForOneAndTwoThreads) {
 // differently, would not merge into the whole render. 13 samples make a full group and a partial one;
 // two candidate lights make the lanes' shadow rays go to different lights.
 TEST(TraceIntegrator, PacketsOfSamplesGiveTheImageOfSingleRays) {
-    Scene s = plane_scene(eq3_slot(painted_material()));
-    s.objects.push_back(
-        SceneObject{"ball", std::make_shared<const TriMesh>([] {
-                        TriMesh m = make_sphere(0.4f, 24, 12);
-                        transform_mesh(m, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.2f, 0.4f, 0, 1));
-                        return m;
-                    }()),
-                    0});
-    s.lights.push_back(Light::make_sphere(glm::vec3(1.f, 2.f, 1.f), 0.3f, glm::vec3(5.f)));
-    s.environment = Environment::from_pixels(std::vector<float>(16 * 8 * 3, 0.5f), 16, 8, 1.f, 0.f);
+    Scene s = ball_on_painted_plane();
     RenderOptions o = opts(24, 13);
     o.batch = 13;
     RenderResult grouped, single;
