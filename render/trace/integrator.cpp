@@ -153,8 +153,8 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
                             for (int i = 0; i < n; ++i) {
                                 glm::vec3 c = r[i].radiance;
                                 if (!finite3(c) || c.x < 0.f || c.y < 0.f || c.z < 0.f) {
-                                    c = glm::vec3(
-                                        0.f);  // counted as a black sample, so the estimate stays finite
+                                    // Counted as a black sample, so the estimate stays finite.
+                                    c = glm::vec3(0.f);
                                     ++row_rejected;
                                 }
                                 add_sample(q, c, r[i].albedo, r[i].normal, r[i].depth);
