@@ -101,6 +101,7 @@ MG_ALWAYS_INLINE bool Tracer::begin_vertex(PathLane& p, const EmbreeScene::Hit& 
     const glm::vec3& o = p.o;
     const glm::vec3& d = p.d;
     p.shadow = false;
+    ++rays;  // the ray that found `hit`
     if (ray_log_) ray_log_->push_back({o, d, p.tnear, INFINITY, false});
     const bool cache = light_count_ <= kCachedLights;
     auto hit_probability = [&](int i) {
@@ -278,7 +279,6 @@ void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int p
         for (int i = 0; i < count; ++i) {
             wants[i] = false;
             if (!alive[i]) continue;
-            ++rays;
             alive[i] = begin_vertex(*lane[i], hits[i], bounce, rays);
             wants[i] = alive[i] && lane[i]->shadow;
             shadows += wants[i];
@@ -292,7 +292,6 @@ void Tracer::trace_paths(uint32_t pixel, uint32_t first_sample, int count, int p
     for (int i = 0; i < count; ++i) {
         PathLane& p = *lane[i];
         for (int bounce = lockstep; alive[i]; ++bounce) {
-            ++rays;
             if (!begin_vertex(p, embree_.intersect(p.o, p.d, p.tnear), bounce, rays)) break;
             alive[i] = end_vertex(p, p.shadow && embree_.occluded(p.so, p.sd, 0.f, p.stfar), bounce);
         }

@@ -85,7 +85,8 @@ public:
   private:
     struct PathLane;
     /// What the ray of path `p` found: the light it reached (the path ends: false) or the surface, shaded,
-    /// with the next-event estimate prepared up to its shadow ray.
+    /// with the next-event estimate prepared up to its shadow ray. Adds that ray and the shadow ray, if
+    /// any, to `rays`.
     bool begin_vertex(PathLane& p, const EmbreeScene::Hit& hit, int bounce, uint64_t& rays) const;
     /// Adds the next-event estimate unless its shadow ray was `blocked`, then samples the BSDF for the
     /// next ray. False when the path ends.
