@@ -48,8 +48,6 @@ public:
                    bool* out) const;
 
     const TriMesh& mesh(unsigned i) const { return *meshes_[i]; }
-    /// The built Embree scene, for queries this class does not wrap (bench_trace's ray packets).
-    RTCScene handle() const { return scene_; }
     glm::vec3 lower() const { return lo_; }
     glm::vec3 upper() const { return hi_; }
 
