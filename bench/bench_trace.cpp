@@ -188,6 +188,25 @@ bool run_cycles_reference(const nlohmann::json& params, const fs::path& dir, int
     return true;
 }
 
+// matgraph's rays per second on a render with options `o` against raw Embree (rtcIntersect1 and
+// rtcOccluded1 in a bare loop) on the rays that render traces, in the same Embree scene: each the best of 3,
+// the raw loop run between matgraph's repeats so that both see about the same load.
+struct RayRates {
+    double matgraph = 0, raw = 0;  // rays per second
+    double ratio() const { return raw > 0 ? matgraph / raw : 0.0; }
+};
+RayRates measure_ray_rates(const Scene& scene, const RenderOptions& o, uint64_t raw_rays) {
+    RayRates out;
+    std::string err;
+    for (int k = 0; k < 3; ++k) {
+        RenderResult r;
+        if (!trace::render(scene, o, r, err) || !(r.seconds > 0)) return RayRates{};
+        out.matgraph = std::max(out.matgraph, r.rays / r.seconds);
+        out.raw = std::max(out.raw, measure_embree_on_traced_rays(scene, o, raw_rays, o.threads));
+    }
+    return out;
+}
+
 // The direction of the camera ray through image position (fx, fy) in pixels (matgraph's pinhole camera).
 glm::vec3 pixel_direction(const Camera& c, int W, int H, float fx, float fy) {
     const glm::vec3 fwd = glm::normalize(c.look_at - c.position), right = glm::normalize(glm::cross(fwd, c.up)),
@@ -630,9 +649,9 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
     const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
     std::ofstream curves(out_dir / "trace_equal_error.csv"), summary(out_dir / "trace_scenes.csv");
     curves << "scene,renderer,spp,seconds,rel_rmse\n";
-    summary
-        << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,"
-           "matgraph_seconds_at_err,time_ratio,fold_mean_ratio,fold_max_region_dev,fold_silhouette_ratio\n";
+    summary << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,"
+               "matgraph_seconds_at_err,time_ratio,fold_mean_ratio,fold_max_region_dev,fold_silhouette_ratio,"
+               "matgraph_rays_per_s,embree_same_rays_per_s,rays_ratio\n";
     std::string err;
     for (const std::string name : {"cornell", "lowpoly", "veach"}) {
         if (!only.empty() && only != name) continue;  // before the scene writes its OBJ files
@@ -702,6 +721,10 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
             mg_curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
             curves << name << ",matgraph," << spp << "," << r.seconds << "," << mg_curve.back().second << "\n";
         }
+        o.spp = 64;
+        const RayRates rates = measure_ray_rates(m.scene, o, quick ? 2000000 : 8000000);
+        std::printf("%s: matgraph %.3g rays/s, raw Embree on its rays %.3g rays/s: matgraph/raw = %.2f\n",
+                    name.c_str(), rates.matgraph, rates.raw, rates.ratio());
         double e64 = 0, t64 = 0;
         if (have) {
             for (int spp : {16, 64}) {
@@ -734,7 +757,8 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                     name.c_str(), e64, t64, t_mg, t64 > 0 ? t_mg / t64 : 0.0);
         summary << name << "," << mr << "," << dev << "," << sil << "," << e64 << "," << t64 << "," << t_mg
                 << "," << (t64 > 0 ? t_mg / t64 : 0.0) << "," << fold_mr << "," << by_fold.worst_tile << ","
-                << by_fold.silhouettes << "\n";
+                << by_fold.silhouettes << "," << rates.matgraph << "," << rates.raw << "," << rates.ratio()
+                << "\n";
     }
     return 0;
 }
@@ -1011,6 +1035,37 @@ int main(int argc, char** argv) {
                 const double e = rel_rmse(res.beauty, ref.beauty);
                 csv << name << "," << r.spp << "," << res.seconds << "," << e << "," << mean_spp << "\n";
                 std::printf("%-13s spp %4d  %.3f s  rel RMSE %.4f  mean spp %.1f\n", name, r.spp, res.seconds, e, mean_spp);
+            }
+        }
+
+        // Rays per second against raw Embree on the paper's material: as planned (normal-mapped at this
+        // size) and displaced at one vertex per height texel (millions of triangles: Embree's share grows).
+        {
+            std::ofstream rcsv(out_dir / "trace_rays.csv");
+            rcsv << "scene,geometry,triangles,matgraph_rays_per_s,embree_same_rays_per_s,rays_ratio\n";
+            RenderOptions r = o;
+            r.seed = 7;
+            r.spp = quick ? 16 : 64;
+            for (const bool displaced : {false, true}) {
+                r.meso = displaced ? MesoMode::displacement : o.meso;
+                r.displacement_level = displaced ? plan_object_geometry("cloth", cloth, mat, s.camera, W, H,
+                                                                        MesoMode::displacement, 0)
+                                                       .texel_level
+                                                 : o.displacement_level;
+                RenderResult probe;
+                RenderOptions one = r;
+                one.spp = 1;
+                trace::render(s, one, probe, err);
+                size_t tris = 0;
+                for (const ObjectGeometry& g : probe.objects) tris += g.triangles;
+                const RayRates rates = measure_ray_rates(s, r, quick ? 2000000 : 8000000);
+                const char* geo = displaced ? "displaced" : "as planned";
+                std::printf(
+                    "paper's material, %s (%zu triangles): matgraph %.3g rays/s, raw Embree on its rays "
+                    "%.3g rays/s: matgraph/raw = %.2f\n",
+                    geo, tris, rates.matgraph, rates.raw, rates.ratio());
+                rcsv << "paper_material," << geo << "," << tris << "," << rates.matgraph << "," << rates.raw
+                     << "," << rates.ratio() << "\n";
             }
         }
 

@@ -157,23 +157,33 @@ inline float specular_pdf(const Eq3Brdf& f, const Mixture& m, const glm::vec3& w
     return std::isfinite(out) ? out : 0.0f;
 }
 
-inline glm::vec3 cosine_hemisphere(const glm::vec2& u) {
-    // Concentric square-to-disc map (Shirley–Chiu), lifted to the hemisphere.
-    const float sx = 2.0f * u.x - 1.0f, sy = 2.0f * u.y - 1.0f;
-    if (sx == 0.0f && sy == 0.0f) return glm::vec3(0, 0, 1);
-    float r, phi;
-    if (std::fabs(sx) > std::fabs(sy)) {
-        r = sx;
-        phi = (kPi / 4.0f) * (sy / sx);
-    } else {
-        r = sy;
-        phi = kPi / 2.0f - (kPi / 4.0f) * (sx / sy);
-    }
-    const float x = r * std::cos(phi), y = r * std::sin(phi);
-    return glm::vec3(x, y, std::sqrt(pos(1.0f - x * x - y * y)));
+// sin and cos of |x| <= pi/4 from their Taylor series to x^9 and x^10: the first terms left out are below
+// 2e-9, under float's rounding. The concentric map's angles never leave that range, and libm's sincosf
+// was a sixth of the cost of a Lambert sample.
+inline void sincos_quarter(float x, float& s, float& c) {
+    const float x2 = x * x;
+    s = x * (1.f + x2 * (-1.f / 6.f + x2 * (1.f / 120.f + x2 * (-1.f / 5040.f + x2 * (1.f / 362880.f)))));
+    c = 1.f + x2 * (-0.5f +
+                    x2 * (1.f / 24.f + x2 * (-1.f / 720.f + x2 * (1.f / 40320.f + x2 * (-1.f / 3628800.f)))));
 }
 
 }  // namespace
+
+glm::vec3 sample_cosine_hemisphere(const glm::vec2& u) {
+    const float a = 2.f * u.x - 1.f, c = 2.f * u.y - 1.f;
+    if (a == 0.f && c == 0.f) return {0.f, 0.f, 1.f};
+    float x, y, s, co;
+    if (std::abs(a) > std::abs(c)) {
+        sincos_quarter((kPi / 4.f) * (c / a), s, co);  // phi = pi/4 c/a
+        x = a * co;
+        y = a * s;
+    } else {
+        sincos_quarter((kPi / 4.f) * (a / c), s, co);  // phi = pi/2 - pi/4 a/c: cos and sin swap
+        x = c * s;
+        y = c * co;
+    }
+    return {x, y, std::sqrt(std::max(0.f, 1.f - x * x - y * y))};
+}
 
 void Eq3Brdf::set_rotation(float radians) {
     rotation_cos = std::cos(radians);
@@ -241,7 +251,7 @@ std::optional<BrdfSample> Eq3Brdf::sample(const glm::vec3& wo, const glm::vec2& 
         s.wi = 2.0f * wo_h * h - wo;
         s.from_specular = true;
     } else {
-        s.wi = cosine_hemisphere(u);
+        s.wi = sample_cosine_hemisphere(u);
     }
     const float l2 = glm::dot(s.wi, s.wi);
     if (!(l2 > 0.0f) || !std::isfinite(l2)) return std::nullopt;

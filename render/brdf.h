@@ -63,4 +63,8 @@ struct Eq3Brdf {
 /// "albedo > 1": energy is not normalised (SPEC 4), so a painted material may reflect more than arrives.
 glm::vec3 directional_albedo(const Eq3Brdf& f, const glm::vec3& wo, int n = 32);
 
+/// A cosine-weighted direction about +z from u in [0,1)^2 (Shirley-Chiu concentric disc, lifted to the
+/// hemisphere); pdf = z / pi. The diffuse sampler of every BSDF (Eq. 3's diffuse term, Lambert).
+glm::vec3 sample_cosine_hemisphere(const glm::vec2& u);
+
 }  // namespace matgraph::render

@@ -3,42 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "core/math.h"
 #include "render/trace/lights.h"
 
 namespace matgraph::render::trace {
-
-namespace {
-
-// sin and cos of |x| <= pi/4 from their Taylor series to x^9 and x^10: the first terms left out are below
-// 2e-9, under float's rounding. The concentric map's angles never leave that range, and libm's sincosf
-// was a sixth of the cost of a Lambert sample.
-void sincos_quarter(float x, float& s, float& c) {
-    const float x2 = x * x;
-    s = x * (1.f + x2 * (-1.f / 6.f + x2 * (1.f / 120.f + x2 * (-1.f / 5040.f + x2 * (1.f / 362880.f)))));
-    c = 1.f + x2 * (-0.5f +
-                    x2 * (1.f / 24.f + x2 * (-1.f / 720.f + x2 * (1.f / 40320.f + x2 * (-1.f / 3628800.f)))));
-}
-
-}  // namespace
-
-glm::vec3 sample_cosine_hemisphere(const glm::vec2& u) {
-    const float a = 2.f * u.x - 1.f, c = 2.f * u.y - 1.f;
-    float x = 0.f, y = 0.f;
-    if (a == 0.f && c == 0.f) return {0.f, 0.f, 1.f};
-    float s, co;
-    if (std::abs(a) > std::abs(c)) {
-        sincos_quarter((kPi / 4.f) * (c / a), s, co);  // phi = pi/4 c/a
-        x = a * co;
-        y = a * s;
-    } else {
-        sincos_quarter((kPi / 4.f) * (a / c), s, co);  // phi = pi/2 - pi/4 a/c: cos and sin swap
-        x = c * s;
-        y = c * co;
-    }
-    return {x, y, std::sqrt(std::max(0.f, 1.f - x * x - y * y))};
-}
 
 glm::vec3 orthogonal_tangent(const glm::vec3& n, const glm::vec3& hint, float min_length) {
     glm::vec3 t = hint - n * glm::dot(n, hint);
@@ -134,10 +104,11 @@ float Bsdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
 
 bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSample& out) const {
     glm::vec3 wl;
+    std::optional<BrdfSample> s;
     if (kind != Kind::lambert) {
         const glm::vec3 lo = to_local(wo);
         if (lo.z <= 0.f) return false;
-        const auto s = kind == Kind::eq3 ? brdf.sample(lo, u, u_lobe) : ggx.sample(lo, u);
+        s = kind == Kind::eq3 ? brdf.sample(lo, u, u_lobe) : ggx.sample(lo, u);
         if (!s || !(s->pdf > 0.f) || s->wi.z <= 0.f) return false;
         wl = s->wi;
     } else {
@@ -147,15 +118,24 @@ bool Bsdf::sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe, BsdfSam
     }
     glm::vec3 wi = glm::normalize(to_world(wl));
     const float cg = glm::dot(wi, ng);
-    if (cg < 0.f) {
+    const bool mirrored = cg < 0.f;
+    if (mirrored) {
         if (!fold) return false;
         wi = glm::normalize(mirror(wi));
     }
     if (!(std::abs(cg) > 1e-7f)) return false;  // on the geometric horizon: no light arrives there
-    // Both terms of the folded BSDF for the final direction (whichever of the two was sampled).
     out.wi = wi;
-    out.pdf = pdf(wo, wi);
-    out.f_cos = lambert() ? diffuse * out.pdf : eval_cos(wo, wi);  // Lambert: f_cos' = albedo * pdf'
+    if (s && !mirrored && !(fold && glm::dot(mirror(wi), n) > 0.f)) {
+        // Outside the wedge between the two horizons the folded BSDF is the shading-frame BRDF alone, and
+        // its sampler has just evaluated both for this direction: evaluating them again cost a fifth of an
+        // Eq. 3 vertex.
+        out.pdf = s->pdf;
+        out.f_cos = s->f_cos;
+    } else {
+        // Both terms of the folded BSDF for the final direction (whichever of the two was sampled).
+        out.pdf = pdf(wo, wi);
+        out.f_cos = lambert() ? diffuse * out.pdf : eval_cos(wo, wi);  // Lambert: f_cos' = albedo * pdf'
+    }
     return out.pdf > 0.f && std::isfinite(out.pdf);
 }
 

@@ -94,7 +94,7 @@ struct Bsdf {
 /// to n, any unit vector orthogonal to n.
 glm::vec3 orthogonal_tangent(const glm::vec3& n, const glm::vec3& hint, float min_length);
 
-/// A cosine-weighted direction about +z from u in [0,1)^2 (concentric disc mapping); pdf = z / pi.
-glm::vec3 sample_cosine_hemisphere(const glm::vec2& u);
+/// The cosine-weighted sampler every BSDF here uses (render/brdf.h).
+using matgraph::render::sample_cosine_hemisphere;
 
 }  // namespace matgraph::render::trace

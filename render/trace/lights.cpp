@@ -456,13 +456,23 @@ glm::vec3 Environment::uv_to_dir(const glm::vec2& uv) const {
     return glm::vec3(st * std::sin(phi), std::cos(theta), -st * std::cos(phi));
 }
 
+const float* Environment::texel(const glm::vec2& uv) const {
+    const int i = std::clamp(int(uv.x * w_), 0, w_ - 1), j = std::clamp(int(uv.y * h_), 0, h_ - 1);
+    return &map_[(size_t(j) * w_ + i) * 3];
+}
+
+// The map's pdf per unit area of [0,1)^2 over the lat-long Jacobian 2 pi^2 sin(theta); sin(theta) from d
+// itself, not from v (sin(acos(y)) is the same number at the price of two more transcendentals).
+float Environment::map_pdf(const glm::vec3& d, const glm::vec2& uv) const {
+    const float st = std::sqrt(std::max(0.f, 1.f - d.y * d.y));
+    if (st <= 1e-6f) return 0.f;
+    return dist_.pdf(uv) / (2.f * kPi * kPi * st);
+}
+
 glm::vec3 Environment::eval(const glm::vec3& d) const {
     if (!active_) return glm::vec3(0.f);
     if (map_.empty()) return constant_;
-    const glm::vec2 uv = dir_to_uv(d);
-    // Nearest texel: exactly the piecewise-constant function the sampler draws from.
-    const int i = std::clamp(int(uv.x * w_), 0, w_ - 1), j = std::clamp(int(uv.y * h_), 0, h_ - 1);
-    const float* px = &map_[(size_t(j) * w_ + i) * 3];
+    const float* px = texel(dir_to_uv(d));
     return glm::vec3(px[0], px[1], px[2]);
 }
 
@@ -482,17 +492,31 @@ bool Environment::sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance,
     if (pa <= 0.f || st <= 1e-6f) return false;
     wi = uv_to_dir(uv);
     pdf = pa / (2.f * kPi * kPi * st);
-    radiance = eval(wi);
+    // The texel the sample was drawn in, whose pdf that is (not the direction mapped back onto the map).
+    const float* px = texel(uv);
+    radiance = glm::vec3(px[0], px[1], px[2]);
     return true;
 }
 
 float Environment::pdf(const glm::vec3& d) const {
     if (!active_) return 0.f;
     if (map_.empty()) return 1.f / (4.f * kPi);
+    return map_pdf(d, dir_to_uv(d));
+}
+
+glm::vec3 Environment::eval_and_pdf_at(const glm::vec3& n, const glm::vec3& d, float& pdf) const {
+    if (!active_) {
+        pdf = 0.f;
+        return glm::vec3(0.f);
+    }
+    if (map_.empty()) {
+        pdf = pdf_at(n, d);
+        return constant_;
+    }
     const glm::vec2 uv = dir_to_uv(d);
-    const float st = std::sin(uv.y * kPi);
-    if (st <= 1e-6f) return 0.f;
-    return dist_.pdf(uv) / (2.f * kPi * kPi * st);
+    pdf = map_pdf(d, uv);
+    const float* px = texel(uv);
+    return glm::vec3(px[0], px[1], px[2]);
 }
 
 bool Environment::sample_at(const glm::vec3& n, const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const {

@@ -121,6 +121,8 @@ public:
     bool sample_at(const glm::vec3& n, const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const;
     /// The solid-angle pdf sample_at(n, ...) gives direction d.
     float pdf_at(const glm::vec3& n, const glm::vec3& d) const;
+    /// eval(d) and pdf_at(n, d) together, d mapped onto the map once (a BSDF ray that escaped needs both).
+    glm::vec3 eval_and_pdf_at(const glm::vec3& n, const glm::vec3& d, float& pdf) const;
     float weight() const;
     /// The luminance of the irradiance it gives an unoccluded surface (for choosing among lights).
     float selection_weight() const;
@@ -129,6 +131,10 @@ public:
 private:
     glm::vec2 dir_to_uv(const glm::vec3& d) const;
     glm::vec3 uv_to_dir(const glm::vec2& uv) const;
+    /// The texel holding uv (nearest: the piecewise-constant function the sampler draws from).
+    const float* texel(const glm::vec2& uv) const;
+    /// The solid-angle pdf of the map's sampler for direction d at uv = dir_to_uv(d).
+    float map_pdf(const glm::vec3& d, const glm::vec2& uv) const;
     bool active_ = false;
     glm::vec3 constant_{0.f};
     std::vector<float> map_;  // RGB

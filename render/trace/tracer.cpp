@@ -129,10 +129,14 @@ MG_ALWAYS_INLINE bool Tracer::begin_vertex(PathLane& p, const EmbreeScene::Hit& 
     }
     if (!hit.found()) {
         if (scene_.environment.active()) {
-            const glm::vec3 Le = scene_.environment.eval(d);
-            const float pdf_e = bounce > 0 ? scene_.environment.pdf_at(p.prev_n, d) *
-                                                 hit_probability(int(scene_.lights.size()))
-                                           : 0.f;
+            float pdf_e = 0.f;
+            glm::vec3 Le;
+            if (bounce > 0) {
+                Le = scene_.environment.eval_and_pdf_at(p.prev_n, d, pdf_e);
+                pdf_e *= hit_probability(int(scene_.lights.size()));
+            } else {
+                Le = scene_.environment.eval(d);
+            }
             p.L += p.beta * Le * emission_weight(bounce, p.prev_pdf, pdf_e, count_hits, use_nee);
         }
         for (size_t i = 0; i < scene_.lights.size(); ++i) {
@@ -217,7 +221,7 @@ MG_ALWAYS_INLINE bool Tracer::end_vertex(PathLane& p, bool blocked, int bounce) 
     // Directions the shading frame sends below the geometric surface come back folded (bsdf.h).
     BsdfSample bs;
     if (!sp.bsdf.sample(wo, p.ub, p.ulobe, bs)) return false;
-    p.beta *= bs.f_cos / bs.pdf;
+    p.beta *= bs.f_cos * (1.f / bs.pdf);  // one division, not one per channel
     if (!finite3(p.beta)) return false;
     if (bounce + 1 >= opt_.rr_depth) {
         // Survival probability = the largest throughput channel, up to 1: a path that still carries all
@@ -400,6 +404,8 @@ void Tracer::setup_camera() {
     up_ = glm::cross(right_, fwd_);
     tan_half_ = std::tan(0.5f * c.fov_y_deg * kPi / 180.f);
     aspect_ = float(opt_.width) / float(opt_.height);
+    pixel_x_ = 2.f * tan_half_ * aspect_ / float(opt_.width);
+    pixel_y_ = 2.f * tan_half_ / float(opt_.height);
     focus_ = c.focus_distance > 0.f ? c.focus_distance : glm::length(c.look_at - c.position);
 }
 
@@ -408,8 +414,8 @@ void Tracer::camera_ray(int px, int py, PixelSampler& rng, glm::vec3& o, glm::ve
     rng.pair(0, jx, jy);
     if (scene_.camera.aperture_radius > 0.f) rng.pair(1, lx, ly);
     rng.skip_pairs(2);
-    const float x = (2.f * (px + jx) / opt_.width - 1.f) * tan_half_ * aspect_;
-    const float y = (1.f - 2.f * (py + jy) / opt_.height) * tan_half_;
+    const float x = (px + jx) * pixel_x_ - tan_half_ * aspect_;
+    const float y = tan_half_ - (py + jy) * pixel_y_;
     d = glm::normalize(fwd_ + right_ * x + up_ * y);
     o = scene_.camera.position;
     if (scene_.camera.aperture_radius > 0.f) {
@@ -461,10 +467,14 @@ void Tracer::shade(const EmbreeScene::Hit& hit, const glm::vec3& ro, const glm::
         const glm::vec3 t = orthogonal_tangent(ns, glm::vec3(t4), 1e-8f);
         const glm::vec3 b = hand * glm::cross(ns_mesh, t);  // +v
         bs.kind = Bsdf::Kind::eq3;
-        bs.brdf = slot.shading->brdf_at(sp.uv);
         glm::vec3 n = ns;
-        if (normal_mapped_[hit.geom]) {
-            const glm::vec3 nt = slot.shading->normal_at(sp.uv);
+        if (!normal_mapped_[hit.geom]) {
+            bs.brdf = slot.shading->brdf_at(sp.uv);
+        } else {
+            // Both maps at once: one texel footprint where they share a grid.
+            const render::SurfacePoint texels = slot.shading->surface_at(sp.uv);
+            bs.brdf = texels.brdf;
+            const glm::vec3 nt = texels.normal;
             const glm::vec3 np = t * nt.x + b * nt.y + ns * nt.z;
             const float lp = glm::length(np);
             // A mapped normal the viewer sees from behind is bent like any other (set_frame).

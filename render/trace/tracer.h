@@ -143,6 +143,7 @@ public:
     int sole_light_lambert_ = -1, sole_light_other_ = -1;
     glm::vec3 fwd_, right_, up_;
     float tan_half_ = 1.f, aspect_ = 1.f, focus_ = 1.f;
+    float pixel_x_ = 0.f, pixel_y_ = 0.f;  // one pixel's extent on the image plane at distance 1 (x, y)
 };
 
 }  // namespace matgraph::render::trace
