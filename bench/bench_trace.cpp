@@ -3,7 +3,9 @@
 //  1. against Blender's Cycles on one matched scene (same OBJ files, camera, diffuse materials, one quad area
 //     light, constant environment, no denoising, no adaptive sampling, equal spp): paths per second and the
 //     relative RMSE of each against its own high-spp reference (and the two references against each other);
-//  2. matgraph's rays per second against a raw rtcIntersect1 loop on random rays in the same scene;
+//  2. matgraph's rays per second against a raw rtcIntersect1 loop on random rays in the same scene and on
+//     the rays matgraph traces (rtcIntersect1 + rtcOccluded1); the latter also for every --scenes scene
+//     (trace_scenes.csv) and for the paper's material of 3 (OUT_DIR/trace_rays.csv);
 //  3. RMSE against time for BSDF sampling only, light sampling only, MIS, and MIS with adaptive sampling on a
 //     painted anisotropic material under a synthetic HDR environment;
 //  4. meso-geometry: normal mapping against true displacement (time and error).
