@@ -238,14 +238,17 @@ float Light::selection_weight(const glm::vec3& p, const glm::vec3& n) const {
         const glm::vec3 dc = center - p;
         const float d2 = glm::dot(dc, dc);
         if (d2 <= radius * radius) return luminance(radiance) * kPi;
-        const float d = std::sqrt(d2);
-        const float sin_m = std::min(1.f, radius / d), cos_m = std::sqrt(std::max(0.f, 1.f - sin_m * sin_m));
-        const float c = glm::dot(dc / d, n);
+        // Without branches on the cosine: every vertex weighs every light, and whether a sphere is below
+        // the horizon is a coin toss for the branch predictor.
+        const float inv_d = 1.f / std::sqrt(d2);
+        const float sin_m = std::min(1.f, radius * inv_d),
+                    cos_m = std::sqrt(std::max(0.f, 1.f - sin_m * sin_m));
+        const float c = glm::dot(dc, n) * inv_d;
         // cos(angle - angular radius) bounds the cosine over the disc the sphere covers.
         const float s = std::sqrt(std::max(0.f, 1.f - c * c));
         const float cb = std::clamp(c * cos_m + s * sin_m, 0.f, 1.f);
-        if (c < -sin_m) return 0.f;
-        return luminance(radiance) * 2.f * kPi * std::max(1e-6f, 1.f - cos_m) * std::max(cb, 1e-3f);
+        const float w = luminance(radiance) * 2.f * kPi * std::max(1e-6f, 1.f - cos_m) * std::max(cb, 1e-3f);
+        return c < -sin_m ? 0.f : w;
     }
     case Type::quad: {
         const float side = glm::dot(p - corner, normal);
@@ -323,42 +326,6 @@ bool Light::sample(const glm::vec3& p, const glm::vec2& u, LightSample& out) con
         out.delta = false;
         return true;
     }
-    }
-    return false;
-}
-
-bool Light::intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const {
-    if (type == Type::sphere) {
-        // The discriminant as r^2 - (distance from the centre to the ray's line)^2, not b^2 - c: near a
-        // far sphere's silhouette b^2 and c are nearly equal and their difference kept few digits.
-        const glm::vec3 oc = o - center;
-        const float b = glm::dot(oc, d);
-        const glm::vec3 off_line = oc - b * d;
-        const float disc = radius * radius - glm::dot(off_line, off_line);
-        if (disc < 0.f) return false;
-        const float c = glm::dot(oc, oc) - radius * radius;
-        // The root away from zero directly, the other from the product of the roots (c).
-        const float q = -b - std::copysign(std::sqrt(disc), b);
-        float t0 = q != 0.f ? c / q : 0.f, t1 = q;
-        if (t0 > t1) std::swap(t0, t1);
-        float tt = t0;
-        if (tt <= 1e-6f) tt = t1;
-        if (tt <= 1e-6f || tt >= tmax) return false;
-        t = tt;
-        return true;
-    }
-    if (type == Type::quad) {
-        const float dn = glm::dot(d, normal);
-        if (std::abs(dn) < 1e-12f) return false;
-        if (!two_sided && dn >= 0.f) return false;  // seen from behind: no emission, and not an occluder
-        const float tt = glm::dot(corner - o, normal) / dn;
-        if (tt <= 1e-6f || tt >= tmax) return false;
-        const glm::vec3 q = o + tt * d - corner;
-        const float l1 = glm::dot(edge1, edge1), l2 = glm::dot(edge2, edge2);
-        const float a = glm::dot(q, edge1) / l1, b = glm::dot(q, edge2) / l2;
-        if (a < 0.f || a > 1.f || b < 0.f || b > 1.f) return false;
-        t = tt;
-        return true;
     }
     return false;
 }

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -92,6 +93,43 @@ struct Light {
     // sin^2 / (1 + cos), which keeps its digits for small far spheres; `cos_m` gets the cosine.
     float sphere_cone_height(float d2, float& cos_m) const;
 };
+
+// Inline: the tracer tests every area light against every ray it traces.
+inline bool Light::intersect(const glm::vec3& o, const glm::vec3& d, float tmax, float& t) const {
+    if (type == Type::sphere) {
+        // The discriminant as r^2 - (distance from the centre to the ray's line)^2, not b^2 - c: near a
+        // far sphere's silhouette b^2 and c are nearly equal and their difference kept few digits.
+        const glm::vec3 oc = o - center;
+        const float b = glm::dot(oc, d);
+        const glm::vec3 off_line = oc - b * d;
+        const float disc = radius * radius - glm::dot(off_line, off_line);
+        if (disc < 0.f) return false;
+        const float c = glm::dot(oc, oc) - radius * radius;
+        // The root away from zero directly, the other from the product of the roots (c).
+        const float q = -b - std::copysign(std::sqrt(disc), b);
+        float t0 = q != 0.f ? c / q : 0.f, t1 = q;
+        if (t0 > t1) std::swap(t0, t1);
+        float tt = t0;
+        if (tt <= 1e-6f) tt = t1;
+        if (tt <= 1e-6f || tt >= tmax) return false;
+        t = tt;
+        return true;
+    }
+    if (type == Type::quad) {
+        const float dn = glm::dot(d, normal);
+        if (std::abs(dn) < 1e-12f) return false;
+        if (!two_sided && dn >= 0.f) return false;  // seen from behind: no emission, and not an occluder
+        const float tt = glm::dot(corner - o, normal) / dn;
+        if (tt <= 1e-6f || tt >= tmax) return false;
+        const glm::vec3 q = o + tt * d - corner;
+        const float l1 = glm::dot(edge1, edge1), l2 = glm::dot(edge2, edge2);
+        const float a = glm::dot(q, edge1) / l1, b = glm::dot(q, edge2) / l2;
+        if (a < 0.f || a > 1.f || b < 0.f || b > 1.f) return false;
+        t = tt;
+        return true;
+    }
+    return false;
+}
 
 /// Closed form for checks: the irradiance at p (unit normal n) from a quad light facing p, per unit of its
 /// radiance. The quad is clipped to p's upper hemisphere, then Lambert's polygon formula

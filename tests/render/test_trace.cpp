@@ -182,8 +182,13 @@ TEST(TraceLights, EnvironmentSamplingIsConsistent) {
             continue;
         }
         // Float rounding may move a sample on a texel border to its neighbour.
-        if (std::abs(pdf - env.pdf(wi)) > 1e-3f * pdf + 1e-6f) ++mismatched;
+        if (std::abs(pdf - env.pdf(wi)) > 1e-3f * pdf + 1e-6f || L != env.eval(wi)) ++mismatched;
         est += L.y / pdf;
+        // What a BSDF ray that escaped along wi reads: the same radiance and pdf as the two lookups.
+        float pdf_both = -1.f;
+        const glm::vec3 n_up(0, 1, 0);
+        EXPECT_EQ(env.eval_and_pdf_at(n_up, wi, pdf_both), env.eval(wi));
+        EXPECT_NEAR(pdf_both, env.pdf_at(n_up, wi), 1e-6f * env.pdf_at(n_up, wi));
     }
     EXPECT_LT(failed, n / 1000);
     EXPECT_LT(mismatched, n / 200);
