@@ -14,8 +14,9 @@
 // 1024-spp matgraph reference (the references agree, see --isolate), into OUT_DIR/trace_noise.csv.
 // --isolate renders only the simplified variants of the matched scene (floor only, sky only, quad only,
 // direct light only) by both renderers, against closed forms where there are, into OUT_DIR/trace_isolate.csv.
-// --scenes [--scene NAME]: the Cornell box, a smooth low-poly mesh on a floor under a quad and a sky, and
-// Veach's MIS scene (GGX plates, sphere lights), by both renderers: agreement of the references (mean, 4x4
+// --scenes [--scene NAME]: the Cornell box, a smooth low-poly mesh on a floor under a quad and a sky,
+// Veach's MIS scene (GGX plates, sphere lights), and the matched scene's objects under an HDR sky with a
+// sun (hdr), by both renderers: agreement of the references (mean, 4x4
 // tiles, silhouettes) and the time matgraph needs to reach Cycles' 64-spp error, into
 // OUT_DIR/trace_scenes.csv and trace_equal_error.csv. matgraph is compared under Cycles' convention for
 // directions below the geometric surface (dropped: RenderOptions::fold_below_surface off), and a second
@@ -84,6 +85,9 @@ struct Matched {
     // Sphere lights the camera sees (centre, radius): their pixels are masked before comparing (both
     // renderers show them; their edges' noise from a radiance in the hundreds would swamp every error).
     std::vector<glm::vec4> visible_spheres;
+    // Pixels brighter than 1.5 see an area light (Cycles hides those from camera rays): masked before
+    // comparing. Off where the bright pixels are sunlit surfaces both renderers show.
+    bool mask_bright = true;
 };
 
 // Which parts of the matched scene a render has (the isolating variants leave some out).
@@ -526,6 +530,53 @@ Matched lowpoly_scene(const fs::path& dir, int w, int h) {
     return m;
 }
 
+// A lat-long HDR sky for the "hdr" scene (row 0 = zenith, matgraph's mapping): warmer towards +x and
+// cooler towards -x, so that the sky the camera sees differs with azimuth as well as with height, a ground
+// colour below the horizon, and a sun of 5 degrees radius.
+std::vector<float> hdr_sky_pixels(int w, int h) {
+    std::vector<float> px(size_t(w) * h * 3);
+    const glm::vec3 sun = glm::normalize(glm::vec3(-0.7f, 0.55f, -0.45f));
+    for (int j = 0; j < h; ++j)
+        for (int i = 0; i < w; ++i) {
+            const float th = kPi * (j + 0.5f) / h, ph = (float(i + 0.5f) / w - 0.5f) * 2 * kPi;
+            const glm::vec3 d(std::sin(th) * std::sin(ph), std::cos(th), -std::sin(th) * std::cos(ph));
+            const float warm = 0.5f + 0.5f * d.x;
+            glm::vec3 c = d.y > 0
+                              ? glm::mix(glm::vec3(0.9f, 0.75f, 0.55f) * (0.6f + warm),
+                                         glm::vec3(0.25f, 0.4f, 0.9f) * (1.4f - 0.6f * warm), std::sqrt(d.y))
+                              : glm::vec3(0.2f, 0.16f, 0.12f) * (0.7f + 0.6f * warm);
+            if (glm::dot(d, sun) > std::cos(5.f * kPi / 180)) c = glm::vec3(520.f, 480.f, 420.f);
+            for (int k = 0; k < 3; ++k) px[(size_t(j) * w + i) * 3 + k] = c[k];
+        }
+    return px;
+}
+
+// The matched scene's floor, ball and cloth patch, diffuse, under an HDR sky with a sun and no other light:
+// the environment's importance sampling and MIS against Cycles' (the map written as EXR for Blender, looked
+// up at the nearest texel by both). The paper's material has no Cycles counterpart, so the cloth is diffuse.
+Matched hdr_scene(const fs::path& dir, int w, int h) {
+    Matched m;
+    m.mask_bright = false;
+    m.blender["objects"] = nlohmann::json::array();
+    add_object(m, dir, "hdr", "floor", make_plane(6.f, 1), glm::vec3(0.6f));
+    TriMesh ball = make_sphere(0.6f, 64, 32), cloth = make_cloth(1.6f, 48);
+    transform_mesh(ball, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -0.8f, 0.6f, 0.f, 1));
+    transform_mesh(cloth, glm::mat4(1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0.9f, 0.45f, 0.3f, 1));
+    add_object(m, dir, "hdr", "ball", ball, glm::vec3(0.8f, 0.3f, 0.2f));
+    add_object(m, dir, "hdr", "cloth", cloth, glm::vec3(0.2f, 0.5f, 0.8f));
+    set_camera(m, {0.f, 1.3f, 4.4f}, {0.f, 0.7f, 0.f}, 40.f, w, h);
+    const int sw = 256, sh = 128;
+    std::vector<float> px = hdr_sky_pixels(sw, sh);
+    const fs::path exr = dir / "trace_hdr_sky.exr";
+    OIIO::ImageBuf sky(OIIO::ImageSpec(sw, sh, 3, OIIO::TypeDesc::FLOAT));
+    sky.set_pixels(sky.roi(), OIIO::TypeDesc::FLOAT, px.data());
+    if (!sky.write(exr.string()))
+        std::fprintf(stderr, "bench_trace: cannot write %s\n", exr.string().c_str());
+    m.blender["environment_map"] = fs::absolute(exr).string();
+    m.scene.environment = Environment::from_pixels(std::move(px), sw, sh, 1.f, 0.f);
+    return m;
+}
+
 // After Veach's MIS scene (thesis, fig. 9.2): four glossy plates from nearly mirror-like to rough, tilted so
 // that the camera sees the lights' reflections across them, and four sphere lights of one power whose radii
 // span 20x, over a diffuse floor and back wall. Each plate is best sampled by a different strategy: BSDF
@@ -655,11 +706,12 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                "matgraph_seconds_at_err,time_ratio,fold_mean_ratio,fold_max_region_dev,fold_silhouette_ratio,"
                "matgraph_rays_per_s,embree_same_rays_per_s,rays_ratio\n";
     std::string err;
-    for (const std::string name : {"cornell", "lowpoly", "veach"}) {
+    for (const std::string name : {"cornell", "lowpoly", "veach", "hdr"}) {
         if (!only.empty() && only != name) continue;  // before the scene writes its OBJ files
         Matched m = name == "cornell"   ? cornell_scene(out_dir, W, H)
                     : name == "lowpoly" ? lowpoly_scene(out_dir, W, H)
-                                        : veach_scene(out_dir, W, H);
+                    : name == "veach"   ? veach_scene(out_dir, W, H)
+                                        : hdr_scene(out_dir, W, H);
         RenderOptions o = options_from_scene(m.scene);
         o.threads = 2;
         o.max_depth = depth;
@@ -695,7 +747,7 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
         // highlights are brighter than 1.5 and are what that scene is about).
         std::vector<uint8_t> sees_light(size_t(W) * H, 0), masked(sees_light.size(), 0);
         if (!m.visible_spheres.empty()) sees_light = sphere_pixels(m.scene, m.visible_spheres, W, H);
-        else
+        else if (m.mask_bright)
             for (size_t k = 0; k < sees_light.size(); ++k) sees_light[k] = ref.beauty[3 * k] > 1.5f;
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x)
@@ -790,7 +842,7 @@ int main(int argc, char** argv) {
             std::fprintf(help ? stdout : stderr,
                          "usage: bench_trace [OUT_DIR] [--no-cycles] [--quick] [--isolate | --noise | "
                          "--matched-only]\n"
-                         "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach] "
+                         "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach|hdr] "
                          "[--fold]\n"
                          "                   [--no-cycles] [--quick]\n"
                          "OUT_DIR defaults to bench/results.%s\n",

@@ -110,13 +110,31 @@ if q:
     light.rotation_quaternion = Matrix((x, y, z)).transposed().to_quaternion()
     scene.collection.objects.link(light)
 
-# Constant environment.
+# Constant environment, or a lat-long map ("environment_map", an EXR in matgraph's mapping).
 world = bpy.data.worlds.new("world")
 world.use_nodes = True
 bg = world.node_tree.nodes["Background"]
 env = params.get("environment") or [0.0, 0.0, 0.0]  # null = black world
 bg.inputs["Color"].default_value = (*env, 1.0)
 bg.inputs["Strength"].default_value = 1.0
+if params.get("environment_map"):
+    tree = world.node_tree
+    tex = tree.nodes.new("ShaderNodeTexEnvironment")
+    tex.image = bpy.data.images.load(params["environment_map"])
+    tex.image.colorspace_settings.name = "Non-Color"  # linear radiance as written
+    tex.interpolation = "Closest"  # matgraph reads the nearest texel, the function its sampler draws from
+    tex.projection = "EQUIRECTANGULAR"
+    # matgraph's u is 0.5 + atan2(x, -z) / 2 pi in its +y-up frame; Cycles' is 0.5 - atan2(y, x) / 2 pi in
+    # Blender's +z-up one: the same sense, a quarter turn apart, which the mapping's turn about z undoes.
+    coord = tree.nodes.new("ShaderNodeTexCoord")
+    mapping = tree.nodes.new("ShaderNodeMapping")
+    mapping.vector_type = "VECTOR"
+    mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(params.get("environment_map_turn_deg", -90.0)))
+    tree.links.new(coord.outputs["Generated"], mapping.inputs["Vector"])
+    tree.links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
+    tree.links.new(tex.outputs["Color"], bg.inputs["Color"])
+    world.cycles.sampling_method = "MANUAL"
+    world.cycles.sample_map_resolution = 2048
 scene.world = world
 
 # Cycles settings matched to matgraph's: path tracing with NEE + MIS, no denoising, no adaptive sampling.
