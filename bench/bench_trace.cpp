@@ -851,6 +851,12 @@ int main(int argc, char** argv) {
         } else
             out_dir = a;
     }
+    if (!only_scene.empty() && only_scene != "cornell" && only_scene != "lowpoly" && only_scene != "veach" &&
+        only_scene != "hdr") {
+        std::fprintf(stderr, "bench_trace: unknown scene '%s' (--scene cornell, lowpoly, veach or hdr)\n",
+                     only_scene.c_str());
+        return 2;
+    }
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
