@@ -741,6 +741,10 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
             have_blender &&
             run_cycles_reference(m.blender, out_dir, ref_spp, depth, name + "_ref", cy_ref, s_ref, 99) &&
             run_cycles(m.blender, out_dir, 1, depth, name + "_1spp", cy_1, s_1, 5);
+        if (have_blender && !have)
+            std::fprintf(stderr,
+                         "bench_trace: %s: Cycles failed, see %s/trace_cycles_%s_*.log; matgraph only\n",
+                         name.c_str(), out_dir.string().c_str(), name.c_str());
         // Cycles 3.4 does not show area lights to camera rays; matgraph does. Pixels that see the light
         // (radiance above 1.5, nothing else in the quad-lit scenes comes near) and their neighbours are set
         // to 0 in every image before comparing; with sphere lights, the pixels that see them (the plates'
