@@ -423,9 +423,10 @@ glm::vec3 Environment::uv_to_dir(const glm::vec2& uv) const {
     return glm::vec3(st * std::sin(phi), std::cos(theta), -st * std::cos(phi));
 }
 
-const float* Environment::texel(const glm::vec2& uv) const {
+glm::vec3 Environment::texel(const glm::vec2& uv) const {
     const int i = std::clamp(int(uv.x * w_), 0, w_ - 1), j = std::clamp(int(uv.y * h_), 0, h_ - 1);
-    return &map_[(size_t(j) * w_ + i) * 3];
+    const float* px = &map_[(size_t(j) * w_ + i) * 3];
+    return glm::vec3(px[0], px[1], px[2]);
 }
 
 // The map's pdf per unit area of [0,1)^2 over the lat-long Jacobian 2 pi^2 sin(theta); sin(theta) from d
@@ -439,8 +440,7 @@ float Environment::map_pdf(const glm::vec3& d, const glm::vec2& uv) const {
 glm::vec3 Environment::eval(const glm::vec3& d) const {
     if (!active_) return glm::vec3(0.f);
     if (map_.empty()) return constant_;
-    const float* px = texel(dir_to_uv(d));
-    return glm::vec3(px[0], px[1], px[2]);
+    return texel(dir_to_uv(d));
 }
 
 bool Environment::sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const {
@@ -460,8 +460,7 @@ bool Environment::sample(const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance,
     wi = uv_to_dir(uv);
     pdf = pa / (2.f * kPi * kPi * st);
     // The texel the sample was drawn in, whose pdf that is (not the direction mapped back onto the map).
-    const float* px = texel(uv);
-    radiance = glm::vec3(px[0], px[1], px[2]);
+    radiance = texel(uv);
     return true;
 }
 
@@ -482,8 +481,7 @@ glm::vec3 Environment::eval_and_pdf_at(const glm::vec3& n, const glm::vec3& d, f
     }
     const glm::vec2 uv = dir_to_uv(d);
     pdf = map_pdf(d, uv);
-    const float* px = texel(uv);
-    return glm::vec3(px[0], px[1], px[2]);
+    return texel(uv);
 }
 
 bool Environment::sample_at(const glm::vec3& n, const glm::vec2& u, glm::vec3& wi, glm::vec3& radiance, float& pdf) const {

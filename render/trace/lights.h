@@ -169,8 +169,9 @@ public:
 private:
     glm::vec2 dir_to_uv(const glm::vec3& d) const;
     glm::vec3 uv_to_dir(const glm::vec2& uv) const;
-    /// The texel holding uv (nearest: the piecewise-constant function the sampler draws from).
-    const float* texel(const glm::vec2& uv) const;
+    /// The radiance of the texel holding uv (nearest: the piecewise-constant function the sampler draws
+    /// from).
+    glm::vec3 texel(const glm::vec2& uv) const;
     /// The solid-angle pdf of the map's sampler for direction d at uv = dir_to_uv(d).
     float map_pdf(const glm::vec3& d, const glm::vec2& uv) const;
     bool active_ = false;
