@@ -195,21 +195,29 @@ bool run_cycles_reference(const nlohmann::json& params, const fs::path& dir, int
 }
 
 // matgraph's rays per second on a render with options `o` against raw Embree (rtcIntersect1 and
-// rtcOccluded1 in a bare loop) on the rays that render traces, in the same Embree scene: each the best of 3,
-// the raw loop run between matgraph's repeats so that both see about the same load.
+// rtcOccluded1 in a bare loop) on the rays that render traces, in the same Embree scene, and with
+// `random_rays` on random rays in the scene too: each the best of 3, the raw loops run between matgraph's
+// repeats so that both see about the same load.
 struct RayRates {
     double matgraph = 0, raw = 0;  // rays per second
+    double raw_random = 0;         // raw Embree on random rays (with random_rays)
+    RenderResult fastest;          // the fastest of the renders (all give the same image)
     double ratio() const { return raw > 0 ? matgraph / raw : 0.0; }
 };
-RayRates measure_ray_rates(const Scene& scene, const RenderOptions& o, uint64_t raw_rays) {
+RayRates measure_ray_rates(const Scene& scene, const RenderOptions& o, uint64_t raw_rays,
+                           bool random_rays = false) {
     RayRates out;
     std::string err;
     for (int k = 0; k < 3; ++k) {
         RenderResult r;
         if (!trace::render(scene, o, r, err) || !(r.seconds > 0)) return RayRates{};
-        out.matgraph = std::max(out.matgraph, r.rays / r.seconds);
+        if (k == 0 || r.seconds < out.fastest.seconds) out.fastest = std::move(r);
+        if (random_rays)
+            out.raw_random =
+                std::max(out.raw_random, measure_embree_rays_per_second(scene, raw_rays, o.threads));
         out.raw = std::max(out.raw, measure_embree_on_traced_rays(scene, o, raw_rays, o.threads));
     }
+    out.matgraph = out.fastest.rays / out.fastest.seconds;
     return out;
 }
 
@@ -956,18 +964,15 @@ int main(int argc, char** argv) {
         write_exr(ref, out_dir / "trace_matgraph_ref.exr", err);
         o.spp = spp;
         o.seed = 1;
-        // The machine is shared: each timing is the best of `repeats` runs (the images are identical).
-        // The raw Embree loop runs between the repeats, so that both see about the same load.
+        // The machine is shared: each timing is the best of 3 runs (the images are identical).
         const int repeats = 3;
-        double embree = 0, embree_same = 0;
-        for (int k = 0; k < repeats; ++k) {
-            RenderResult again;
-            trace::render(m.scene, o, again, err);
-            if (k == 0 || again.seconds < run.seconds) run = std::move(again);
-            embree = std::max(embree, measure_embree_rays_per_second(m.scene, quick ? 2000000 : 8000000, threads));
-            embree_same = std::max(
-                embree_same, measure_embree_on_traced_rays(m.scene, o, quick ? 2000000 : 8000000, threads));
+        RayRates rates = measure_ray_rates(m.scene, o, quick ? 2000000 : 8000000, true);
+        if (!(rates.fastest.seconds > 0)) {
+            std::fprintf(stderr, "bench_trace: the matched scene failed to render\n");
+            return 1;
         }
+        run = std::move(rates.fastest);
+        const double embree = rates.raw_random, embree_same = rates.raw;
         write_exr(run, out_dir / "trace_matgraph.exr", err);
         const double mg_pps = run.samples / run.seconds;
         const double mg_rays = run.rays / run.seconds;
