@@ -430,7 +430,7 @@ glm::vec3 Environment::texel(const glm::vec2& uv) const {
 }
 
 // The map's pdf per unit area of [0,1)^2 over the lat-long Jacobian 2 pi^2 sin(theta); sin(theta) from d
-// itself, not from v (sin(acos(y)) is the same number at the price of two more transcendentals).
+// itself, not from v (sin(acos(y)) is the same number at the price of one more transcendental).
 float Environment::map_pdf(const glm::vec3& d, const glm::vec2& uv) const {
     const float st = std::sqrt(std::max(0.f, 1.f - d.y * d.y));
     if (st <= 1e-6f) return 0.f;
