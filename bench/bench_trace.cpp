@@ -787,6 +787,28 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
             mg_curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
             curves << name << ",matgraph," << spp << "," << r.seconds << "," << mg_curve.back().second << "\n";
         }
+        // With several lights: the same curve with the light choice by geometry alone, the BSDF-aware
+        // choice's baseline (RenderOptions::bsdf_light_choice), side by side in one run.
+        std::vector<std::pair<double, double>> geo_curve;
+        if (m.scene.lights.size() >= 2) {
+            RenderOptions g = o;
+            g.bsdf_light_choice = 0.f;
+            for (int spp : {4, 16, 64, 256}) {
+                g.spp = spp;
+                RenderResult r;
+                trace::render(m.scene, g, r, err);
+                mask(r.beauty);
+                geo_curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
+                curves << name << ",matgraph_geometric_choice," << spp << "," << r.seconds << ","
+                       << geo_curve.back().second << "\n";
+            }
+            for (size_t k = 0; k < geo_curve.size(); ++k)
+                std::printf(
+                    "%s: %d spp, rel RMSE %.4f in %.3f s with the BSDF-aware light choice, %.4f in "
+                    "%.3f s by geometry alone\n",
+                    name.c_str(), 4 << (2 * int(k)), mg_curve[k].second, mg_curve[k].first,
+                    geo_curve[k].second, geo_curve[k].first);
+        }
         o.spp = 64;
         const RayRates rates = measure_ray_rates(m.scene, o, quick ? 2000000 : 8000000);
         std::printf("%s: matgraph %.3g rays/s, raw Embree on its rays %.3g rays/s: matgraph/raw = %.2f\n",

@@ -25,13 +25,19 @@ with open(os.path.join(results, "trace_scenes.csv")) as f:
 scenes = list(dict.fromkeys(r["scene"] for r in curves))
 fig, axes = plt.subplots(1, len(scenes), figsize=(5.2 * len(scenes), 4.2), squeeze=False)
 for ax, scene in zip(axes[0], scenes):
-    for renderer, style in (("matgraph", "o-"), ("cycles", "s--")):
+    # One colour per renderer in every panel; the geometric light choice is drawn only where a scene has
+    # several lights (bench_trace renders it as the BSDF-aware choice's baseline).
+    for renderer, style, colour, label in (
+        ("matgraph", "o-", "tab:blue", "matgraph"),
+        ("matgraph_geometric_choice", "^:", "tab:green", "matgraph, light choice by geometry alone"),
+        ("cycles", "s--", "tab:orange", "cycles"),
+    ):
         pts = [r for r in curves if r["scene"] == scene and r["renderer"] == renderer]
         if not pts:
             continue
         t = [float(r["seconds"]) for r in pts]
         e = [float(r["rel_rmse"]) for r in pts]
-        ax.loglog(t, e, style, label=renderer)
+        ax.loglog(t, e, style, color=colour, label=label)
         for r, x, y in zip(pts, t, e):
             ax.annotate(r["spp"], (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
     s = summary.get(scene)

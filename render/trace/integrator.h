@@ -41,6 +41,13 @@ struct RenderOptions {
     /// rule 2; energy kept). false drops them, as Cycles does: only for comparisons with such renderers
     /// (bench_trace --scenes compares under that convention), since it darkens smooth low-poly meshes.
     bool fold_below_surface = true;
+    /// At a glossy vertex (Eq. 3, GGX) with two or more area or directional lights that can reach it,
+    /// this share of the next-event light choice follows what the BSDF makes of each light (its value
+    /// towards the light's centre times the light's geometric weight); the
+    /// rest stays geometric, so every light that can contribute keeps a probability above 0. 0 = geometric
+    /// only. Up to kCachedLights lights (the weights are kept for the MIS of the BSDF ray); Lambert vertices
+    /// and the environment's share are not affected.
+    float bsdf_light_choice = 0.9f;
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores
     double time_limit = 0.0;     ///< seconds; 0 = none. Stops between rows; pixels keep what they have.

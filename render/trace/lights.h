@@ -87,6 +87,14 @@ struct Light {
     /// corners). 0 only where the light cannot reach p's upper hemisphere at all (behind a one-sided quad,
     /// every corner below the horizon), so choosing lights in proportion to it stays unbiased.
     float selection_weight(const glm::vec3& p, const glm::vec3& n) const;
+    /// The unit direction from p towards the light's centre (a directional light's own direction): where
+    /// the tracer's BSDF-aware light choice evaluates the BSDF.
+    glm::vec3 centre_direction(const glm::vec3& p) const {
+        if (type == Type::directional) return direction;
+        const glm::vec3 d = (type == Type::sphere ? center : corner + 0.5f * (edge1 + edge2)) - p;
+        const float l = glm::length(d);
+        return l > 0.f ? d / l : direction;
+    }
 
   private:
     // 1 - cos of the angular radius of the sphere seen from squared distance d2 (> radius^2), as

@@ -5,6 +5,7 @@
 #include <new>
 #include <type_traits>
 
+#include "core/color.h"
 #include "core/math.h"
 #include "render/shading.h"
 
@@ -179,7 +180,7 @@ MG_ALWAYS_INLINE bool Tracer::begin_vertex(PathLane& p, const EmbreeScene::Hit& 
     rng.skip_pairs(4);
     float sel = 0.f, ux = 0.f;
     const int li = light_count_ > 0 ? choose_light(sp.p, sp.ng, sp.bsdf.lambert(), u2.x, sel, ux,
-                                                   cache ? p.wcache : nullptr, p.wtotal)
+                                                   cache ? p.wcache : nullptr, p.wtotal, &sp.bsdf, wo)
                                     : -1;
     if (li < 0) return true;
     const glm::vec2 ul2(ux, u2.y);
@@ -344,8 +345,9 @@ float Tracer::light_weight(const glm::vec3& p, const glm::vec3& n, bool lambert,
 // Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
 // chosen light's interval. -1 when no light can reach p's upper hemisphere.
 // With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
-int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
-                         float* w_out, float& total) const {
+int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob,
+                         float& u_rest, float* w_out, float& total, const Bsdf* bsdf,
+                         const glm::vec3& wo) const {
     if (const int only = sole_light(lambert); only >= 0) {
         if (w_out) {
             std::fill(w_out, w_out + light_count_, 0.f);
@@ -366,6 +368,7 @@ int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, f
         total = 0.f;
         return -1;
     }
+    if (w_out && bsdf && !lambert && opt_.bsdf_light_choice > 0.f) weigh_by_bsdf(*bsdf, p, wo, w_out);
     const float target = u * total;
     float acc = 0.f;
     int last = -1;
@@ -387,6 +390,35 @@ int Tracer::choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, f
         u_rest = 0.99999994f;
     }
     return last;
+}
+
+// A glossy lobe points at one or two of the lights a vertex sees; geometry alone gave each its share of
+// the irradiance, so a plate reflecting a small sphere sent most of its samples to the others, which its
+// lobe scarcely sees. The geometric share that stays keeps every light that can contribute above 0 (the
+// lobe's value at one direction can miss where a light meets its tail) and bounds what a poor guess costs.
+// The BSDF is looked at towards each light's centre, not towards its point nearest the mirror direction:
+// a painted Eq. 3 highlight need not lie about the mirror direction (on TraceIntegrator's painted plate
+// the nearest point left 0.54 of the geometric choice's variance, the centre 0.48), and on bench_trace's
+// Veach scene both gave the same error (0.1821 and 0.1820 at 64 spp).
+void Tracer::weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3& wo, float* w) const {
+    const int n = int(scene_.lights.size());
+    int reaching = 0;
+    for (int i = 0; i < n; ++i) reaching += w[i] > 0.f;
+    if (reaching < 2) return;
+    float by_bsdf[kCachedLights];
+    float geometric = 0.f, seen = 0.f;
+    for (int i = 0; i < n; ++i) {
+        by_bsdf[i] = 0.f;
+        if (!(w[i] > 0.f)) continue;
+        const glm::vec3 f = bsdf.eval_cos(wo, scene_.lights[i].centre_direction(p));
+        by_bsdf[i] = w[i] * matgraph::luminance(f.x, f.y, f.z);
+        geometric += w[i];
+        seen += by_bsdf[i];
+    }
+    if (!(seen > 0.f) || !std::isfinite(seen)) return;
+    const float a = std::min(1.f, opt_.bsdf_light_choice);
+    for (int i = 0; i < n; ++i)
+        if (w[i] > 0.f) w[i] = (1.f - a) * w[i] + a * geometric * (by_bsdf[i] / seen);
 }
 
 // The probability choose_light() picks light i at (p, n).

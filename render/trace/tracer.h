@@ -111,8 +111,16 @@ public:
     /// Chooses a light with probability weight / total from u; `u_rest` is u rescaled to [0, 1) inside the
     /// chosen light's interval. -1 when no light can reach p's upper hemisphere.
     /// With `w` (light_count_ entries), the weights are kept there and in `total`, and not computed twice.
-    int choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob, float& u_rest,
-                     float* w_out, float& total) const;
+    /// With `bsdf` and `w` too (a glossy vertex seen from `wo`), the lights' shares follow the BSDF as
+    /// RenderOptions::bsdf_light_choice says (weigh_by_bsdf).
+    int choose_light(const glm::vec3& p, const glm::vec3& n, bool lambert, float u, float& prob,
+                     float& u_rest, float* w_out, float& total, const Bsdf* bsdf = nullptr,
+                     const glm::vec3& wo = {}) const;
+    /// Moves the share RenderOptions::bsdf_light_choice of the area and directional lights' weights `w`
+    /// (their sum kept, so the environment's share and the total stay) to each light's weight times the
+    /// luminance of bsdf's f_cos towards the light's centre (Light::centre_direction). Nothing changes
+    /// where fewer than two of them can reach the vertex or the BSDF sees none of them.
+    void weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3& wo, float* w) const;
 
     /// The one light whose weight can be above 0 at a Lambert (or another) vertex, or -1 when there are
     /// several or none: choose_light() then takes it without computing any weight.

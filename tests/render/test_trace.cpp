@@ -10,6 +10,7 @@
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include "core/color.h"
 #include "core/math.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
@@ -531,6 +532,52 @@ TEST(TraceIntegrator, StrategiesAgreeWithAreaLights) {
             EXPECT_NEAR(means[2][c], means[0][c], 0.03 * means[0][c])
                 << slot.name << ": light vs mis, channel " << c;
         }
+    }
+}
+
+// The BSDF-aware light choice (RenderOptions::bsdf_light_choice) on a glossy plate that reflects three
+// sphere lights of very different sizes, after Veach's MIS scene: by geometry alone the big sphere takes
+// the largest share of next-event samples wherever the plate's lobe points at a small one. Both choices
+// must give the same image (z-test of the image means from the renders' own variances) and the BSDF-aware
+// one less than half the variance: for GGX (5.3x less when written) and for the painted Eq. 3 material,
+// whose highlights lie off the mirror direction (2.1x). The z-test catches BSDF rays that hit a light
+// weighed by MIS with the geometric choice's probability (3.4% too bright for GGX, z = 6.2).
+TEST(TraceIntegrator, BsdfAwareLightChoiceIsUnbiasedAndLessNoisy) {
+    MaterialSlot glossy{"glossy", glm::vec3(0.8f, 0.7f, 0.6f), nullptr, {}};
+    glossy.ggx_alpha = 0.1f;
+    for (const MaterialSlot& slot : {glossy, eq3_slot(painted_material())}) {
+        Scene s = plane_scene(slot);
+        s.lights.push_back(Light::make_sphere(glm::vec3(-0.8f, 1.5f, -1.5f), 0.6f, glm::vec3(4.f)));
+        s.lights.push_back(Light::make_sphere(glm::vec3(0.f, 1.5f, -1.5f), 0.1f, glm::vec3(100.f)));
+        s.lights.push_back(Light::make_sphere(glm::vec3(0.8f, 1.5f, -1.5f), 0.03f, glm::vec3(900.f)));
+        for (const Light& l : s.lights) {  // where the choice looks: each light's centre
+            float t;
+            EXPECT_TRUE(l.intersect(glm::vec3(0.3f, 0.f, 0.2f),
+                                    l.centre_direction(glm::vec3(0.3f, 0.f, 0.2f)), INFINITY, t));
+        }
+        double mean[2], var_of_mean[2], pixel_var[2];
+        for (int k = 0; k < 2; ++k) {
+            RenderOptions o = opts(24, 256);
+            o.max_depth = 1;
+            o.bsdf_light_choice = k == 0 ? 0.f : 0.9f;
+            RenderResult r;
+            std::string err;
+            ASSERT_TRUE(trace::render(s, o, r, err)) << err;
+            ASSERT_TRUE(all_finite(r));
+            const size_t n = r.variance.size();
+            double m = 0, v = 0;
+            for (size_t i = 0; i < n; ++i) {
+                m += matgraph::luminance(r.beauty[3 * i], r.beauty[3 * i + 1], r.beauty[3 * i + 2]);
+                v += r.variance[i];
+            }
+            mean[k] = m / double(n);
+            var_of_mean[k] = v / (double(n) * double(n));
+            pixel_var[k] = v / double(n);
+        }
+        const double z = (mean[1] - mean[0]) / std::sqrt(var_of_mean[0] + var_of_mean[1]);
+        EXPECT_LT(std::abs(z), 3.3) << slot.name << ": means " << mean[0] << " and " << mean[1];
+        EXPECT_GT(mean[0], 0.01) << slot.name;
+        EXPECT_LT(pixel_var[1], 0.5 * pixel_var[0]) << slot.name;
     }
 }
 
