@@ -411,7 +411,7 @@ void Tracer::weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3
         by_bsdf[i] = 0.f;
         if (!(w[i] > 0.f)) continue;
         const glm::vec3 f = bsdf.eval_cos(wo, scene_.lights[i].centre_direction(p));
-        by_bsdf[i] = w[i] * matgraph::luminance(f.x, f.y, f.z);
+        by_bsdf[i] = w[i] * std::max(0.f, matgraph::luminance(f.x, f.y, f.z));  // a weight, never below 0
         geometric += w[i];
         seen += by_bsdf[i];
     }
