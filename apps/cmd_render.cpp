@@ -43,6 +43,8 @@ const char* kUsage =
     "  --target-error E       adaptive sampling: stop pixels whose relative error is below E\n"
     "  --min-spp N            adaptive sampling: samples before a pixel may stop\n"
     "  --strategy S           mis (default), bsdf or light\n"
+    "  --light-choice C       bsdf (default): at glossy points, lights the BSDF reflects get more of the\n"
+    "                         light samples; geometric: by unoccluded irradiance alone\n"
     "  --meso M               normal (default), displacement, flat; pom = displacement here.\n"
     "                         Displacement tessellates each object to its size on screen and normal-maps\n"
     "                         objects whose relief is below a pixel; what each got is printed\n"
@@ -51,8 +53,10 @@ const char* kUsage =
     "  --samples FIRST:COUNT  render only sample indices FIRST .. FIRST+COUNT-1 of --spp (a part)\n"
     "  --quiet                no progress bar\n"
     "\n"
-    "A part (--tile and/or --samples) is an EXR holding its placement in the full image, its sample range and\n"
-    "its exact sample sums; `matgraph merge` joins the parts into an image bit-identical to the whole render.\n";
+    "A part (--tile and/or --samples) is an EXR holding its placement in the full image, its sample range "
+    "and\n"
+    "its exact sample sums; `matgraph merge` joins the parts into an image bit-identical to the whole "
+    "render.\n";
 
 // "A,B,C,D" or "A:B" as integers >= 0.
 bool parse_ints(const std::string& s, char sep, size_t count, std::vector<int>& out) {
@@ -98,7 +102,7 @@ int run_render(const std::vector<std::string>& args) {
     std::string scene_path, output, png, material_dir, error, v;
     int spp = -1, threads = 0, width = -1, height = -1, max_depth = -1, min_spp = -1, seed = -1;
     double time_limit = 0.0, target_error = -1.0;
-    std::string strategy, meso, tile, samples;
+    std::string strategy, meso, tile, samples, light_choice;
     bool quiet = false;
     for (size_t i = 0; i < args.size(); ++i) {
         const std::string& a = args[i];
@@ -120,14 +124,18 @@ int run_render(const std::vector<std::string>& args) {
             return true;
         };
         if (take_value(args, i, "-o", output, error) || take_value(args, i, "--output", output, error) ||
-            take_value(args, i, "--png", png, error) || take_value(args, i, "--material", material_dir, error) ||
-            take_value(args, i, "--strategy", strategy, error) || take_value(args, i, "--meso", meso, error) ||
+            take_value(args, i, "--png", png, error) ||
+            take_value(args, i, "--material", material_dir, error) ||
+            take_value(args, i, "--strategy", strategy, error) ||
+            take_value(args, i, "--meso", meso, error) ||
+            take_value(args, i, "--light-choice", light_choice, error) ||
             take_value(args, i, "--tile", tile, error) || take_value(args, i, "--samples", samples, error)) {
         } else if (int_opt("--spp", 1, 1 << 24, spp) || int_opt("--threads", 1, 1024, threads) ||
                    int_opt("--width", 0, 65536, width) || int_opt("--height", 0, 65536, height) ||
                    int_opt("--max-depth", 1, 1024, max_depth) || int_opt("--min-spp", 1, 1 << 24, min_spp) ||
                    int_opt("--seed", 0, 2147483647, seed)) {
-        } else if (float_opt("--time-limit", 0.0, 1e9, time_limit) || float_opt("--target-error", 0.0, 1e3, target_error)) {
+        } else if (float_opt("--time-limit", 0.0, 1e9, time_limit) ||
+                   float_opt("--target-error", 0.0, 1e3, target_error)) {
         } else if (a == "--quiet" || a == "-q") {
             quiet = true;
         } else if (!a.empty() && a[0] == '-') {
@@ -195,6 +203,10 @@ int run_render(const std::vector<std::string>& args) {
         else if (strategy == "light") opt.strategy = trace::Strategy::light;
         else return fail("render", "--strategy: '" + strategy + "' is not mis, bsdf or light", 2);
     }
+    if (light_choice == "geometric")
+        opt.bsdf_light_choice = 0.f;
+    else if (!light_choice.empty() && light_choice != "bsdf")
+        return fail("render", "--light-choice: '" + light_choice + "' is not bsdf or geometric", 2);
     if (!meso.empty()) {
         if (!render::parse_meso_mode(meso, opt.meso))
             return fail("render", "--meso: '" + meso + "' is not normal, displacement, flat or pom", 2);

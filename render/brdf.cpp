@@ -263,6 +263,10 @@ std::optional<BrdfSample> Eq3Brdf::sample(const glm::vec3& wo, const glm::vec2& 
     return s;
 }
 
+float Eq3Brdf::specular_probability(const glm::vec3& wo) const {
+    return mixture(*this, wo).p_spec;
+}
+
 float Eq3Brdf::pdf(const glm::vec3& wo, const glm::vec3& wi) const {
     if (!(wi.z > 0.0f)) return 0.0f;
     const Mixture m = mixture(*this, wo);

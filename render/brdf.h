@@ -53,6 +53,9 @@ struct Eq3Brdf {
     std::optional<BrdfSample> sample(const glm::vec3& wo, const glm::vec2& u, float u_lobe) const;
     /// Solid-angle pdf of sample() producing wi.
     float pdf(const glm::vec3& wo, const glm::vec3& wi) const;
+    /// The probability sample() takes the specular branch from wo: the specular term's estimated share of
+    /// the albedo, clamped to [0.05, 0.95] where both terms are present.
+    float specular_probability(const glm::vec3& wo) const;
 
     /// The specular term only (everything after C_d/pi), times cos(wi); for tests and diagnostics.
     glm::vec3 specular_cos(const glm::vec3& wo, const glm::vec3& wi) const;

@@ -45,8 +45,10 @@ struct RenderOptions {
     /// this share of the next-event light choice follows what the BSDF makes of each light (its value
     /// towards the light's centre times the light's geometric weight); the
     /// rest stays geometric, so every light that can contribute keeps a probability above 0. 0 = geometric
-    /// only. Up to kCachedLights lights (the weights are kept for the MIS of the BSDF ray); Lambert vertices
-    /// and the environment's share are not affected.
+    /// only (`matgraph render --light-choice geometric`). Up to kCachedLights lights (the weights are kept
+    /// for the MIS of the BSDF ray); Lambert vertices, Eq. 3 points whose specular branch takes under 30%
+    /// of the BSDF samples (nearly the same towards every light) and the environment's share are not
+    /// affected.
     float bsdf_light_choice = 0.9f;
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores

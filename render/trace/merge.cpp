@@ -125,9 +125,9 @@ std::string render_key(const std::string& scene_bytes, const std::string& materi
                        const RenderOptions& o) {
     char settings[320];
     std::snprintf(settings, sizeof settings,
-                  "|%dx%d|spp%d|d%d|seed%u|s%d|m%d|dl%d|te%.9g|min%d|mat:", o.width, o.height, o.spp,
+                  "|%dx%d|spp%d|d%d|seed%u|s%d|m%d|dl%d|te%.9g|min%d|lc%.9g|mat:", o.width, o.height, o.spp,
                   o.max_depth, o.seed, int(o.strategy), int(o.meso), o.displacement_level,
-                  double(o.target_error), o.target_error > 0.f ? o.min_spp : 0);
+                  double(o.target_error), o.target_error > 0.f ? o.min_spp : 0, double(o.bsdf_light_choice));
     char hex[17];
     std::snprintf(hex, sizeof hex, "%016llx",
                   (unsigned long long)fnv1a(settings + material_id, fnv1a(scene_bytes)));

@@ -405,6 +405,11 @@ void Tracer::weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3
     int reaching = 0;
     for (int i = 0; i < n; ++i) reaching += w[i] > 0.f;
     if (reaching < 2) return;
+    // A mostly diffuse Eq. 3 point (most of the demo's rusty metal) is nearly the same towards every light:
+    // weighing it cost 7% of that scene's time for 0.8% of its error (docs/trace.md).
+    constexpr float kMinSpecularShare = 0.3f;
+    if (bsdf.kind == Bsdf::Kind::eq3 && bsdf.brdf.specular_probability(bsdf.to_local(wo)) < kMinSpecularShare)
+        return;
     float by_bsdf[kCachedLights];
     float geometric = 0.f, seen = 0.f;
     for (int i = 0; i < n; ++i) {

@@ -119,6 +119,7 @@ public:
     /// Moves the share RenderOptions::bsdf_light_choice of the area and directional lights' weights `w`
     /// (their sum kept, so the environment's share and the total stay) to each light's weight times the
     /// luminance of bsdf's f_cos towards the light's centre (Light::centre_direction). Nothing changes
+    /// at a mostly diffuse Eq. 3 point (Eq3Brdf::specular_probability under 0.3), or
     /// where fewer than two of them can reach the vertex or the BSDF sees none of them.
     void weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3& wo, float* w) const;
 

@@ -147,6 +147,7 @@ TEST_F(SplitRender, MismatchedPartsAreRefusedNamingTheFile) {
     ASSERT_EQ(render("c.exr", "--tile 5,0,13,11"), 0) << log();           // overlaps a.exr
     ASSERT_EQ(render("d.exr", "--tile 7,0,13,11 --spp 6"), 0) << log();   // another spp
     ASSERT_EQ(render("e.exr", "--tile 7,0,13,11 --seed 9"), 0) << log();  // another render key
+    ASSERT_EQ(render("g.exr", "--tile 7,0,13,11 --light-choice geometric"), 0) << log();  // and another
     ASSERT_EQ(render("whole.exr", ""), 0) << log();
 
     EXPECT_EQ(merge({"a.exr"}, "m.exr"), 1);  // right half missing
@@ -158,6 +159,8 @@ TEST_F(SplitRender, MismatchedPartsAreRefusedNamingTheFile) {
     EXPECT_NE(log().find("spp 6 vs 5"), std::string::npos) << log();
     EXPECT_EQ(merge({"a.exr", "e.exr"}, "m.exr"), 1);
     EXPECT_NE(log().find("e.exr'"), std::string::npos) << log();
+    EXPECT_EQ(merge({"a.exr", "g.exr"}, "m.exr"), 1);
+    EXPECT_NE(log().find("g.exr' is not a part of the same render"), std::string::npos) << log();
     EXPECT_EQ(merge({"a.exr", "whole.exr"}, "m.exr"), 1);  // a whole render carries no sums
     EXPECT_NE(log().find("whole.exr' is not a render part"), std::string::npos) << log();
     EXPECT_FALSE(std::filesystem::exists(file("m.exr")));

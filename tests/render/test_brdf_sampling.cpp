@@ -182,6 +182,39 @@ TEST(BrdfSampling, PdfIntegralEqualsSuccessRate) {
     }
 }
 
+// specular_probability() (the path tracer's light choice reads it) is the share of samples sample() takes
+// from the specular branch: u_lobe below it picks that branch, whatever else sampling does.
+TEST(BrdfSampling, SpecularProbabilityIsTheSpecularBranchsShare) {
+    for (const auto& c : cases()) {
+        std::string err;
+        auto s = ShadingMaterial::build(c.material, err);
+        ASSERT_TRUE(s) << err;
+        const Eq3Brdf f = s->brdf_at({0.5f, 0.5f});
+        const float p = f.specular_probability(c.wo);
+        EXPECT_GE(p, 0.f) << c.name;
+        EXPECT_LE(p, 1.f) << c.name;
+        std::mt19937 rng(7);
+        std::uniform_real_distribution<float> U(0.f, 1.f);
+        int specular = 0, taken = 0;
+        for (int i = 0; i < 20000; ++i) {
+            const auto smp = f.sample(c.wo, {U(rng), U(rng)}, (i + 0.5f) / 20000.f);  // u_lobe in order
+            if (!smp) continue;
+            ++taken;
+            specular += smp->from_specular;
+            const float u_lobe = (i + 0.5f) / 20000.f;
+            if (smp->from_specular)
+                EXPECT_LT(u_lobe, p + 1e-4f) << c.name;
+            else
+                EXPECT_GT(u_lobe, p - 1e-4f) << c.name;
+        }
+        ASSERT_GT(taken, 0) << c.name;
+        if (p >= 1.f)
+            EXPECT_EQ(specular, taken) << c.name;  // specular only
+        else
+            EXPECT_GT(specular, 0) << c.name;
+    }
+}
+
 TEST(BrdfSampling, EstimatorMatchesNumericalAlbedo) {
     for (const auto& c : cases()) {
         std::string err;
