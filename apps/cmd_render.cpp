@@ -53,10 +53,9 @@ const char* kUsage =
     "  --samples FIRST:COUNT  render only sample indices FIRST .. FIRST+COUNT-1 of --spp (a part)\n"
     "  --quiet                no progress bar\n"
     "\n"
-    "A part (--tile and/or --samples) is an EXR holding its placement in the full image, its sample range "
-    "and\n"
-    "its exact sample sums; `matgraph merge` joins the parts into an image bit-identical to the whole "
-    "render.\n";
+    "A part (--tile and/or --samples) is an EXR holding its placement in the full image, its sample\n"
+    "range and its exact sample sums; `matgraph merge` joins the parts into an image bit-identical to\n"
+    "the whole render.\n";
 
 // "A,B,C,D" or "A:B" as integers >= 0.
 bool parse_ints(const std::string& s, char sep, size_t count, std::vector<int>& out) {
