@@ -43,12 +43,11 @@ struct RenderOptions {
     bool fold_below_surface = true;
     /// At a glossy vertex (Eq. 3, GGX) with two or more area or directional lights that can reach it,
     /// this share of the next-event light choice follows what the BSDF makes of each light (its value
-    /// towards the light's centre times the light's geometric weight); the
-    /// rest stays geometric, so every light that can contribute keeps a probability above 0. 0 = geometric
-    /// only (`matgraph render --light-choice geometric`). Up to kCachedLights lights (the weights are kept
-    /// for the MIS of the BSDF ray); Lambert vertices, Eq. 3 points whose specular branch takes under 30%
-    /// of the BSDF samples (nearly the same towards every light) and the environment's share are not
-    /// affected.
+    /// towards the light's centre times the light's geometric weight). The rest (at least 0.01) stays
+    /// geometric, so every light that can contribute keeps a probability above 0. 0 = geometric only
+    /// (`matgraph render --light-choice geometric`). Up to kCachedLights lights: the weights are kept for
+    /// the MIS of the BSDF ray. Not affected: Lambert vertices, Eq. 3 points whose specular branch takes
+    /// under 30% of the BSDF samples (nearly the same towards every light), the environment's share.
     float bsdf_light_choice = 0.9f;
     uint32_t seed = 0;
     int threads = 0;             ///< 0 = all cores

@@ -406,7 +406,7 @@ void Tracer::weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3
     for (int i = 0; i < n; ++i) reaching += w[i] > 0.f;
     if (reaching < 2) return;
     // A mostly diffuse Eq. 3 point (most of the demo's rusty metal) is nearly the same towards every light:
-    // weighing it cost 7% of that scene's time for 0.8% of its error (docs/trace.md).
+    // weighing it cost 7.5% of that scene's time for 1.1% of its error (docs/trace.md).
     constexpr float kMinSpecularShare = 0.3f;
     if (bsdf.kind == Bsdf::Kind::eq3 && bsdf.brdf.specular_probability(bsdf.to_local(wo)) < kMinSpecularShare)
         return;
@@ -421,7 +421,7 @@ void Tracer::weigh_by_bsdf(const Bsdf& bsdf, const glm::vec3& p, const glm::vec3
         seen += by_bsdf[i];
     }
     if (!(seen > 0.f) || !std::isfinite(seen)) return;
-    const float a = std::min(1.f, opt_.bsdf_light_choice);
+    const float a = std::min(0.99f, opt_.bsdf_light_choice);  // 1 would drop lights the centre misses
     for (int i = 0; i < n; ++i)
         if (w[i] > 0.f) w[i] = (1.f - a) * w[i] + a * geometric * (by_bsdf[i] / seen);
 }
