@@ -777,37 +777,36 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
         std::vector<float> both = ref.beauty;
         if (have)
             for (size_t i = 0; i < both.size(); ++i) both[i] = 0.5f * (ref.beauty[i] + cy_ref[i]);
-        std::vector<std::pair<double, double>> mg_curve;
-        for (int spp : {4, 16, 64, 256}) {
-            o.spp = spp;
-            o.seed = 1;
-            RenderResult r;
-            trace::render(m.scene, o, r, err);
-            mask(r.beauty);
-            mg_curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
-            curves << name << ",matgraph," << spp << "," << r.seconds << "," << mg_curve.back().second << "\n";
-        }
+        // matgraph's error against time at 4-256 spp, each point a row of the curves CSV under `renderer`.
+        const int curve_spp[] = {4, 16, 64, 256};
+        auto render_curve = [&](RenderOptions c, const char* renderer) {
+            std::vector<std::pair<double, double>> curve;
+            for (int spp : curve_spp) {
+                c.spp = spp;
+                RenderResult r;
+                trace::render(m.scene, c, r, err);
+                mask(r.beauty);
+                curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
+                curves << name << "," << renderer << "," << spp << "," << r.seconds << ","
+                       << curve.back().second << "\n";
+            }
+            return curve;
+        };
+        o.seed = 1;
+        const std::vector<std::pair<double, double>> mg_curve = render_curve(o, "matgraph");
         // With several lights: the same curve with the light choice by geometry alone, the BSDF-aware
         // choice's baseline (RenderOptions::bsdf_light_choice), side by side in one run.
-        std::vector<std::pair<double, double>> geo_curve;
         if (m.scene.lights.size() >= 2) {
             RenderOptions g = o;
             g.bsdf_light_choice = 0.f;
-            for (int spp : {4, 16, 64, 256}) {
-                g.spp = spp;
-                RenderResult r;
-                trace::render(m.scene, g, r, err);
-                mask(r.beauty);
-                geo_curve.push_back({r.seconds, rel_rmse(r.beauty, both)});
-                curves << name << ",matgraph_geometric_choice," << spp << "," << r.seconds << ","
-                       << geo_curve.back().second << "\n";
-            }
+            const std::vector<std::pair<double, double>> geo_curve =
+                render_curve(g, "matgraph_geometric_choice");
             for (size_t k = 0; k < geo_curve.size(); ++k)
                 std::printf(
                     "%s: %d spp, rel RMSE %.4f in %.3f s with the BSDF-aware light choice, %.4f in "
                     "%.3f s by geometry alone\n",
-                    name.c_str(), 4 << (2 * int(k)), mg_curve[k].second, mg_curve[k].first,
-                    geo_curve[k].second, geo_curve[k].first);
+                    name.c_str(), curve_spp[k], mg_curve[k].second, mg_curve[k].first, geo_curve[k].second,
+                    geo_curve[k].first);
         }
         o.spp = 64;
         const RayRates rates = measure_ray_rates(m.scene, o, quick ? 2000000 : 8000000);

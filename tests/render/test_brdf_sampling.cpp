@@ -197,11 +197,11 @@ TEST(BrdfSampling, SpecularProbabilityIsTheSpecularBranchsShare) {
         std::uniform_real_distribution<float> U(0.f, 1.f);
         int specular = 0, taken = 0;
         for (int i = 0; i < 20000; ++i) {
-            const auto smp = f.sample(c.wo, {U(rng), U(rng)}, (i + 0.5f) / 20000.f);  // u_lobe in order
+            const float u_lobe = (i + 0.5f) / 20000.f;  // in order over [0, 1)
+            const auto smp = f.sample(c.wo, {U(rng), U(rng)}, u_lobe);
             if (!smp) continue;
             ++taken;
             specular += smp->from_specular;
-            const float u_lobe = (i + 0.5f) / 20000.f;
             if (smp->from_specular)
                 EXPECT_LT(u_lobe, p + 1e-4f) << c.name;
             else

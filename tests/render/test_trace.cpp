@@ -550,10 +550,10 @@ TEST(TraceIntegrator, BsdfAwareLightChoiceIsUnbiasedAndLessNoisy) {
         s.lights.push_back(Light::make_sphere(glm::vec3(-0.8f, 1.5f, -1.5f), 0.6f, glm::vec3(4.f)));
         s.lights.push_back(Light::make_sphere(glm::vec3(0.f, 1.5f, -1.5f), 0.1f, glm::vec3(100.f)));
         s.lights.push_back(Light::make_sphere(glm::vec3(0.8f, 1.5f, -1.5f), 0.03f, glm::vec3(900.f)));
+        const glm::vec3 on_plate(0.3f, 0.f, 0.2f);
         for (const Light& l : s.lights) {  // where the choice looks: each light's centre
             float t;
-            EXPECT_TRUE(l.intersect(glm::vec3(0.3f, 0.f, 0.2f),
-                                    l.centre_direction(glm::vec3(0.3f, 0.f, 0.2f)), INFINITY, t));
+            EXPECT_TRUE(l.intersect(on_plate, l.centre_direction(on_plate), INFINITY, t));
         }
         double mean[2], var_of_mean[2], pixel_var[2];
         for (int k = 0; k < 2; ++k) {
