@@ -32,6 +32,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -63,6 +64,17 @@ double rel_rmse(const std::vector<float>& a, const std::vector<float>& b) {
     }
     return std::sqrt(se / a.size()) / std::max(1e-12, m / a.size());
 }
+
+// Adaptive sampling aimed at `uniform_error`, uniform sampling's error at `spp`, as a user would ask for
+// it: up to four times spp where the noise is, down to an eighth of it (at least 4) where there is none,
+// passes of the default 8 samples. The rule's error model counts the sampler's stratification as it is at
+// 4 samples (adaptive.cpp), so the error usually lands below the target.
+void adaptive_options(RenderOptions& r, int spp, double uniform_error) {
+    r.spp = std::min(4 * spp, 4096);
+    r.min_spp = std::max(4, spp / 8);
+    r.target_error = float(uniform_error);
+}
+
 double mean(const std::vector<float>& a) {
     double m = 0;
     for (float v : a) m += v;
@@ -779,10 +791,13 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
             for (size_t i = 0; i < both.size(); ++i) both[i] = 0.5f * (ref.beauty[i] + cy_ref[i]);
         // matgraph's error against time at 4-256 spp, each point a row of the curves CSV under `renderer`.
         const int curve_spp[] = {4, 16, 64, 256};
-        auto render_curve = [&](RenderOptions c, const char* renderer) {
-            std::vector<std::pair<double, double>> curve;
+        // With `targets` (a uniform curve), adaptive sampling aimed at each of its errors.
+        using Curve = std::vector<std::pair<double, double>>;
+        auto render_curve = [&](RenderOptions c, const char* renderer, const Curve* targets = nullptr) {
+            Curve curve;
             for (int spp : curve_spp) {
                 c.spp = spp;
+                if (targets) adaptive_options(c, spp, (*targets)[curve.size()].second);
                 RenderResult r;
                 trace::render(m.scene, c, r, err);
                 mask(r.beauty);
@@ -793,14 +808,13 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
             return curve;
         };
         o.seed = 1;
-        const std::vector<std::pair<double, double>> mg_curve = render_curve(o, "matgraph");
+        const Curve mg_curve = render_curve(o, "matgraph");
         // With several lights: the same curve with the light choice by geometry alone, the BSDF-aware
         // choice's baseline (RenderOptions::bsdf_light_choice), side by side in one run.
         if (m.scene.lights.size() >= 2) {
             RenderOptions g = o;
             g.bsdf_light_choice = 0.f;
-            const std::vector<std::pair<double, double>> geo_curve =
-                render_curve(g, "matgraph_geometric_choice");
+            const Curve geo_curve = render_curve(g, "matgraph_geometric_choice");
             for (size_t k = 0; k < geo_curve.size(); ++k)
                 std::printf(
                     "%s: %d spp, rel RMSE %.4f in %.3f s with the BSDF-aware light choice, %.4f in "
@@ -808,6 +822,12 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
                     name.c_str(), curve_spp[k], mg_curve[k].second, mg_curve[k].first, geo_curve[k].second,
                     geo_curve[k].first);
         }
+        // Adaptive sampling against uniform, side by side in one run (RenderOptions::target_error).
+        const Curve ad_curve = render_curve(o, "matgraph_adaptive", &mg_curve);
+        for (size_t k = 0; k < ad_curve.size(); ++k)
+            std::printf("%s: uniform %d spp rel RMSE %.4f in %.3f s; adaptive aimed at it %.4f in %.3f s\n",
+                        name.c_str(), curve_spp[k], mg_curve[k].second, mg_curve[k].first, ad_curve[k].second,
+                        ad_curve[k].first);
         o.spp = 64;
         const RayRates rates = measure_ray_rates(m.scene, o, quick ? 2000000 : 8000000);
         std::printf("%s: matgraph %.3g rays/s, raw Embree on its rays %.3g rays/s: matgraph/raw = %.2f\n",
@@ -1104,6 +1124,7 @@ int main(int argc, char** argv) {
         std::ofstream csv(out_dir / "trace_strategies.csv");
         csv << "strategy,spp,seconds,rel_rmse,mean_spp\n";
         const std::vector<int> spps = quick ? std::vector<int>{4, 16, 64} : std::vector<int>{4, 8, 16, 32, 64, 128};
+        std::map<int, double> mis_error;  // uniform MIS's error at each spp: the adaptive runs' targets
         for (const char* name : {"bsdf", "light", "mis", "mis_adaptive"}) {
             for (int spp : spps) {
                 RenderOptions r = o;
@@ -1111,20 +1132,18 @@ int main(int argc, char** argv) {
                 r.spp = spp;
                 const std::string n = name;
                 r.strategy = n == "bsdf" ? Strategy::bsdf : n == "light" ? Strategy::light : Strategy::mis;
-                if (n == "mis_adaptive") {
-                    r.spp = spp * 2;  // a cap above the plain run, the target error decides where samples go
-                    r.min_spp = std::max(4, spp / 4);
-                    r.target_error = float(0.5 / std::sqrt(double(spp)));
-                    r.batch = std::max(4, spp / 8);
-                }
+                if (n == "mis_adaptive") adaptive_options(r, spp, mis_error[spp]);
                 RenderResult res;
                 trace::render(s, r, res, err);
                 double mean_spp = 0;
                 for (float v : res.spp) mean_spp += v;
                 mean_spp /= res.spp.size();
                 const double e = rel_rmse(res.beauty, ref.beauty);
+                if (n == "mis") mis_error[spp] = e;
                 csv << name << "," << r.spp << "," << res.seconds << "," << e << "," << mean_spp << "\n";
-                std::printf("%-13s spp %4d  %.3f s  rel RMSE %.4f  mean spp %.1f\n", name, r.spp, res.seconds, e, mean_spp);
+                std::printf("%-13s spp %4d  %.3f s  rel RMSE %.4f  mean spp %.1f  rays/path %.2f\n", name,
+                            r.spp, res.seconds, e, mean_spp,
+                            double(res.rays) / double(std::max<uint64_t>(1, res.samples)));
             }
         }
 

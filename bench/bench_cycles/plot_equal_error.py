@@ -26,10 +26,12 @@ scenes = list(dict.fromkeys(r["scene"] for r in curves))
 fig, axes = plt.subplots(1, len(scenes), figsize=(5.2 * len(scenes), 4.2), squeeze=False)
 for ax, scene in zip(axes[0], scenes):
     # One colour per renderer in every panel; the geometric light choice is drawn only where a scene has
-    # several lights (bench_trace renders it as the BSDF-aware choice's baseline).
+    # several lights (bench_trace renders it as the BSDF-aware choice's baseline). Adaptive points are
+    # labelled with the uniform spp whose error they aimed near, not their own mean spp.
     for renderer, style, colour, label in (
         ("matgraph", "o-", "tab:blue", "matgraph"),
         ("matgraph_geometric_choice", "^:", "tab:green", "matgraph, light choice by geometry alone"),
+        ("matgraph_adaptive", "d-.", "tab:purple", "matgraph, adaptive sampling"),
         ("cycles", "s--", "tab:orange", "cycles"),
     ):
         pts = [r for r in curves if r["scene"] == scene and r["renderer"] == renderer]

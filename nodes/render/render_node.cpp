@@ -74,7 +74,7 @@ const NodeRegistrar reg_render([] {
         .param_int(&P::max_depth, "max_depth", 0, 0, 1024, "maximum bounces (0 = the scene's)")
         .param_int(&P::seed, "seed", -1, -1, 2147483647, "random seed (-1 = the scene's)")
         .param_float(&P::target_error, "target_error", 0.0, 0.0, 10.0,
-                     "adaptive sampling target relative error (0 = the scene's)")
+                     "adaptive sampling: the image's relative RMSE to aim at (0 = the scene's)")
         .param_float(&P::time_limit, "time_limit", 0.0, 0.0, 1e6, "seconds (0 = no limit)")
         .param_enum(&P::meso, "meso", render::MesoMode::normal, render::meso_mode_spellings(),
                     "how the height map reaches the geometry: normal mapping, displacement (pom: the same), "

@@ -13,6 +13,7 @@
 
 #include "core/math.h"
 #include "core/parallel.h"
+#include "render/trace/adaptive.h"
 #include "render/trace/sampler.h"
 #include "render/trace/tracer.h"
 
@@ -31,6 +32,12 @@ const char* strategy_name(Strategy s) {
     return "mis";
 }
 
+void add_sample(FixedSum* q, const glm::vec3& c, const PathResult& r) {
+    const double l = luminance(c);
+    const double v[kSumQuantities] = {c.x,        c.y,        c.z,        r.albedo.x, r.albedo.y, r.albedo.z,
+                                      r.normal.x, r.normal.y, r.normal.z, r.depth,    l,          l * l};
+    for (int i = 0; i < kSumQuantities; ++i) q[i] += to_fixed(v[i], i);
+}
 
 }  // namespace
 
@@ -122,11 +129,28 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
             return true;
         return false;
     };
-    auto add_sample = [](FixedSum* q, const glm::vec3& c, const glm::vec3& alb, const glm::vec3& nrm, float dep) {
-        const double l = luminance(c);
-        const double v[kSumQuantities] = {c.x, c.y, c.z, alb.x, alb.y, alb.z, nrm.x, nrm.y, nrm.z, dep, l, l * l};
-        for (int i = 0; i < kSumQuantities; ++i) q[i] += to_fixed(v[i], i);
-    };
+    // Adaptive: the grid's first samples, and what they left for the passes to trace.
+    std::vector<uint8_t> traced(N, 0);
+    std::vector<uint64_t> pixel_rays(adaptive ? N : 0);  // the rays of each pixel's paths (their cost)
+    AdaptiveProbe probe;
+    if (adaptive) {
+        probe = probe_image(tracer, opt, arena);
+        rays += probe.rays;
+        uint64_t probe_rejected = 0;
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                if (!probe.on_grid(x, y)) continue;
+                const size_t j = size_t(y - y0) * TW + (x - x0);
+                const PathResult* paths = probe.at(x, y);
+                for (int i = 0; i < probe.samples; ++i)
+                    add_sample(film.pixel(j), film_radiance(paths[i], probe_rejected), paths[i]);
+                film.count[j] = probe.samples;
+                traced[j] = uint8_t(probe.samples);
+                pixel_rays[j] = probe.rays_at(x, y);
+                samples += uint64_t(probe.samples);
+            }
+        rejected += probe_rejected;
+    }
 
     for (int pass_start = first; pass_start < last && !stop.load(); pass_start += batch) {
         const int pass_end = std::min(last, pass_start + batch);
@@ -144,30 +168,28 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
                         const size_t j = size_t(y - y0) * TW + (x - x0);  // this film's pixel
                         if (done[j]) continue;
                         FixedSum* q = film.pixel(j);
+                        const uint64_t rays_before = row_rays;
                         // A pixel's samples go in groups that share Embree packets; a group's results
                         // are those of its samples traced one by one.
-                        for (int s = pass_start; s < pass_end; s += kPathLanes) {
+                        for (int s = std::max(pass_start, int(traced[j])); s < pass_end; s += kPathLanes) {
                             const int n = std::min(kPathLanes, pass_end - s);
                             PathResult r[kPathLanes];
                             tracer.trace_paths(uint32_t(k), uint32_t(s), n, x, y, r, row_rays);
-                            for (int i = 0; i < n; ++i) {
-                                glm::vec3 c = r[i].radiance;
-                                if (!finite3(c) || c.x < 0.f || c.y < 0.f || c.z < 0.f) {
-                                    // Counted as a black sample, so the estimate stays finite.
-                                    c = glm::vec3(0.f);
-                                    ++row_rejected;
-                                }
-                                add_sample(q, c, r[i].albedo, r[i].normal, r[i].depth);
-                                ++film.count[j];
-                                ++row_samples;
-                            }
+                            for (int i = 0; i < n; ++i)
+                                add_sample(q, film_radiance(r[i], row_rejected), r[i]);
+                            film.count[j] += n;
+                            row_samples += uint64_t(n);
                         }
-                        if (adaptive && film.count[j] >= opt.min_spp) {
-                            const double n = film.count[j], mean = from_fixed(q[kSumLum], kSumLum) / n;
-                            const double m2 = from_fixed(q[kSumLum2], kSumLum2) / n;
-                            const double var = std::max(0.0, (m2 - mean * mean) * n / std::max(1.0, n - 1.0));
-                            const double rel = std::sqrt(var / n) / std::max(mean, 1e-3);
-                            if (rel < opt.target_error) done[j] = 1;
+                        if (adaptive) {
+                            pixel_rays[j] += row_rays - rays_before;
+                            if (film.count[j] >= opt.min_spp) {
+                                const double n = film.count[j], mean = from_fixed(q[kSumLum], kSumLum) / n;
+                                const double m2 = from_fixed(q[kSumLum2], kSumLum2) / n;
+                                const double var =
+                                    std::max(0.0, (m2 - mean * mean) * n / std::max(1.0, n - 1.0));
+                                const double cost = double(pixel_rays[j]) / n;
+                                if (n >= adaptive_samples(std::sqrt(var), cost, probe.tau)) done[j] = 1;
+                            }
                         }
                         if (!done[j] && pass_end < last) active.fetch_add(1, std::memory_order_relaxed);
                     }

@@ -66,7 +66,7 @@ struct SceneSettings {
     int spp = 64;
     int max_depth = 8;
     uint32_t seed = 0;
-    float target_error = 0.f;  ///< adaptive sampling target relative error (0 = off)
+    float target_error = 0.f;  ///< adaptive sampling: the image's relative RMSE to aim at (0 = off)
     int min_spp = 16;
     MesoMode meso = MesoMode::normal;
     /// Tessellation level per triangle for displacement (0 = automatic, per object: tessellation.h).

@@ -37,6 +37,15 @@ struct PathResult {
 
 inline bool finite3(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
+/// A path's radiance as the film takes it: a non-finite or negative sample counts as black (and as
+/// rejected), so every estimate stays finite.
+inline glm::vec3 film_radiance(const PathResult& r, uint64_t& rejected) {
+    const glm::vec3 c = r.radiance;
+    if (finite3(c) && c.x >= 0.f && c.y >= 0.f && c.z >= 0.f) return c;
+    ++rejected;
+    return glm::vec3(0.f);
+}
+
 /// One ray a path traced: a closest-hit ray (tfar infinite) or a shadow ray (occlusion up to tfar).
 struct TracedRay {
     glm::vec3 o, d;

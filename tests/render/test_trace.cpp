@@ -653,7 +653,7 @@ TEST(TraceIntegrator, AdaptiveSamplingStopsEasyPixelsEarly) {
     s.lights.push_back(Light::make_sphere(glm::vec3(0.f, 2.f, -1.f), 0.2f, glm::vec3(20.f)));
     s.camera.fov_y_deg = 60.f;
     RenderOptions o = opts(16, 64);
-    o.target_error = 0.02f;
+    o.target_error = 0.005f;
     o.min_spp = 8;
     RenderResult r;
     std::string err;
@@ -670,6 +670,71 @@ TEST(TraceIntegrator, AdaptiveSamplingStopsEasyPixelsEarly) {
     EXPECT_GT(background, 0);
     EXPECT_GT(more, 0);
     EXPECT_LT(r.samples, uint64_t(256 * 64));
+}
+
+namespace {
+
+// sqrt(mean((a - b)^2)) / mean(b) over every channel: the image's relative RMSE, as bench_trace measures it.
+double relative_rmse(const std::vector<float>& a, const std::vector<float>& b) {
+    double se = 0, m = 0;
+    for (size_t i = 0; i < a.size(); ++i) se += double(a[i] - b[i]) * (a[i] - b[i]), m += b[i];
+    return std::sqrt(se / double(a.size())) / (m / double(a.size()));
+}
+
+}  // namespace
+
+// Adaptive sampling spends its samples where the image's error is: at no more samples than uniform
+// sampling it has a lower error. The plane's left half is 20 times brighter than its right half under the
+// same sky, so both have the same relative noise, and the left half's pixels most of the image's error:
+// they must get more samples. The rule that stopped each pixel at its own relative error gave both halves
+// the same number, and no gain over uniform sampling.
+TEST(TraceIntegrator, AdaptiveSamplingBeatsUniformAtEqualSamples) {
+    Material m = painted_material();
+    m.specular_scale = 0.f;
+    m.diffuse = Map(std::make_shared<const OIIO::ImageBuf>(
+        test::make_image(8, 1, 3, [](int x, int, int) { return x < 4 ? 0.8f : 0.04f; })));
+    Scene s = plane_scene(eq3_slot(m));
+    // A dim sky with a bright patch: the plane's noise is its albedo times that of the sky's estimate.
+    std::vector<float> sky(16 * 8 * 3, 0.2f);
+    for (int c = 0; c < 3; ++c) sky[(2 * 16 + 5) * 3 + c] = 40.f;
+    s.environment = Environment::from_pixels(sky, 16, 8, 1.f, 0.f);
+    s.camera.fov_y_deg = 45.f;
+    std::string err;
+    RenderOptions o = opts(24, 1024);
+    o.seed = 3;
+    RenderResult ref;
+    ASSERT_TRUE(trace::render(s, o, ref, err)) << err;
+    o.seed = 11;
+    RenderOptions a = o;
+    a.spp = 128;
+    a.min_spp = 4;
+    a.batch = 4;
+    a.target_error = 0.07f;
+    RenderResult adaptive;
+    ASSERT_TRUE(trace::render(s, a, adaptive, err)) << err;
+    const double e_adaptive = relative_rmse(adaptive.beauty, ref.beauty);
+    // Uniform sampling with at least as many samples.
+    const size_t pixels = ref.spp.size();
+    o.spp = int((adaptive.samples + pixels - 1) / pixels);
+    RenderResult uniform;
+    ASSERT_TRUE(trace::render(s, o, uniform, err)) << err;
+    const double e_uniform = relative_rmse(uniform.beauty, ref.beauty);
+    // Mean samples of the plane's pixels left and right of the texture's edge, away from it.
+    double left = 0, right = 0;
+    int nl = 0, nr = 0;
+    for (int y = 0; y < 24; ++y)
+        for (int x = 0; x < 24; ++x) {
+            const size_t k = size_t(y) * 24 + x;
+            if (ref.depth[k] == 0.f || (x >= 10 && x < 14)) continue;
+            (x < 12 ? left : right) += adaptive.spp[k];
+            ++(x < 12 ? nl : nr);
+        }
+    // About half the error of uniform sampling (0.55x; the rule of a pixel's own relative error: 1.04x).
+    EXPECT_LT(e_adaptive, 0.7 * e_uniform)
+        << "adaptive " << adaptive.samples << " samples, uniform " << o.spp << " spp";
+    // The bright half's pixels get the samples (38 against 7; the older rule: 74 against 76).
+    EXPECT_GT(left / nl, 3.0 * right / nr);
+    EXPECT_TRUE(all_finite(adaptive));
 }
 
 // Extreme materials (huge specular scale, r0 = 1, a black specular map, steep tilt, huge depth, albedo

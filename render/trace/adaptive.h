@@ -1,0 +1,54 @@
+// matgraph — render/trace/adaptive.h
+// Adaptive sampling's threshold (internal to render/trace; render() in integrator.cpp uses it).
+// Adaptive sampling aims at the image's relative RMSE (RenderOptions::target_error). For a given time
+// that error is smallest when every pixel takes samples in proportion to sigma / sqrt(cost), its standard
+// deviation over the square root of what one of its samples costs (rays per path, which the sample's
+// values decide, so the choice stays deterministic): each pixel's last sample then lowers the image's
+// squared error, sigma^2 / n^2, by the same amount per unit of cost. So a pixel stops once
+// sigma / (n sqrt(cost)) <= tau, one threshold for the whole image (threshold_for). Without the cost, the
+// samples the sky no longer took went to pixels whose paths cost 1.6 times as much, and adaptive sampling
+// lost to uniform at equal time. The old rule, a pixel's own relative error below the target, took
+// n ~ sigma^2 / mean^2 samples, the most where the image is darkest (docs/trace.md).
+// tau needs the image's mean and its pixels' sigmas, so it comes from a sparse grid over the whole image,
+// not from the tile being rendered: a tile's pixels stop where the whole render's do. The grid's samples
+// are the first ones of its pixels, which the render keeps (AdaptiveProbe::paths).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <tbb/task_arena.h>
+
+#include "render/trace/integrator.h"
+#include "render/trace/tracer.h"
+
+namespace matgraph::render::trace {
+
+/// The grid of pixels the threshold comes from, with their first samples and the threshold tau.
+struct AdaptiveProbe {
+    static constexpr int kMaxPixels = 4096;  ///< at most this many grid pixels
+    int step = 1;     // grid spacing in pixels; the grid's pixels are (step/2 + i step, step/2 + j step)
+    int samples = 0;  // traced per grid pixel: samples 0 .. samples - 1
+    std::vector<PathResult> paths;    // samples per grid pixel, row by row
+    std::vector<uint64_t> path_rays;  // their rays, per grid pixel
+    int columns = 0, rows = 0;
+    uint64_t rays = 0;
+    double tau = 0.0;
+
+    bool on_grid(int x, int y) const { return (x - step / 2) % step == 0 && (y - step / 2) % step == 0; }
+    size_t index(int x, int y) const {
+        return size_t((y - step / 2) / step) * columns + (x - step / 2) / step;
+    }
+    const PathResult* at(int x, int y) const { return &paths[index(x, y) * samples]; }
+    uint64_t rays_at(int x, int y) const { return path_rays[index(x, y)]; }
+};
+
+/// The number of samples a pixel of standard deviation `sigma` (luminance) and cost `cost` (rays per path)
+/// takes under threshold tau, before min_spp and spp bound it: it stops once it has them.
+double adaptive_samples(double sigma, double cost, double tau);
+
+/// Traces the grid (samples 0 .. min(spp, kPathLanes) - 1 of each of its pixels) on `arena` and finds tau
+/// for options.target_error. Depends on the whole image's options only, never on the tile.
+AdaptiveProbe probe_image(const Tracer& tracer, const RenderOptions& options, tbb::task_arena& arena);
+
+}  // namespace matgraph::render::trace
