@@ -11,18 +11,18 @@
 namespace matgraph::render::trace {
 
 /// A 32-bit integer hash with good avalanche (PCG's output permutation applied to an LCG step).
-inline uint32_t pcg_hash(uint32_t v) {
+constexpr uint32_t pcg_hash(uint32_t v) {
     const uint32_t state = v * 747796405u + 2891336453u;
     const uint32_t word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
     return (word >> 22u) ^ word;
 }
 
 constexpr uint32_t reverse_bits(uint32_t x) {
-    x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
-    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+    // The bytes in one instruction, then the bits within each byte.
+    x = __builtin_bswap32(x);
     x = ((x >> 4) & 0x0F0F0F0Fu) | ((x & 0x0F0F0F0Fu) << 4);
-    x = ((x >> 8) & 0x00FF00FFu) | ((x & 0x00FF00FFu) << 8);
-    return (x >> 16) | (x << 16);
+    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+    return ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
 }
 
 /// The Laine-Karras permutation on bit-reversed values (each bit depends only on the bits below it).
@@ -77,13 +77,25 @@ inline uint32_t sobol_dim1_reversed(uint32_t i) {
            kSobolDim1.rev[3][i >> 24];
 }
 
+/// The hash of pair k's index that keys its scramble, for the first pairs a path uses (a table: one hash
+/// less per pair).
+struct PairKeys {
+    static constexpr uint32_t kCount = 64;
+    uint32_t key[kCount];
+    constexpr PairKeys() : key() {
+        for (uint32_t k = 0; k < kCount; ++k) key[k] = pcg_hash(k * 0x9E3779B9u + 1u);
+    }
+    uint32_t operator()(uint32_t k) const { return k < kCount ? key[k] : pcg_hash(k * 0x9E3779B9u + 1u); }
+};
+inline constexpr PairKeys kPairKeys{};
+
 /// The stream of uniform numbers of one (pixel, sample) pair. Each call to next() moves to the next
 /// dimension; dimensions 2k and 2k+1 form one stratified 2-D pair.
 class PixelSampler {
 public:
     /// `pixel` = row * width + column, `sample` = index of the sample in that pixel, `seed` = render seed.
     PixelSampler(uint32_t pixel, uint32_t sample, uint32_t seed)
-        : key_(pcg_hash(pixel ^ pcg_hash(seed + 0x68bc21ebu))), sample_(sample) {}
+        : key_(pcg_hash(pixel ^ pcg_hash(seed + 0x68bc21ebu))), reversed_sample_(reverse_bits(sample)) {}
     /// A uniform number in [0, 1) (24 bits, never 1).
     float next() {
         if ((dim_ & 1u) == 0) {
@@ -97,8 +109,9 @@ public:
     }
     /// The values of dimensions 2k and 2k+1, whatever the current dimension (next() gives the same).
     void pair(uint32_t k, float& a, float& b) const {
-        const uint32_t s = pcg_hash(key_ ^ pcg_hash(k * 0x9E3779B9u + 1u));
-        const uint32_t i = owen_scramble(sample_, s);
+        const uint32_t s = pcg_hash(key_ ^ kPairKeys(k));
+        // owen_scramble(sample, s), with the sample's bits reversed once per path.
+        const uint32_t i = reverse_bits(laine_karras(reversed_sample_, s));
         // owen_scramble(reverse_bits(i)) and owen_scramble(sobol_dim1(i)) with the reversals that cancel
         // left out.
         a = to_float(reverse_bits(laine_karras(i, pcg_hash(s ^ 0x7F4A7C15u))));
@@ -118,7 +131,7 @@ public:
 private:
     static float to_float(uint32_t h) { return float(h >> 8) * (1.0f / 16777216.0f); }
     uint32_t key_;
-    uint32_t sample_;
+    uint32_t reversed_sample_;
     uint32_t dim_ = 0;
     float pending_ = 0.f;
 };

@@ -260,9 +260,9 @@ TEST(TraceLights, AreaLightPdfsAgreeWithSampling) {
     }
 }
 
-// The byte-table Sobol dimension equals the bit loop; pair() and skip_pairs() give what next() gives; and
-// every 2-D pair of a pixel's first 64 samples is a (0,6,2)-net: one point in each of the 64 elementary
-// intervals of every shape (64x1, 32x2, ..., 1x64).
+// The byte-table Sobol dimension and the bit reversal equal their bit loops; pair() and skip_pairs() give
+// what next() gives; and every 2-D pair of a pixel's first 64 samples is a (0,6,2)-net: one point in each
+// of the 64 elementary intervals of every shape (64x1, 32x2, ..., 1x64).
 TEST(TraceSampler, TablesPairsAndStratification) {
     for (uint32_t k = 0; k < 4096; ++k) {
         const uint32_t i = k < 1024 ? k : pcg_hash(k);
@@ -270,6 +270,15 @@ TEST(TraceSampler, TablesPairsAndStratification) {
         ASSERT_EQ(sobol_dim1_reversed(i), reverse_bits(sobol_dim1_reference(i))) << i;
     }
     ASSERT_EQ(sobol_dim1(0xffffffffu), sobol_dim1_reference(0xffffffffu));
+    // The byte-swapping bit reversal against a bit loop; the pair keys' table against their hash.
+    for (uint32_t k = 0; k < 4096; ++k) {
+        const uint32_t x = pcg_hash(k);
+        uint32_t r = 0;
+        for (int bit = 0; bit < 32; ++bit) r |= ((x >> bit) & 1u) << (31 - bit);
+        ASSERT_EQ(reverse_bits(x), r) << x;
+    }
+    for (uint32_t k = 0; k < 2 * PairKeys::kCount; ++k)
+        ASSERT_EQ(kPairKeys(k), pcg_hash(k * 0x9E3779B9u + 1u)) << k;
     PixelSampler a(1234, 7, 9);
     const PixelSampler b(1234, 7, 9);
     for (uint32_t k = 0; k < 6; ++k) {
