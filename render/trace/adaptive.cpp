@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/color.h"
+#include "render/trace/film_sums.h"
 
 namespace matgraph::render::trace {
 
@@ -53,8 +54,7 @@ GridPixel measure(const PathResult* paths, int samples, uint64_t rays) {
     GridPixel px;
     px.mean = s / samples;
     px.cost = double(rays) / samples;
-    if (samples > 1)
-        px.sigma = std::sqrt(std::max(0.0, (s2 / samples - px.mean * px.mean) * samples / (samples - 1.0)));
+    px.sigma = std::sqrt(sample_variance(px.mean, s2 / samples, samples));
     const int k = samples / 2;
     if (k > 0) {
         double a = 0, b = 0;

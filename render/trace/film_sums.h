@@ -5,6 +5,7 @@
 // Floating-point sums would depend on where the ranges were split.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -59,6 +60,12 @@ inline FixedSum to_fixed(double v, int quantity) {
 /// A sum back to a double (rounded to 53 bits, deterministically).
 inline double from_fixed(FixedSum s, int quantity) {
     return double(s) / double(uint64_t(1) << fixed_fraction_bits(quantity));
+}
+
+/// The unbiased variance of n samples from their mean and the mean of their squares (0 for one sample;
+/// never below 0, which rounding could give).
+inline double sample_variance(double mean, double mean_of_squares, double n) {
+    return n > 1 ? std::max(0.0, (mean_of_squares - mean * mean) * n / (n - 1.0)) : 0.0;
 }
 
 /// Sample sums of a rectangle of pixels: `q` holds kSumQuantities sums per pixel (row-major, row 0 at the

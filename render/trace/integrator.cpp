@@ -185,8 +185,7 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
                             if (film.count[j] >= opt.min_spp) {
                                 const double n = film.count[j], mean = from_fixed(q[kSumLum], kSumLum) / n;
                                 const double m2 = from_fixed(q[kSumLum2], kSumLum2) / n;
-                                const double var =
-                                    std::max(0.0, (m2 - mean * mean) * n / std::max(1.0, n - 1.0));
+                                const double var = sample_variance(mean, m2, n);
                                 const double cost = double(pixel_rays[j]) / n;
                                 if (n >= adaptive_samples(std::sqrt(var), cost, probe.tau)) done[j] = 1;
                             }
@@ -244,7 +243,7 @@ void resolve_film(const FilmSums& sums, RenderResult& out) {
         }
         out.depth[k] = float(mean(kSumDepth));
         const double m = mean(kSumLum);
-        const double var = n > 1 ? std::max(0.0, (mean(kSumLum2) - m * m) * n / (n - 1.0)) : 0.0;
+        const double var = sample_variance(m, mean(kSumLum2), n);
         out.variance[k] = float(var * inv);
     }
     // Float overflow of huge but finite sums is the only way left to a non-finite value.

@@ -279,6 +279,22 @@ TEST(TraceSampler, TablesPairsAndStratification) {
     }
     for (uint32_t k = 0; k < 2 * PairKeys::kCount; ++k)
         ASSERT_EQ(kPairKeys(k), pcg_hash(k * 0x9E3779B9u + 1u)) << k;
+    // pair() against the formula it shortens: the sample index shuffled by an Owen scramble, then the
+    // first two Sobol dimensions of it, each Owen-scrambled with its own seed.
+    for (uint32_t sample : {0u, 5u, 63u, 1000u})
+        for (uint32_t k : {0u, 3u, 70u}) {
+            const uint32_t key = pcg_hash(99u ^ pcg_hash(4u + 0x68bc21ebu));
+            const uint32_t seed = pcg_hash(key ^ pcg_hash(k * 0x9E3779B9u + 1u));
+            const uint32_t i = owen_scramble(sample, seed);
+            const float ref_a =
+                float(owen_scramble(reverse_bits(i), pcg_hash(seed ^ 0x7F4A7C15u)) >> 8) / 16777216.f;
+            const float ref_b =
+                float(owen_scramble(sobol_dim1(i), pcg_hash(seed ^ 0x2545F491u)) >> 8) / 16777216.f;
+            float a, b;
+            PixelSampler(99u, sample, 4u).pair(k, a, b);
+            ASSERT_EQ(a, ref_a) << sample << " " << k;
+            ASSERT_EQ(b, ref_b) << sample << " " << k;
+        }
     PixelSampler a(1234, 7, 9);
     const PixelSampler b(1234, 7, 9);
     for (uint32_t k = 0; k < 6; ++k) {
