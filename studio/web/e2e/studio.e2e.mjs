@@ -250,33 +250,53 @@ try {
   await gpage.locator('[data-testid=add-node]').click();
   await gpage.waitForSelector('[data-testid=node-value_float]', { timeout: 10000 });
   const handle = (node, id) => gpage.locator(`.react-flow__handle[data-nodeid="${node}"][data-handleid="${id}"]`);
+  // The whole graph panel in the window (pointer events outside it reach nothing), then fitted to it.
+  await gpage.locator('[data-testid=graph]').evaluate((el) => el.scrollIntoView({ block: 'start' }));
   await gpage.locator('.react-flow__controls-fitview').click();
-  await gpage.waitForTimeout(300);
-  const from = await handle('value_float', 'out:value').boundingBox();
-  const to = await handle('material', 'in:depth').boundingBox();
+  // The cards settle after the fit (a late evaluation can change their status lines): drag only once both
+  // handles have stood still for 300 ms.
+  const boxes = async () => [await handle('value_float', 'out:value').boundingBox(), await handle('material', 'in:depth').boundingBox()];
+  let [from, to] = await boxes();
+  for (const end = Date.now() + 10000; Date.now() < end;) {
+    await gpage.waitForTimeout(300);
+    const [f, t] = await boxes();
+    const still = f && t && from && to && Math.abs(f.x - from.x) + Math.abs(f.y - from.y) + Math.abs(t.x - to.x) + Math.abs(t.y - to.y) < 0.5;
+    [from, to] = [f, t];
+    if (still) break;
+  }
+  // Each edit is one POST answered after the server has checked it; under a sanitizer on a loaded machine that
+  // takes seconds, so wait for the state asked for (up to 20 s) rather than read it once.
+  const until = async (read, ok, ms = 20000) => {
+    let v = await read();
+    for (const end = Date.now() + ms; !ok(v) && Date.now() < end; v = await read()) await gpage.waitForTimeout(100);
+    return v;
+  };
+  const depthSource = async () => (await gstate()).graph.document.nodes.material.inputs.depth;
   k = await gshown();
   await gpage.mouse.move(from.x + from.width / 2, from.y + from.height / 2);
   await gpage.mouse.down();
   for (let i = 1; i <= 10; i += 1)
     await gpage.mouse.move(from.x + (to.x - from.x) * i / 10 + 2, from.y + (to.y - from.y) * i / 10 + 2);
+  // Rest on the target for a moment: the handle under the pointer is found on a pointer move, and a loaded
+  // page may take a frame to see the last one.
+  await gpage.mouse.move(to.x + to.width / 2 + 1, to.y + to.height / 2);
   await gpage.mouse.move(to.x + to.width / 2, to.y + to.height / 2);
+  await gpage.waitForTimeout(150);
   await gpage.mouse.up();
-  await gpage.waitForTimeout(500);
-  let g = (await gstate()).graph;
-  check(g.document.nodes.material.inputs.depth === 'value_float.value',
-    `dragging a connection connected value_float to material.depth (${g.document.nodes.material.inputs.depth})`);
+  const connected = await until(depthSource, (d) => d === 'value_float.value');
+  check(connected === 'value_float.value', `dragging a connection connected value_float to material.depth (${connected}; `
+    + `dragged from ${Math.round(from.x)},${Math.round(from.y)} to ${Math.round(to.x)},${Math.round(to.y)})`);
   await gwait(k).catch(() => {});
 
   // Undo restores the old connection; save writes the graph file (redo first: the new node stays).
   await gpage.locator('[data-testid=undo]').click();
-  await gpage.waitForTimeout(500);
-  g = (await gstate()).graph;
-  check(g.document.nodes.material.inputs.depth === 'depth.value', 'undo restored the connection');
+  const undone = await until(depthSource, (d) => d === 'depth.value');
+  check(undone === 'depth.value', `undo restored the connection (${undone})`);
   await gpage.locator('[data-testid=redo]').click();
-  await gpage.waitForTimeout(300);
+  await until(depthSource, (d) => d === 'value_float.value');
   await gpage.locator('[data-testid=save]').click();
-  await gpage.waitForTimeout(500);
-  const saved = JSON.parse(fs.readFileSync(graphFile, 'utf8'));
+  const readSaved = async () => JSON.parse(fs.readFileSync(graphFile, 'utf8'));
+  const saved = await until(readSaved, (f) => f.nodes.value_float && f.nodes.material.inputs.depth === 'value_float.value');
   check(saved.nodes.value_float && saved.nodes.material.inputs.depth === 'value_float.value',
     'save wrote the edited graph to its file');
   check(saved.description !== undefined, 'save kept the keys matgraph does not interpret');
