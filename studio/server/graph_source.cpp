@@ -116,6 +116,7 @@ bool GraphSource::load(const fs::path& file, std::string& error) {
     editor_ = std::move(editor);
     read_text(file, last_saved_);
     ++version_;
+    ++revision_;
     return true;
 }
 
@@ -168,6 +169,7 @@ bool GraphSource::apply(const json& op, std::vector<std::string>& invalidated, s
     if (!r.ok) return (error = r.error), false;
     // A layout move changes no result: it is saved with the file but needs no new frame.
     if (op.value("op", std::string()) != "set_ui") ++version_;
+    ++revision_;
     invalidated = std::move(r.invalidated);
     return true;
 }
@@ -201,6 +203,7 @@ bool GraphSource::reload_if_changed(std::string& error) {
     });
     if (!r.ok) return (error = r.error), false;
     ++version_;
+    ++revision_;
     return true;
 }
 
@@ -278,13 +281,14 @@ json GraphSource::to_json(bool with_types) const {
     std::lock_guard<std::mutex> lk(mu_);
     const GraphDocument& doc = editor_->document();
     json out = {{"file", file_.string()},
-            {"document", json::parse(graph_to_json(doc).dump())},
-            {"material_output", find_material_output(doc)},
-            {"can_undo", editor_->can_undo()},
-            {"can_redo", editor_->can_redo()},
-            {"version", version_},
-            {"problems", editor_->validate()},
-            {"evaluation", last_report_}};
+                {"document", json::parse(graph_to_json(doc).dump())},
+                {"material_output", find_material_output(doc)},
+                {"can_undo", editor_->can_undo()},
+                {"can_redo", editor_->can_redo()},
+                {"version", version_},
+                {"revision", revision_},
+                {"problems", editor_->validate()},
+                {"evaluation", last_report_}};
     if (!with_types) return out;
     json& types = out["types"] = json::array();
     for (const auto& name : Registry::global().type_names())

@@ -59,7 +59,8 @@ public:
     std::vector<std::filesystem::path> watched_folders() const;
 
     /// For the page: the document as written to file, the declarations of every type it may use, the
-    /// material output, undo/redo availability, validation problems and the last evaluation's node reports.
+    /// material output, undo/redo availability, validation problems, the last evaluation's node reports
+    /// and the document's revision (bumped by every change, layout moves included).
     /// Without `with_types` (the answer to an edit: the page has them) the declarations are left out.
     nlohmann::json to_json(bool with_types = true) const;
 
@@ -70,6 +71,9 @@ private:
     std::filesystem::path file_;
     std::unique_ptr<GraphEditor> editor_;
     uint64_t version_ = 0;
+    // Bumped by every change of the document, layout moves included: answers to requests made at once can
+    // arrive out of order, and the page keeps the newest document it has seen by this number.
+    uint64_t revision_ = 0;
     std::string last_saved_;  // the text last read or written, to tell our own saves from outside edits
     std::string file_error_;
     Evaluator evaluator_;     // the render thread's alone

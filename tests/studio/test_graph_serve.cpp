@@ -123,6 +123,26 @@ TEST_F(GraphStudioTest, ParameterEditsRunOnlyWhatDependsOnThem) {
     EXPECT_EQ(state()["graph"]["document"]["nodes"]["depth"]["params"]["value"], 0.08);
 }
 
+// The page keeps the newest of answers that arrive out of order by "revision": every accepted edit raises it
+// (a layout move, an undo too), a refused one leaves it.
+TEST_F(GraphStudioTest, EveryAcceptedEditRaisesTheRevision) {
+    auto revision = [](const httplib::Result& r) {
+        return json::parse(r->body)["graph"]["revision"].get<uint64_t>();
+    };
+    const uint64_t r0 = state()["graph"]["revision"].get<uint64_t>();
+    const auto moved =
+        post("/api/graph", {{"op", "set_ui"}, {"id", "depth"}, {"ui", {{"x", 40}, {"y", 300}}}});
+    ASSERT_EQ(moved->status, 200) << moved->body;
+    const uint64_t r1 = revision(moved);
+    EXPECT_GT(r1, r0) << "a layout move renders nothing but is a newer document";
+    EXPECT_EQ(post("/api/graph", {{"op", "remove_node"}, {"id", "no_such_node"}})->status, 400);
+    EXPECT_EQ(state()["graph"]["revision"].get<uint64_t>(), r1) << "a refused edit changes nothing";
+    const auto undone = post("/api/graph", {{"op", "undo"}});
+    ASSERT_EQ(undone->status, 200) << undone->body;
+    EXPECT_GT(revision(undone), r1) << "an undo is a newer document too";
+    EXPECT_GT(revision(post("/api/graph", {{"op", "redo"}})), revision(undone));
+}
+
 TEST_F(GraphStudioTest, GraphEditsUndoRedoAndSave) {
     auto r = post("/api/graph", {{"op", "add_node"}, {"type", "value.float"}, {"params", {{"value", 0.01}}}});
     ASSERT_EQ(r->status, 200) << r->body;

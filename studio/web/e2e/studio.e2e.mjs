@@ -97,8 +97,7 @@ try {
 
   // Drag the light across the object for three seconds: a pointer event every 16 ms (60 Hz),
   // dispatched in the page (as a hand would make them); count the frames the page shows meanwhile.
-  const objectPixels = () => page.locator('[data-testid=object]').screenshot();
-  const before = await objectPixels();
+  const before = await page.locator('[data-testid=object]').screenshot();
   const drag = await page.evaluate(async (ms) => {
     const el = document.querySelector('[data-testid=object-view]');
     const r = el.getBoundingClientRect();
@@ -136,9 +135,7 @@ try {
     ['light_drag_server_encode_ms', drag.encodeMs.toFixed(1)]);
   console.log(`light drag: ${drag.frames} frames shown in ${drag.seconds.toFixed(2)} s (${drag.moves} pointer moves, ${drag.announced} frames announced by the server, median render ${drag.renderMs.toFixed(1)} ms + encode ${drag.encodeMs.toFixed(1)} ms) = ${fps.toFixed(1)} frames/s`);
   const dragFrames = drag.frames;
-  await page.waitForTimeout(300);
-  const after = await objectPixels();
-  check(!before.equals(after), 'dragging the light changes the object');
+  check(await pixelsChangeFrom(page.locator('[data-testid=object]'), before), 'dragging the light changes the object');
   check(dragFrames > 5, `the drag delivered frames (${dragFrames})`);
   check(drag.draftWidth > 0 && drag.draftWidth < 512, `frames while dragging are drafts (object ${drag.draftWidth} px)`);
   const whole = await page.waitForFunction(() => document.querySelector('[data-testid=object]').naturalWidth >= 512,
@@ -298,7 +295,8 @@ try {
   const readSaved = async () => JSON.parse(fs.readFileSync(graphFile, 'utf8'));
   const saved = await until(readSaved, (f) => f.nodes.value_float && f.nodes.material.inputs.depth === 'value_float.value');
   check(saved.nodes.value_float && saved.nodes.material.inputs.depth === 'value_float.value',
-    'save wrote the edited graph to its file');
+    `save wrote the edited graph to its file (material.depth ${saved.nodes.material.inputs.depth}, value_float `
+    + `${saved.nodes.value_float ? 'saved' : 'missing'}; the page says "${await gpage.locator('.error').first().textContent().catch(() => '')}")`);
   check(saved.description !== undefined, 'save kept the keys matgraph does not interpret');
   if (screenshot) {
     const shot = screenshot.replace(/\.png$/, '_graph.png');

@@ -91,8 +91,12 @@ export default function App() {
   const [frame, connected] = useFrames();
 
   const [types, setTypes] = useState([]);
+  // Answers to requests made close together (an edit's, a refresh's) can come back out of order: a graph
+  // older than the one shown (by the server's revision) is not taken, or a stale refresh would bring back
+  // the connection just undone and switch Redo off again.
+  const keepNewest = (shown, next) => (shown && next && next.revision < shown.revision ? shown : next);
   const refresh = useCallback(() => api('/api/state').then((s) => {
-    setState(s);
+    setState((old) => ({ ...s, graph: s.graph && keepNewest(old?.graph, { ...s.graph, types: undefined }) }));
     setLight(s.light);
     if (s.graph?.types) setTypes(s.graph.types);
   }), []);
@@ -110,7 +114,7 @@ export default function App() {
     }
   }, [frame.n, refresh]);
   const onEdit = useCallback((op) => api('/api/graph', op).then((r) => {
-    setState((s) => ({ ...s, graph: { ...r.graph, types: undefined } }));
+    setState((s) => ({ ...s, graph: keepNewest(s.graph, { ...r.graph, types: undefined }) }));
     setError('');
     markStale();
   }).catch((e) => setError(e.message)), [markStale]);
