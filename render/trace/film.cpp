@@ -49,7 +49,8 @@ void add_metadata(OIIO::ImageSpec& spec, const RenderResult& r) {
     if (!r.render_key.empty()) spec.attribute("matgraph:render_key", r.render_key);
 }
 
-const char* kSumNames[kSumQuantities] = {"R", "G", "B", "albedo.R", "albedo.G", "albedo.B", "N.X", "N.Y", "N.Z", "Z", "lum", "lum2"};
+const char* kSumNames[kSumQuantities] = {"R",   "G",   "B", "albedo.R", "albedo.G", "albedo.B", "N.X",
+                                         "N.Y", "N.Z", "Z", "lum",      "lum2",     "rgb2"};
 }  // namespace
 
 bool write_exr(const RenderResult& r, const std::filesystem::path& file, std::string& error) {

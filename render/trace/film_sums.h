@@ -27,22 +27,27 @@ enum SumQuantity : int {
     kSumNZ,
     kSumDepth,
     kSumLum,     ///< luminance of the beauty sample
-    kSumLum2,    ///< its square (for the variance)
+    kSumLum2,    ///< its square (for the variance AOV)
+    kSumRGB2,    ///< the mean of the beauty's squared channels, (R^2 + G^2 + B^2) / 3 (adaptive sampling)
     kSumCount_,  ///< number of quantities
 };
 constexpr int kSumQuantities = kSumCount_;
 
 /// Bits of a stored sum (two's complement). The fraction bits and per-sample caps below keep any sum of up
-/// to 2^24 samples inside it: 2^38 * 2^32 * 2^24 = 2^94 (lum2: 2^54 * 2^16 * 2^24 = 2^94).
+/// to 2^24 samples inside it: 2^38 * 2^32 * 2^24 = 2^94 (the squares: 2^54 * 2^16 * 2^24 = 2^94).
 constexpr int kFixedBits = 96;
 
-/// Fraction bits of a quantity: 2^-32 for linear values; 2^-16 for squared luminance, whose range is larger.
+/// Whether a quantity is a square (its range is larger).
+constexpr bool fixed_is_square(int quantity) {
+    return quantity == kSumLum2 || quantity == kSumRGB2;
+}
+/// Fraction bits of a quantity: 2^-32 for linear values; 2^-16 for squares.
 constexpr int fixed_fraction_bits(int quantity) {
-    return quantity == kSumLum2 ? 16 : 32;
+    return fixed_is_square(quantity) ? 16 : 32;
 }
 /// Largest magnitude of one sample of a quantity; larger samples saturate (radiance beyond 2.7e11).
 constexpr double fixed_sample_cap(int quantity) {
-    return quantity == kSumLum2 ? 0x1p54 : 0x1p38;
+    return fixed_is_square(quantity) ? 0x1p54 : 0x1p38;
 }
 
 /// One sample value in fixed point: scaled by a power of two (exact), saturated, truncated toward zero.
@@ -66,6 +71,28 @@ inline double from_fixed(FixedSum s, int quantity) {
 /// never below 0, which rounding could give).
 inline double sample_variance(double mean, double mean_of_squares, double n) {
     return n > 1 ? std::max(0.0, (mean_of_squares - mean * mean) * n / (n - 1.0)) : 0.0;
+}
+
+/// The unbiased variance of n samples averaged over the three colour channels, (var R + var G + var B) / 3,
+/// from the channels' means and the mean of (R^2 + G^2 + B^2) / 3: the per-pixel term of the image's RMSE
+/// over pixels and channels, which a variance of the luminance underrates where the noise is coloured (a
+/// red wall's noise is mostly in R, which luminance weighs 0.21).
+inline double channel_variance(const double mean[3], double mean_of_squares, double n) {
+    const double m2 = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]) / 3.0;
+    return n > 1 ? std::max(0.0, (mean_of_squares - m2) * n / (n - 1.0)) : 0.0;
+}
+
+/// The beauty's mean over samples and channels from a pixel's sums `q` of n > 0 samples.
+inline double channel_mean(const FixedSum* q, int n) {
+    return (from_fixed(q[kSumR], kSumR) + from_fixed(q[kSumG], kSumG) + from_fixed(q[kSumB], kSumB)) /
+           (3.0 * n);
+}
+
+/// channel_variance() from a pixel's sums `q` (kSumQuantities of them) of n > 0 samples.
+inline double channel_variance(const FixedSum* q, int n) {
+    const double mean[3] = {from_fixed(q[kSumR], kSumR) / n, from_fixed(q[kSumG], kSumG) / n,
+                            from_fixed(q[kSumB], kSumB) / n};
+    return channel_variance(mean, from_fixed(q[kSumRGB2], kSumRGB2) / n, n);
 }
 
 /// Sample sums of a rectangle of pixels: `q` holds kSumQuantities sums per pixel (row-major, row 0 at the

@@ -33,9 +33,10 @@ const char* strategy_name(Strategy s) {
 }
 
 void add_sample(FixedSum* q, const glm::vec3& c, const PathResult& r) {
-    const double l = luminance(c);
-    const double v[kSumQuantities] = {c.x,        c.y,        c.z,        r.albedo.x, r.albedo.y, r.albedo.z,
-                                      r.normal.x, r.normal.y, r.normal.z, r.depth,    l,          l * l};
+    const double l = luminance(c), rgb2 = (double(c.x) * c.x + double(c.y) * c.y + double(c.z) * c.z) / 3.0;
+    const double v[kSumQuantities] = {c.x,        c.y,        c.z,        r.albedo.x, r.albedo.y,
+                                      r.albedo.z, r.normal.x, r.normal.y, r.normal.z, r.depth,
+                                      l,          l * l,      rgb2};
     for (int i = 0; i < kSumQuantities; ++i) q[i] += to_fixed(v[i], i);
 }
 
@@ -183,9 +184,9 @@ bool render(const Scene& scene, const RenderOptions& opt, RenderResult& out, std
                         if (adaptive) {
                             pixel_rays[j] += row_rays - rays_before;
                             if (film.count[j] >= opt.min_spp) {
-                                const double n = film.count[j], mean = from_fixed(q[kSumLum], kSumLum) / n;
-                                const double m2 = from_fixed(q[kSumLum2], kSumLum2) / n;
-                                const double var = sample_variance(mean, m2, n);
+                                const int n = film.count[j];
+                                const double var = probe.variance_estimate(x, y, channel_variance(q, n),
+                                                                           channel_mean(q, n), n);
                                 const double cost = double(pixel_rays[j]) / n;
                                 if (n >= adaptive_samples(std::sqrt(var), cost, probe.tau)) done[j] = 1;
                             }

@@ -29,11 +29,13 @@ struct RenderOptions {
     int spp = 64;                ///< samples per pixel (the maximum when adaptive)
     int min_spp = 16;            ///< adaptive: samples before a pixel may stop
     /// Adaptive sampling (0 = off): the relative RMSE of the whole image to aim at. Pixels take samples in
-    /// proportion to their noise (standard deviation) over the square root of their rays per path,
-    /// between min_spp and spp, which for a given time gives the image its smallest error (adaptive.h).
-    /// The error model counts the sampler's stratification as it is at 4 samples, and it improves with
-    /// more, so the image's error lands at or below the target, unless a sparse grid's first samples
-    /// miss a scene's rare bright paths. Tiles stop where the whole render does.
+    /// proportion to their noise (standard deviation over the three channels, stratification included)
+    /// over the square root of their rays per path, between min_spp and spp, which for a given time
+    /// gives the image its smallest error (adaptive.h). The sampler's stratification is measured per
+    /// region on a sparse grid at half its samples (4, up to 32 for a large spp), and it improves with
+    /// more. The error can still land above the target where a region's factor is partly that of a
+    /// brighter neighbour (the edges of a light) or the grid misses a scene's rare bright paths. Tiles
+    /// stop where the whole render does.
     float target_error = 0.f;
     int batch = 8;               ///< samples per pixel per pass (passes are where time limits and cancel act)
     int max_depth = 8;           ///< maximum number of bounces (1 = direct lighting only)

@@ -762,6 +762,49 @@ TEST(TraceIntegrator, AdaptiveSamplingBeatsUniformAtEqualSamples) {
     EXPECT_TRUE(all_finite(adaptive));
 }
 
+// The image's error counts every channel, so adaptive sampling must measure noise in every channel: a scene
+// lit in red alone has, for the same noise in its luminance relative to its mean, sqrt(3) times the
+// relative RMSE of the grey scene. Aimed at one target, both must land on about the same error, the red one
+// by taking about 3 times the samples (errors 0.024 and 0.027, 2.8 times the samples). A rule measuring the
+// luminance gave both the same samples, and the red one 1.7 times the error (0.047, above the target).
+TEST(TraceIntegrator, AdaptiveSamplingMeasuresNoiseInEveryChannel) {
+    Material m = painted_material();
+    m.specular_scale = 0.f;
+    m.diffuse = Map(std::vector<float>{0.5f, 0.5f, 0.5f});
+    auto lit_by = [&](glm::vec3 colour) {
+        Scene s = plane_scene(eq3_slot(m));
+        std::vector<float> sky(16 * 8 * 3);
+        for (size_t i = 0; i < sky.size(); ++i) sky[i] = 0.2f * colour[int(i % 3)];
+        for (int c = 0; c < 3; ++c) sky[(2 * 16 + 5) * 3 + c] = 40.f * colour[c];
+        s.environment = Environment::from_pixels(sky, 16, 8, 1.f, 0.f);
+        s.camera.fov_y_deg = 45.f;
+        return s;
+    };
+    struct Outcome {
+        double error = 0, samples = 0;
+    };
+    auto adaptive_render = [&](const Scene& s) {
+        std::string err;
+        RenderOptions o = opts(24, 1024);
+        o.seed = 3;
+        RenderResult ref, r;
+        EXPECT_TRUE(trace::render(s, o, ref, err)) << err;
+        o.seed = 11;
+        o.spp = 512;
+        o.min_spp = 4;
+        o.batch = 4;
+        o.target_error = 0.04f;
+        EXPECT_TRUE(trace::render(s, o, r, err)) << err;
+        EXPECT_TRUE(all_finite(r));
+        return Outcome{relative_rmse(r.beauty, ref.beauty), double(r.samples)};
+    };
+    const Outcome grey = adaptive_render(lit_by(glm::vec3(1.f))),
+                  red = adaptive_render(lit_by(glm::vec3(3.f, 0.f, 0.f)));
+    EXPECT_GT(red.samples, 2.0 * grey.samples);
+    EXPECT_LT(red.error, 1.3 * grey.error) << "red " << red.error << ", grey " << grey.error;
+    EXPECT_GT(red.error, 0.6 * grey.error) << "red " << red.error << ", grey " << grey.error;
+}
+
 // Extreme materials (huge specular scale, r0 = 1, a black specular map, steep tilt, huge depth, albedo
 // above 1) and extreme lights: no NaN or Inf anywhere.
 TEST(TraceIntegrator, NoNanOrInfForExtremeMaterials) {
