@@ -156,8 +156,7 @@ AdaptiveProbe probe_image(const Tracer& tracer, const RenderOptions& opt, tbb::t
     arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16), [&](const tbb::blocked_range<size_t>& r) {
             for (size_t g = r.begin(); g < r.end(); ++g) {
-                const int x = p.step / 2 + int(g % p.columns) * p.step,
-                          y = p.step / 2 + int(g / p.columns) * p.step;
+                const int x = p.x_of(g), y = p.y_of(g);
                 PathResult* paths = &p.paths[g * p.samples];
                 for (int s0 = 0; s0 < p.samples; s0 += kPathLanes)
                     tracer.trace_paths(uint32_t(size_t(y) * W + x), uint32_t(s0),
@@ -169,13 +168,13 @@ AdaptiveProbe probe_image(const Tracer& tracer, const RenderOptions& opt, tbb::t
     });
     pool_neighbours(grid, p);
     // Summed in order, so tau does not depend on the threads. Each grid pixel counts with the variance the
-    // stopping rule will see after its first samples.
+    // stopping rule will see after its first samples (a grid pixel is its own nearest one).
     double image_mean = 0;
     std::vector<double> sigma(n), cost(n);
     for (size_t g = 0; g < n; ++g) {
         image_mean += grid[g].mean, p.rays += p.path_rays[g];
-        sigma[g] = std::sqrt(p.stratification[g] * combine(grid[g].sigma * grid[g].sigma, grid[g].mean,
-                                                           p.samples, p.pooled_variance[g], p.samples));
+        sigma[g] = std::sqrt(p.variance_estimate(p.x_of(g), p.y_of(g), grid[g].sigma * grid[g].sigma,
+                                                 grid[g].mean, p.samples));
         cost[g] = grid[g].cost;
     }
     image_mean /= double(std::max<size_t>(1, n));

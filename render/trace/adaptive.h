@@ -49,6 +49,8 @@ struct AdaptiveProbe {
     size_t index(int x, int y) const {
         return size_t((y - step / 2) / step) * columns + (x - step / 2) / step;
     }
+    int x_of(size_t g) const { return step / 2 + int(g % size_t(columns)) * step; }  // grid pixel g's image x
+    int y_of(size_t g) const { return step / 2 + int(g / size_t(columns)) * step; }  // and y
     const PathResult* at(int x, int y) const { return &paths[index(x, y) * samples]; }
     uint64_t rays_at(int x, int y) const { return path_rays[index(x, y)]; }
 

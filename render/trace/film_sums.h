@@ -67,10 +67,15 @@ inline double from_fixed(FixedSum s, int quantity) {
     return double(s) / double(uint64_t(1) << fixed_fraction_bits(quantity));
 }
 
-/// The unbiased variance of n samples from their mean and the mean of their squares (0 for one sample;
-/// never below 0, which rounding could give).
+/// The unbiased variance of n samples from the square of their mean and the mean of their squares (0 for
+/// one sample; never below 0, which rounding could give).
+inline double variance_from_moments(double squared_mean, double mean_of_squares, double n) {
+    return n > 1 ? std::max(0.0, (mean_of_squares - squared_mean) * n / (n - 1.0)) : 0.0;
+}
+
+/// The unbiased variance of n samples from their mean and the mean of their squares.
 inline double sample_variance(double mean, double mean_of_squares, double n) {
-    return n > 1 ? std::max(0.0, (mean_of_squares - mean * mean) * n / (n - 1.0)) : 0.0;
+    return variance_from_moments(mean * mean, mean_of_squares, n);
 }
 
 /// The unbiased variance of n samples averaged over the three colour channels, (var R + var G + var B) / 3,
@@ -78,8 +83,8 @@ inline double sample_variance(double mean, double mean_of_squares, double n) {
 /// over pixels and channels, which a variance of the luminance underrates where the noise is coloured (a
 /// red wall's noise is mostly in R, which luminance weighs 0.21).
 inline double channel_variance(const double mean[3], double mean_of_squares, double n) {
-    const double m2 = (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]) / 3.0;
-    return n > 1 ? std::max(0.0, (mean_of_squares - m2) * n / (n - 1.0)) : 0.0;
+    return variance_from_moments((mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]) / 3.0,
+                                 mean_of_squares, n);
 }
 
 /// The beauty's mean over samples and channels from a pixel's sums `q` of n > 0 samples.

@@ -21,13 +21,21 @@ function check(ok, what) {
   if (!ok) failures += 1;
 }
 
+// Reads `read()` every 100 ms until `ok` holds of its value or `ms` pass; gives the last value read. Under a
+// sanitizer on a loaded machine the server answers an edit in seconds, so a test waits for the state it
+// asks for rather than reading it once.
+async function until(read, ok, ms = 20000) {
+  let v = await read();
+  for (const end = Date.now() + ms; !ok(v) && Date.now() < end; v = await read())
+    await new Promise((r) => setTimeout(r, 100));
+  return v;
+}
+
 // Whether the element's pixels come to differ from `before` within `ms`: the first new frame after an edit
 // may be one already on its way for an earlier edit (under a sanitizer on a loaded machine, frames take
 // 100 ms and more).
 async function pixelsChangeFrom(locator, before, ms = 15000) {
-  for (const end = Date.now() + ms; Date.now() < end; await locator.page().waitForTimeout(100))
-    if (!before.equals(await locator.screenshot())) return true;
-  return false;
+  return !before.equals(await until(() => locator.screenshot(), (shot) => !before.equals(shot), ms));
 }
 
 const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'matgraph-e2e-'));
@@ -189,11 +197,7 @@ try {
   await waitNewFrame(n);
   // The frame seen may be an earlier one still on its way (a loaded machine); the save follows the stroke's
   // request, so wait for the file itself (up to 20 s) rather than read it once.
-  let mapAfter = fs.readFileSync(specFile);
-  for (let t = 0; t < 200 && mapBefore.equals(mapAfter); t += 1) {
-    await page.waitForTimeout(100);
-    mapAfter = fs.readFileSync(specFile);
-  }
+  const mapAfter = await until(() => fs.readFileSync(specFile), (m) => !mapBefore.equals(m));
   check(!mapBefore.equals(mapAfter), 'the stroke was saved into the specular map file');
   // The saved map holds green where the stroke went (decoded by the browser from the file's bytes).
   const green = await page.evaluate(async (b64) => {
@@ -261,13 +265,6 @@ try {
     [from, to] = [f, t];
     if (still) break;
   }
-  // Each edit is one POST answered after the server has checked it; under a sanitizer on a loaded machine that
-  // takes seconds, so wait for the state asked for (up to 20 s) rather than read it once.
-  const until = async (read, ok, ms = 20000) => {
-    let v = await read();
-    for (const end = Date.now() + ms; !ok(v) && Date.now() < end; v = await read()) await gpage.waitForTimeout(100);
-    return v;
-  };
   const depthSource = async () => (await gstate()).graph.document.nodes.material.inputs.depth;
   k = await gshown();
   await gpage.mouse.move(from.x + from.width / 2, from.y + from.height / 2);
