@@ -212,6 +212,11 @@ std::string GraphSource::file_error() const {
     return file_error_;
 }
 
+uint64_t GraphSource::revision() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return revision_;
+}
+
 uint64_t GraphSource::version() const {
     std::lock_guard<std::mutex> lk(mu_);
     return version_;

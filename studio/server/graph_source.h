@@ -63,8 +63,10 @@ public:
     /// and the document's revision (bumped by every change, layout moves included).
     /// Without `with_types` (the answer to an edit: the page has them) the declarations are left out.
     nlohmann::json to_json(bool with_types = true) const;
+    /// The document's revision alone (as in to_json()).
+    uint64_t revision() const;
 
-private:
+  private:
     EditResult apply_locked(const nlohmann::json& op);
 
     mutable std::mutex mu_;

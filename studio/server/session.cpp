@@ -475,6 +475,10 @@ bool Session::set_param(const std::string& node, const std::string& param, const
 
 json Session::graph_json() const { return graph_ ? graph_->to_json(false) : json(nullptr); }
 
+uint64_t Session::graph_revision() const {
+    return graph_ ? graph_->revision() : 0;
+}
+
 bool Session::edit_graph(const json& op, std::vector<std::string>& invalidated, std::string& error) {
     if (!graph_) return (error = "graph edit: this studio serves a material folder, not a graph"), false;
     const int64_t t = now_ns();

@@ -94,6 +94,8 @@ public:
     bool serving_graph() const { return graph_ != nullptr; }
     /// The served graph as state_json's "graph" has it, without the type declarations (null for a folder).
     nlohmann::json graph_json() const;
+    /// The served graph's revision (GraphSource::revision()); 0 for a material folder.
+    uint64_t graph_revision() const;
 
     /// source, light, frame, params, declarations, sheet layout, last load error.
     nlohmann::json state_json() const;

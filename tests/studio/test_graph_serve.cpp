@@ -140,7 +140,16 @@ TEST_F(GraphStudioTest, EveryAcceptedEditRaisesTheRevision) {
     const auto undone = post("/api/graph", {{"op", "undo"}});
     ASSERT_EQ(undone->status, 200) << undone->body;
     EXPECT_GT(revision(undone), r1) << "an undo is a newer document too";
-    EXPECT_GT(revision(post("/api/graph", {{"op", "redo"}})), revision(undone));
+    const uint64_t r_redo = revision(post("/api/graph", {{"op", "redo"}}));
+    EXPECT_GT(r_redo, revision(undone));
+    // A parameter edit answers with the revision that holds it: the page shows its value until that one.
+    const auto param = post("/api/param", {{"node", "depth"}, {"param", "value"}, {"value", 0.05}});
+    ASSERT_EQ(param->status, 200) << param->body;
+    const uint64_t r_param = json::parse(param->body)["revision"].get<uint64_t>();
+    EXPECT_GT(r_param, r_redo);
+    const json now = state()["graph"];
+    EXPECT_GE(now["revision"].get<uint64_t>(), r_param);
+    EXPECT_EQ(now["document"]["nodes"]["depth"]["params"]["value"], 0.05);
 }
 
 TEST_F(GraphStudioTest, GraphEditsUndoRedoAndSave) {

@@ -246,6 +246,46 @@ try {
   check(await pixelsChangeFrom(gpage.locator('[data-testid=object]'), objBefore), 'the graph\'s depth slider changes the object');
   check((await gstate()).graph.document.nodes.depth.params.value === 0.06, 'the slider edited the graph');
 
+  // Two parameters moved while the first one's request is held: the second value of the first waits its
+  // turn instead of being replaced by the other parameter's.
+  const numberOf = (id) => gpage.locator(`[data-testid="${id}"] + input[type=number]`).first();
+  const params = async () => (await gstate()).graph.document.nodes;
+  let releaseParam;
+  const paramHeld = new Promise((r) => { releaseParam = r; });
+  await gpage.route('**/api/param', async (route) => { await paramHeld; await route.continue(); }, { times: 1 });
+  await numberOf('depth.value').fill('0.07');
+  await numberOf('depth.value').fill('0.08');
+  await numberOf('diffuse.out_white').fill('0.7');
+  releaseParam();
+  // The queue sends depth's last value before out_white's: once out_white is in, depth must be too (one
+  // slot for both dropped depth's 0.08, and the server kept 0.07 while the page showed 0.08).
+  const sent = await until(params, (n) => n.diffuse.params.out_white === 0.7);
+  check(sent.diffuse.params.out_white === 0.7 && sent.depth.params.value === 0.08,
+        `two parameters moved at once both reach the server with their last values (depth ${sent.depth.params.value}, `
+        + `out_white ${sent.diffuse.params.out_white})`);
+
+  // A refresh answered before a slider's newest value reached the server, delivered after it: the slider
+  // stays where it was moved.
+  // (A refresh still being fetched when the holding ends is not held: nothing would release it.)
+  const heldStates = [];
+  let holding = true;
+  await gpage.route('**/api/state', async (route) => {
+    const response = await route.fetch();
+    if (holding) await new Promise((r) => heldStates.push(r));
+    await route.fulfill({ response });
+  });
+  await numberOf('depth.value').fill('0.09');
+  check(await until(async () => heldStates.length, (n) => n >= 1), 'a refresh followed the edit');
+  await numberOf('depth.value').fill('0.1');
+  check(await until(params, (n) => n.depth.params.value === 0.1), 'the newest value reached the server');
+  heldStates.shift()();
+  await gpage.waitForTimeout(500);
+  const shownDepth = await numberOf('depth.value').inputValue();
+  check(Number(shownDepth) === 0.1, `an older answer does not move the slider back (it shows ${shownDepth})`);
+  holding = false;
+  heldStates.splice(0).forEach((r) => r());
+  await gpage.unroute('**/api/state');
+
   // Add a node from the menu, then connect it by dragging from its output to the material's depth.
   await gpage.locator('[data-testid=add-type]').selectOption('value.float');
   await gpage.locator('[data-testid=add-node]').click();

@@ -95,11 +95,30 @@ export default function App() {
   // older than the one shown (by the server's revision) is not taken, or a stale refresh would bring back
   // the connection just undone and switch Redo off again.
   const keepNewest = (shown, next) => (shown && next && next.revision < shown.revision ? shown : next);
+  // Parameter values sent but not yet in a graph the server answered with. An answer made before the edit
+  // reached the server (a refresh, another edit's) would move the slider back; each value is shown over
+  // the server's until a graph of the revision its request answered with (or newer) arrives.
+  const pending = useRef(new Map());
+  const paramKey = (p) => `${p.node}\u0000${p.param}`;
+  const withPending = useCallback((graph) => {
+    if (!graph) return graph;
+    let nodes = graph.document.nodes;
+    for (const [key, p] of pending.current) {
+      if (p.revision !== null && graph.revision >= p.revision) {
+        pending.current.delete(key);
+      } else if (nodes[p.node]) {
+        const n = nodes[p.node];
+        nodes = { ...nodes, [p.node]: { ...n, params: { ...n.params, [p.param]: p.value } } };
+      }
+    }
+    return nodes === graph.document.nodes ? graph : { ...graph, document: { ...graph.document, nodes } };
+  }, []);
+  const newest = useCallback((shown, next) => withPending(keepNewest(shown, next)), [withPending]);
   const refresh = useCallback(() => api('/api/state').then((s) => {
-    setState((old) => ({ ...s, graph: s.graph && keepNewest(old?.graph, { ...s.graph, types: undefined }) }));
+    setState((old) => ({ ...s, graph: s.graph && newest(old?.graph, { ...s.graph, types: undefined }) }));
     setLight(s.light);
     if (s.graph?.types) setTypes(s.graph.types);
-  }), []);
+  }), [newest]);
   // A served graph: after an edit, the next frame (or, when the new state fails, a moment) brings the
   // evaluation's node reports and errors.
   const stale = useRef(false);
@@ -114,10 +133,10 @@ export default function App() {
     }
   }, [frame.n, refresh]);
   const onEdit = useCallback((op) => api('/api/graph', op).then((r) => {
-    setState((s) => ({ ...s, graph: keepNewest(s.graph, { ...r.graph, types: undefined }) }));
+    setState((s) => ({ ...s, graph: newest(s.graph, { ...r.graph, types: undefined }) }));
     setError('');
     markStale();
-  }).catch((e) => setError(e.message)), [markStale]);
+  }).catch((e) => setError(e.message)), [markStale, newest]);
   useEffect(() => {
     refresh().catch((e) => setError(e.message));
     const onErr = (e) => setError(e.detail);
@@ -126,12 +145,29 @@ export default function App() {
   }, [refresh]);
 
   const sendLight = useMemo(() => latestOnly((l) => api('/api/light', l)), []);
-  const sendParam = useMemo(() => latestOnly((p) => api('/api/param', p).then(() => setError(''))), []);
+  // A graph parameter's value is pending (withPending) from its move until the server has answered with it.
+  const sendParam = useMemo(() => latestOnly((p) => {
+    const settle = (revision) => {
+      const entry = pending.current.get(paramKey(p));
+      if (entry && entry.value === p.value) {
+        if (revision === null) pending.current.delete(paramKey(p));
+        else entry.revision = revision;
+      }
+    };
+    return api('/api/param', p).then((r) => {
+      settle(r.revision ?? 0);
+      setError('');
+    }, (e) => {
+      settle(null);  // refused: the server's value is the one to show
+      throw e;
+    });
+  }, paramKey), []);
   const moveLight = useCallback((l, draft = false) => {
     setLight(l);
     sendLight({ ...l, draft });
   }, [sendLight]);
   const onParam = useCallback((node, param, value) => {
+    if (node !== 'preview') pending.current.set(paramKey({ node, param }), { node, param, value, revision: null });
     setState((s) => {
       if (s.graph && s.graph.document.nodes[node]) {
         const n = s.graph.document.nodes[node];

@@ -21,25 +21,28 @@ export function eventsUrl() {
   return `/api/events?token=${encodeURIComponent(token)}`;
 }
 
-// Sends the newest value only: while one request is in flight, later values replace each other.
-export function latestOnly(send) {
+// Sends the newest value of each key only: while one request is in flight, later values of the same key
+// replace each other, and other keys' values wait their turn. (One value for all keys dropped the last
+// move of a slider when another slider moved before it was sent: the page showed a value the server never
+// got, and Save wrote the older one.)
+export function latestOnly(send, keyOf = () => '') {
   let busy = false;
-  let next = null;
+  const next = new Map();
   const pump = async () => {
-    while (next !== null) {
-      const v = next;
-      next = null;
-      busy = true;
+    busy = true;
+    while (next.size > 0) {
+      const [key, v] = next.entries().next().value;
+      next.delete(key);
       try {
         await send(v);
       } catch (e) {
         window.dispatchEvent(new CustomEvent('studio-error', { detail: e.message }));
       }
-      busy = false;
     }
+    busy = false;
   };
   return (v) => {
-    next = v;
+    next.set(keyOf(v), v);
     if (!busy) pump();
   };
 }
