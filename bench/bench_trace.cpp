@@ -717,10 +717,15 @@ RegionAgreement compare_regions(const RenderResult& regions_of, const std::vecto
     return r;
 }
 
-int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, const std::string& only) {
+int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, const std::string& only,
+               bool rays_only) {
     const int W = quick ? 96 : 160, H = quick ? 72 : 120, depth = 8, ref_spp = quick ? 256 : 4096;
     const bool have_blender = cycles && std::system("command -v blender > /dev/null 2>&1") == 0;
-    std::ofstream curves(out_dir / "trace_equal_error.csv"), summary(out_dir / "trace_scenes.csv");
+    std::ofstream curves, summary;
+    if (!rays_only) {
+        curves.open(out_dir / "trace_equal_error.csv");
+        summary.open(out_dir / "trace_scenes.csv");
+    }
     curves << "scene,renderer,spp,seconds,rel_rmse\n";
     summary << "scene,mean_ratio,max_region_dev,silhouette_ratio,cycles_err64,cycles_seconds64,"
                "matgraph_seconds_at_err,time_ratio,fold_mean_ratio,fold_max_region_dev,fold_silhouette_ratio,"
@@ -737,6 +742,15 @@ int run_scenes(const fs::path& out_dir, bool cycles, bool quick, bool fold, cons
         o.max_depth = depth;
         o.rr_depth = 1000;  // the default (8) is off at depth 8 too; explicit, as in the other comparisons
         o.fold_below_surface = fold;
+        if (rays_only) {
+            // The rays/s figure alone (no reference, no curves, no CSV): for trying out the tracer's speed.
+            o.spp = 64;
+            o.seed = 1;
+            const RayRates rates = measure_ray_rates(m.scene, o, quick ? 2000000 : 8000000);
+            std::printf("%s: matgraph %.3g rays/s, raw Embree on its rays %.3g rays/s: matgraph/raw = %.2f\n",
+                        name.c_str(), rates.matgraph, rates.raw, rates.ratio());
+            continue;
+        }
         o.spp = ref_spp;
         o.seed = 99;
         RenderResult ref;
@@ -876,6 +890,7 @@ int main(int argc, char** argv) {
     fs::path out_dir = "bench/results";
     bool cycles = true, quick = false, isolate = false, matched_only = false, noise = false, scenes = false;
     bool fold = false;  // --scenes: Cycles' convention unless --fold
+    bool rays_only = false;
     std::string only_scene;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
@@ -887,6 +902,8 @@ int main(int argc, char** argv) {
         else if (a == "--scenes") scenes = true;
         else if (a == "--fold")
             fold = true;
+        else if (a == "--rays-only")
+            rays_only = true;
         else if (a == "--scene" && i + 1 < argc)
             only_scene = argv[++i];
         else if (!a.empty() && a[0] == '-') {
@@ -897,7 +914,7 @@ int main(int argc, char** argv) {
                          "--matched-only]\n"
                          "       bench_trace [OUT_DIR] --scenes [--scene cornell|lowpoly|veach|hdr] "
                          "[--fold]\n"
-                         "                   [--no-cycles] [--quick]\n"
+                         "                   [--no-cycles] [--quick] [--rays-only]\n"
                          "OUT_DIR defaults to bench/results.%s\n",
                          help ? "" : ("\nbench_trace: unknown option " + a).c_str());
             return help ? 0 : 2;
@@ -913,7 +930,7 @@ int main(int argc, char** argv) {
     fs::create_directories(out_dir);
     std::string err;
     const int threads = 2;
-    if (scenes) return run_scenes(out_dir, cycles, quick, fold, only_scene);
+    if (scenes) return run_scenes(out_dir, cycles, quick, fold, only_scene, rays_only);
 
     // ---- 0 (--isolate): simplified variants of the matched scene, rendered by both --------------------
     if (isolate) {
