@@ -66,7 +66,7 @@ public:
     /// The document's revision alone (as in to_json()).
     uint64_t revision() const;
 
-  private:
+private:
     EditResult apply_locked(const nlohmann::json& op);
 
     mutable std::mutex mu_;
