@@ -28,10 +28,13 @@ public:
         dir_ = pattern;
         for (const auto& [name, text] : kDefaultFlowFiles) {
             const auto file = dir_ / name;
-            std::filesystem::create_directories(file.parent_path());
+            std::error_code ec;
+            std::filesystem::create_directories(file.parent_path(), ec);
+            if (ec) return error = file.parent_path().string() + ": " + ec.message(), false;
             std::ofstream out(file, std::ios::binary);
             out << text;
-            if (!out.good()) return error = file.string() + ": cannot write the built-in flow", false;
+            out.close();  // a full disk may only report at the flush
+            if (!out) return error = file.string() + ": cannot write the built-in flow", false;
         }
         return true;
     }

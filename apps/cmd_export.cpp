@@ -3,8 +3,13 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
+#include <sstream>
+#include <system_error>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
+#include "core/atomic_file.h"
 #include "nodes/interchange/export_maps.h"
 #include "nodes/interchange/gltf_export.h"
 #include "render/material.h"
@@ -50,11 +55,16 @@ int run_export(const std::vector<std::string>& args) {
     if (ext != ".mtlx" && ext != ".gltf" && ext != ".glb")
         return fail("export", out.string() + ": the extension must be .mtlx, .gltf or .glb", 2);
     if (lossless && ext != ".mtlx") return fail("export", "--lossless applies to MaterialX (.mtlx) only", 2);
+    std::vector<PlannedOutput> outs{{"-o", out.string(), PlannedOutput::Kind::file}};
+    if (!csv.empty()) outs.push_back({"--fit-csv", csv.string(), PlannedOutput::Kind::file});
+    if (!check_outputs(outs, {in.string()}, error)) return fail("export", error, 2);
     render::Material m;
     if (!render::load_material(in, m, error)) return fail("export", error);
     PbrExport pbr;
     if (!material_to_pbr(m, grid, pbr, error)) return fail("export", in.string() + ": " + error);
-    if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
+    std::error_code ec;
+    if (!out.parent_path().empty()) fs::create_directories(out.parent_path(), ec);
+    if (ec) return fail("export", "-o " + out.string() + ": cannot create its folder: " + ec.message());
     fs::path norm = in.lexically_normal();
     if (norm.filename().empty()) norm = norm.parent_path();  // "dir/rock.material/"
     const std::string name = norm.filename().replace_extension().string();
@@ -73,19 +83,30 @@ int run_export(const std::vector<std::string>& args) {
     if (!export_fit_errors(m, pbr, grid, errs, error)) return fail("export", error);
     std::printf("fit error against Eq. 3 per texel class (relative RMSE over %d^2 x %d^2 directions):\n", grid, grid);
     std::printf("  class  share   glTF-core  glTF+KHR/standard_surface  MaterialX-lossless\n");
-    std::ofstream csv_out;
+    // The rows are appended by rewriting the whole file through the atomic writer: a full disk leaves the
+    // old rows as they were, never a torn last line.
+    std::string csv_text;
     if (!csv.empty()) {
-        csv_out.open(csv, std::ios::app);
-        if (!csv_out) return fail("export", "--fit-csv " + csv.string() + ": cannot write");
-        if (fs::file_size(csv) == 0) csv_out << "material,class,share,gltf_core,gltf_khr,mtlx_lossless\n";
+        if (fs::exists(csv, ec)) {
+            std::ifstream old(csv, std::ios::binary);
+            csv_text.assign(std::istreambuf_iterator<char>(old), std::istreambuf_iterator<char>());
+            if (!old && !old.eof()) return fail("export", "--fit-csv " + csv.string() + ": cannot read");
+        }
+        if (csv_text.empty())
+            csv_text = "material,class,share,gltf_core,gltf_khr,mtlx_lossless\n";
+        else if (csv_text.back() != '\n')
+            csv_text += '\n';
     }
     for (const auto& e : errs) {
         std::printf("  %5d  %5.1f%%  %9.3f  %25.3f  %18.3f\n", e.map, 100.0 * e.share, e.gltf_core, e.gltf_khr,
                     e.mtlx_lossless);
-        if (csv_out.is_open())
-            csv_out << name << ',' << e.map << ',' << e.share << ',' << e.gltf_core << ',' << e.gltf_khr << ','
-                    << e.mtlx_lossless << '\n';
+        std::ostringstream row;
+        row << name << ',' << e.map << ',' << e.share << ',' << e.gltf_core << ',' << e.gltf_khr << ','
+            << e.mtlx_lossless << '\n';
+        csv_text += row.str();
     }
+    if (!csv.empty() && !core::write_file_atomic(csv, csv_text, error))
+        return fail("export", "--fit-csv: " + error);
     std::cout << "exported " << in.string() << " to " << out.string() << "\n";
     return 0;
 }

@@ -1,13 +1,16 @@
 // matgraph import SOURCE... -o OUT.material [--normal-y opengl|directx|auto] [--map ROLE=FILE ...]
 // A PBR texture set (albedo, normal, height, roughness or gloss, metallic, AO, specular) -> a material folder.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <system_error>
 
 #include <nlohmann/json.hpp>
 
 #include "apps/cli.h"
+#include "apps/output_check.h"
 #include "nodes/common.h"
 #include "nodes/image/image_edit.h"
 #include "nodes/image/image_io.h"
@@ -67,6 +70,11 @@ int parse_args(const std::vector<std::string>& args, ImportArgs& a) {
     }
     if (a.sources.empty() && a.overrides.empty()) return fail("import", "needs a folder or files (see --help)", 2);
     if (a.out.empty()) return fail("import", "needs -o OUT.material", 2);
+    std::vector<std::string> inputs;
+    for (const auto& src : a.sources) inputs.push_back(src.string());
+    for (const auto& [role, file] : a.overrides) inputs.push_back(file.string());
+    if (!check_outputs({{"-o", a.out.string(), PlannedOutput::Kind::folder}}, inputs, error))
+        return fail("import", error, 2);
     return 0;
 }
 
@@ -84,10 +92,15 @@ int run_import(const std::vector<std::string>& args) {
     if (int rc = parse_args(args, a)) return rc;
     std::vector<fs::path> files;
     for (const auto& s : a.sources) {
-        if (fs::is_directory(s)) {
-            for (const auto& e : fs::directory_iterator(s))
-                if (e.is_regular_file()) files.push_back(e.path());
-        } else if (fs::is_regular_file(s)) {
+        std::error_code ec;
+        if (fs::is_directory(s, ec)) {
+            std::vector<fs::path> listed;
+            for (fs::directory_iterator it(s, ec), end; !ec && it != end; it.increment(ec))
+                if (it->is_regular_file(ec)) listed.push_back(it->path());
+            if (ec) return fail("import", s.string() + ": cannot list the folder: " + ec.message());
+            std::sort(listed.begin(), listed.end());  // the same roles and notes in the same order every run
+            files.insert(files.end(), listed.begin(), listed.end());
+        } else if (fs::is_regular_file(s, ec)) {
             files.push_back(s);
         } else {
             return fail("import", s.string() + ": no such file or folder");

@@ -170,7 +170,9 @@ bool write_gltf(const PbrExport& p, const fs::path& file, int size, const std::s
             const fs::path tmp = dir / ("." + png + ".tmp" + std::to_string(std::random_device{}()) + ".png");
             if (!write_png(tmp, img, error)) return false;
             const auto bytes = read_all(tmp);
-            fs::remove(tmp);
+            std::error_code ignored;  // a stray hidden temporary is harmless; the export goes on
+            fs::remove(tmp, ignored);
+            if (bytes.empty()) return (error = tmp.string() + ": cannot read back the encoded PNG"), false;
             const size_t off = bin.size();
             bin.insert(bin.end(), bytes.begin(), bytes.end());
             pad4(bin, 0);

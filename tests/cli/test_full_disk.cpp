@@ -1,6 +1,6 @@
-// matgraph — tests/cli/test_full_disk.cpp: every output command on a full disk exits non-zero, names the
-// OS's reason, and leaves the previous output byte-identical. The disk is full twice over: through the
-// writer's fault hook (MATGRAPH_WRITE_FAULT, at the write and at the close) and, where the test may mount
+// matgraph — tests/cli/test_full_disk.cpp: every command that writes files, on a full disk, exits non-zero,
+// names the OS's reason, and leaves the previous output byte-identical. The disk is full twice over: through
+// the writer's fault hook (MATGRAPH_WRITE_FAULT, at the write and at the close) and, where the test may mount
 // one, a real tmpfs filled to the last byte.
 #include <fstream>
 #include <map>
@@ -73,6 +73,23 @@ std::vector<OutputCommand> output_commands() {
              return "ps " + q(samples / "multi_photo/lights.json") + " -o " + q(out / "n.exr") + " --albedo " +
                     q(out / "a.exr") + " --height " + q(out / "h.exr");
          }},
+        {"export mtlx", [](const fs::path& in, const fs::path& out) {
+             return "export " + q(in / "m.material") + " -o " + q(out / "e.mtlx") + " --size 32 --fit-csv " +
+                    q(out / "fit.csv");
+         }},
+        {"export glb", [](const fs::path& in, const fs::path& out) {
+             return "export " + q(in / "m.material") + " -o " + q(out / "e.glb") + " --size 32";
+         }},
+        {"import", [](const fs::path& in, const fs::path& out) {
+             return "import --map albedo=" + q(in / "photo.png") + " -o " + q(out / "i.material");
+         }},
+        {"node", [](const fs::path& in, const fs::path& out) {
+             return "node grayscale_to_height --input image=" + q(in / "photo.png") + " --output height=" +
+                    q(out / "height.exr");
+         }},
+        {"run", [](const fs::path& in, const fs::path& out) {
+             return "run " + q(in / "lobe.json") + " -o " + q(out / "run") + " --quiet";
+         }},
     };
 }
 
@@ -81,6 +98,8 @@ protected:
     void SetUp() override {
         write_photo(in_ / "photo.png");
         write_scene(in_ / "scene.json");
+        std::ofstream(in_ / "lobe.json") << R"({"matgraph_graph": 1,
+          "nodes": {"lobe": {"type": "specular_lobe", "params": {"size": 16}}}, "outputs": {"map": "lobe.map"}})";
         const auto r = test::run_cli("create " + q(in_ / "photo.png") + " -o " + q(in_ / "m.material") + " --quiet");
         ASSERT_EQ(r.code, 0) << r.err;
     }

@@ -1,6 +1,7 @@
 // Tests of `matgraph import` and `matgraph export`: roles from file names, the Y convention in provenance,
 // the round trip PBR set -> material -> glTF, Khronos' glTF-Validator on exports of the sample materials,
 // and MaterialX documents that parse and reference only files that exist.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -272,4 +273,30 @@ TEST(InterchangeCli, ExportErrorsNameTheCulprit) {
     EXPECT_EQ(r.code, 2);
     r = test::run_cli("export " + q(dir / "missing.material") + " -o " + q(dir / "x.gltf") + " --size 0");
     EXPECT_EQ(r.code, 2);
+}
+
+// --fit-csv appends: the header once, each export's rows after the rows already there (a last line
+// without its newline keeps its own line), the file rewritten whole so a failed write leaves it as it was.
+TEST(InterchangeCli, FitCsvAppendsRowsAfterThoseAlreadyThere) {
+    test::TempDir dir("fit-csv");
+    write_pbr_set(dir / "set");
+    ASSERT_EQ(test::run_cli("import " + q(dir / "set") + " -o " + q(dir / "rock.material")).code, 0);
+    const fs::path csv = dir / "fits.csv";
+    const std::string args =
+        "export " + q(dir / "rock.material") + " -o " + q(dir / "rock.mtlx") + " --fit-csv ";
+    auto r = test::run_cli(args + q(csv));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string once = test::read_text(csv);
+    ASSERT_EQ(once.rfind("material,class,share,", 0), 0u) << once;
+    const size_t rows = size_t(std::count(once.begin(), once.end(), '\n')) - 1;
+    ASSERT_GE(rows, 1u);
+    std::ofstream(csv, std::ios::app) << "hand,written";  // no newline
+    r = test::run_cli(args + q(csv));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string twice = test::read_text(csv);
+    EXPECT_EQ(twice, once + "hand,written\n" + once.substr(once.find('\n') + 1));
+    // A failed write keeps the file and its rows.
+    r = test::run_cli(args + q(csv), "MATGRAPH_WRITE_FAULT=write");
+    EXPECT_NE(r.code, 0);
+    EXPECT_EQ(test::read_text(csv), twice);
 }
