@@ -1,15 +1,14 @@
 // matgraph export MATERIAL -o OUT.mtlx | OUT.gltf | OUT.glb [--size N] [--lossless] [--fit-csv FILE]
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <iterator>
 #include <sstream>
 #include <system_error>
 
 #include "apps/cli.h"
 #include "apps/output_check.h"
 #include "core/atomic_file.h"
+#include "core/read_file.h"
 #include "nodes/interchange/export_maps.h"
 #include "nodes/interchange/gltf_export.h"
 #include "render/material.h"
@@ -87,11 +86,8 @@ int run_export(const std::vector<std::string>& args) {
     // old rows as they were, never a torn last line.
     std::string csv_text;
     if (!csv.empty()) {
-        if (fs::exists(csv, ec)) {
-            std::ifstream old(csv, std::ios::binary);
-            csv_text.assign(std::istreambuf_iterator<char>(old), std::istreambuf_iterator<char>());
-            if (!old && !old.eof()) return fail("export", "--fit-csv " + csv.string() + ": cannot read");
-        }
+        if (fs::exists(csv, ec) && !core::read_file_text(csv, csv_text, error))
+            return fail("export", "--fit-csv " + error);
         if (csv_text.empty())
             csv_text = "material,class,share,gltf_core,gltf_khr,mtlx_lossless\n";
         else if (csv_text.back() != '\n')

@@ -3,12 +3,11 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <iterator>
 
 #include "apps/cli.h"
 #include "apps/output_check.h"
+#include "core/read_file.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
@@ -232,8 +231,9 @@ int run_render(const std::vector<std::string>& args) {
     if (!quiet) std::fprintf(stderr, "\n");
     if (!ok) return fail("render", error);
     {
-        std::ifstream in(scene_path, std::ios::binary);
-        const std::string scene_bytes((std::istreambuf_iterator<char>(in)), {});
+        // The key of the scene as rendered: a part merged with parts of an edited scene is refused.
+        std::string scene_bytes;
+        if (!core::read_file_text(scene_path, scene_bytes, error)) return fail("render", "scene " + error);
         result.render_key = trace::render_key(scene_bytes, material_dir, opt);
     }
     if (!trace::write_render(result, output, error)) return fail("render", error);

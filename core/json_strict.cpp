@@ -1,11 +1,10 @@
 // matgraph — core/json_strict.cpp: nlohmann's SAX parser with a DOM builder that rejects duplicate keys.
 #include "core/json_strict.h"
 
-#include <fstream>
-#include <iterator>
-#include <sstream>
 #include <unordered_set>
 #include <vector>
+
+#include "core/read_file.h"
 
 namespace matgraph::core {
 
@@ -172,20 +171,10 @@ bool parse_json_strict(std::string_view text, nlohmann::ordered_json& out, std::
 
 bool read_json_file_strict(const std::filesystem::path& file, nlohmann::json& out, std::string& error,
                            const JsonLimits& limits) {
-    const std::string name = "'" + file.string() + "'";
-    std::error_code ec;
-    if (std::filesystem::is_directory(file, ec)) return (error = name + ": is a folder, not a JSON file"), false;
-    const std::uintmax_t size = std::filesystem::file_size(file, ec);
-    if (!ec && size > limits.max_bytes)
-        return (error = name + ": " + std::to_string(size) + " bytes, more than the " +
-                        std::to_string(limits.max_bytes) + "-byte limit of a JSON file"),
-               false;
-    std::ifstream f(file, std::ios::binary);
-    if (!f) return (error = name + ": cannot open the file"), false;
-    std::ostringstream ss;
-    ss << f.rdbuf();
-    if (f.bad()) return (error = name + ": cannot read the file"), false;
-    if (!parse_json_strict(ss.str(), out, error, limits)) return (error = name + ": " + error), false;
+    std::string text;
+    if (!read_file_text(file, text, error, limits.max_bytes)) return false;
+    if (!parse_json_strict(text, out, error, limits))
+        return (error = "'" + file.string() + "': " + error), false;
     return true;
 }
 

@@ -2,6 +2,7 @@
 
 #include "core/atomic_file.h"
 #include "core/json_strict.h"
+#include "core/read_file.h"
 
 #include <atomic>
 #include <fstream>
@@ -324,15 +325,9 @@ bool parse_graph_impl(const std::string& text, const std::filesystem::path& base
 }
 
 bool read_text(const std::filesystem::path& file, std::string& text, std::string& error) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) {
-        error = file.string() + ": cannot open graph file";
-        return false;
-    }
-    std::stringstream ss;
-    ss << in.rdbuf();
-    text = ss.str();
-    return true;
+    if (core::read_file_text(file, text, error)) return true;
+    error = "graph file " + error;
+    return false;
 }
 
 }  // namespace
@@ -360,8 +355,8 @@ bool load_subgraph_decl(const std::filesystem::path& file, const std::string& ty
         return false;
     }
     std::string text;
-    if (!read_text(file, text, error)) {
-        error = "sub-graph file " + file.string() + " not found or unreadable";
+    if (!core::read_file_text(file, text, error)) {
+        error = "sub-graph file " + error;
         return false;
     }
     chain.push_back(canon);

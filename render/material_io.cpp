@@ -14,9 +14,10 @@
 #include <OpenImageIO/imageio.h>
 #include <tbb/parallel_for.h>
 
-#include "core/color.h"
 #include "core/atomic_file.h"
+#include "core/color.h"
 #include "core/json_strict.h"
+#include "core/read_file.h"
 #include "render/image_file.h"
 #include "render/material.h"
 #include "render/rotation.h"
@@ -474,16 +475,13 @@ struct MaterialFileCacheAccess {
 
 bool load_material(const fs::path& dir, Material& out, std::string& error, MaterialFileCache* cache) {
     const fs::path mj = dir / "material.json";
-    std::ifstream f(mj);
-    if (!f) {
-        error = "load_material: cannot open '" + mj.string() + "'";
+    std::string text, why;
+    if (!core::read_file_text(mj, text, why)) {
+        error = "load_material: " + why;
         return false;
     }
     json doc;
-    std::string why;
-    std::ostringstream text;
-    text << f.rdbuf();
-    if (!core::parse_json_strict(text.str(), doc, why)) {  // duplicate keys are errors, with line and column
+    if (!core::parse_json_strict(text, doc, why)) {  // duplicate keys are errors, with line and column
         error = "load_material: '" + mj.string() + "' is not valid JSON: " + why;
         return false;
     }

@@ -4,13 +4,13 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <random>
 
 #include <nlohmann/json.hpp>
 
 #include "core/atomic_file.h"
+#include "core/read_file.h"
 #include "nodes/common.h"
 #include "nodes/image/image_edit.h"
 #include "nodes/image/image_io.h"
@@ -37,11 +37,6 @@ bool write_png(const fs::path& file, const ExportImage& img, std::string& error)
     so.kind = img.color ? ImageKind::color : ImageKind::data;
     so.bits = SaveBits::u8;
     return save_image(file, img.image, so, error);
-}
-
-std::vector<char> read_all(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    return std::vector<char>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 void pad4(std::vector<char>& b, char with) {
@@ -169,10 +164,11 @@ bool write_gltf(const PbrExport& p, const fs::path& file, int size, const std::s
             // The PNG bytes go into the binary chunk: write them to a temporary file, read them back.
             const fs::path tmp = dir / ("." + png + ".tmp" + std::to_string(std::random_device{}()) + ".png");
             if (!write_png(tmp, img, error)) return false;
-            const auto bytes = read_all(tmp);
+            std::string bytes;
+            const bool read = core::read_file_text(tmp, bytes, error);
             std::error_code ignored;  // a stray hidden temporary is harmless; the export goes on
             fs::remove(tmp, ignored);
-            if (bytes.empty()) return (error = tmp.string() + ": cannot read back the encoded PNG"), false;
+            if (!read) return false;
             const size_t off = bin.size();
             bin.insert(bin.end(), bytes.begin(), bytes.end());
             pad4(bin, 0);

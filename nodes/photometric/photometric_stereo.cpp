@@ -18,6 +18,7 @@
 
 #include "core/color.h"
 #include "core/json_strict.h"
+#include "core/read_file.h"
 #include "nodes/common.h"
 #include "render/image_file.h"
 
@@ -198,13 +199,10 @@ double light_condition_number(const std::vector<Vector3>& directions) {
 bool read_lights_file(const std::filesystem::path& file, std::vector<PhotometricLight>& lights,
                       std::string& error) {
     const std::string where = "lights file '" + file.string() + "'";
-    std::ifstream in(file);
-    if (!in) return error = where + ": cannot be opened", false;
+    std::string text, why;
+    if (!core::read_file_text(file, text, why)) return error = "lights file " + why, false;
     nlohmann::json j;
-    std::ostringstream text;
-    text << in.rdbuf();
-    std::string why;
-    if (!core::parse_json_strict(text.str(), j, why))  // duplicate keys are errors, with line and column
+    if (!core::parse_json_strict(text, j, why))  // duplicate keys are errors, with line and column
         return error = where + ": not valid JSON (" + why + ")", false;
     if (!j.is_object() || !j.contains("images") || !j["images"].is_array())
         return error = where + ": expected an object with an array \"images\"", false;

@@ -9,7 +9,9 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/json_strict.h"
 #include "core/math.h"
+#include "core/read_file.h"
 #include "render/parabolic.h"
 #include "render/preview/preview.h"
 #include "render/tilt.h"
@@ -171,10 +173,11 @@ bool sheet_layout_from_json(const nlohmann::json& j, SheetLayout& out, std::stri
 }
 
 bool read_sheet_layout(const std::filesystem::path& file, SheetLayout& out, std::string& error) {
-    std::ifstream in(file);
-    if (!in) return (error = "layout file '" + file.string() + "': cannot open"), false;
-    nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-    if (j.is_discarded()) return (error = "layout file '" + file.string() + "': not valid JSON"), false;
+    std::string text, why;
+    if (!core::read_file_text(file, text, why)) return (error = "layout file " + why), false;
+    nlohmann::json j;
+    if (!core::parse_json_strict(text, j, why))  // a key given twice is an error, not its last value
+        return (error = "layout file '" + file.string() + "': not valid JSON: " + why), false;
     if (!sheet_layout_from_json(j, out, error)) return (error = "'" + file.string() + "': " + error), false;
     return true;
 }

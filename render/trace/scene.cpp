@@ -11,6 +11,7 @@
 
 #include "core/json_strict.h"
 #include "core/limits.h"
+#include "core/read_file.h"
 #include "render/ggx.h"
 #include "render/shading.h"
 
@@ -399,17 +400,14 @@ bool parse_scene(const json& j, const std::filesystem::path& base_dir, const std
 }
 
 bool load_scene(const std::filesystem::path& file, Scene& out, std::string& error) {
-    std::ifstream f(file);
-    if (!f) {
-        error = "scene '" + file.string() + "': cannot open file";
+    std::string text, why;
+    if (!core::read_file_text(file, text, why)) {
+        error = "scene " + why;
         return false;
     }
     json j;
-    std::string why;
-    std::ostringstream text;
-    text << f.rdbuf();
     // Strict: a duplicated key is an error with its line and column, not silently the last value.
-    if (!core::parse_json_strict(text.str(), j, why)) {
+    if (!core::parse_json_strict(text, j, why)) {
         error = "scene '" + file.string() + "': invalid JSON: " + why;
         return false;
     }

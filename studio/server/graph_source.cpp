@@ -2,10 +2,9 @@
 #include "studio/server/graph_source.h"
 
 #include <algorithm>
-#include <fstream>
 #include <set>
-#include <sstream>
 
+#include "core/read_file.h"
 #include "graph/registry.h"
 #include "nodes/common.h"
 
@@ -15,13 +14,10 @@ using json = nlohmann::json;
 
 namespace {
 
+// The file's bytes, or false (a missing file is the caller's case: it has its own message).
 bool read_text(const fs::path& f, std::string& out) {
-    std::ifstream in(f, std::ios::binary);
-    if (!in) return false;
-    std::ostringstream s;
-    s << in.rdbuf();
-    out = s.str();
-    return true;
+    std::string ignored;
+    return core::read_file_text(f, out, ignored);
 }
 
 // A field of an edit request, or a message naming it.

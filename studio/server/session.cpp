@@ -8,10 +8,10 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
-#include <fstream>
 #include <set>
 
 #include "core/atomic_file.h"
+#include "core/json_strict.h"
 #include "core/watch.h"
 #include "graph/registry.h"
 #include "render/shading.h"
@@ -59,14 +59,6 @@ json defaults_of(const NodeDecl& d) {
     json j = json::object();
     for (const auto& p : d.params) j[p.name] = p.default_value;
     return j;
-}
-
-bool read_json_file(const fs::path& f, json& out, std::string& error) {
-    std::ifstream in(f);
-    if (!in) return (error = "cannot read '" + f.string() + "'"), false;
-    out = json::parse(in, nullptr, false);
-    if (out.is_discarded()) return (error = "'" + f.string() + "' is not valid JSON"), false;
-    return true;
 }
 
 // Applies the studio's parameters to a copy of the material on disk and to the preview settings.
@@ -504,7 +496,7 @@ bool Session::paint(const PaintStroke& s, std::string& error) {
                false;
     json doc;
     const fs::path mj = opt_.material_dir / "material.json";
-    if (!read_json_file(mj, doc, error)) return false;
+    if (!core::read_json_file_strict(mj, doc, error)) return false;
     const json specs = doc.value("/maps/specular"_json_pointer, json::array());
     const json entry = specs.is_array() && size_t(s.map) < specs.size() ? specs[size_t(s.map)] : json();
     const auto& map = mat->specular_maps[size_t(s.map)];
@@ -531,7 +523,7 @@ bool Session::save(std::string& error) {
     if (graph_) return graph_->save(error);
     json doc;
     const fs::path mj = opt_.material_dir / "material.json";
-    if (!read_json_file(mj, doc, error)) return false;
+    if (!core::read_json_file_strict(mj, doc, error)) return false;
     json mp;
     {
         std::lock_guard<std::mutex> lk(mu_);

@@ -1,0 +1,39 @@
+// matgraph — core/read_file.cpp
+#include "core/read_file.h"
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace matgraph::core {
+
+bool read_file_text(const std::filesystem::path& file, std::string& bytes, std::string& error,
+                    std::uintmax_t max_bytes) {
+    const std::string name = "'" + file.string() + "'";
+    std::error_code ec;
+    if (std::filesystem::is_directory(file, ec)) return (error = name + ": is a folder, not a file"), false;
+    const std::uintmax_t size = std::filesystem::file_size(file, ec);
+    // The size is checked before reading (a huge file is never loaded) and the read bounded after it (a
+    // pipe or /proc file reports no size).
+    if (!ec && size > max_bytes)
+        return (error = name + ": " + std::to_string(size) + " bytes, more than the " +
+                        std::to_string(max_bytes) + "-byte limit"),
+               false;
+    errno = 0;
+    std::ifstream in(file, std::ios::binary);
+    if (!in)
+        return (error =
+                    name + ": cannot open the file: " + (errno ? std::strerror(errno) : "unknown reason")),
+               false;
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) return (error = name + ": cannot read the file"), false;
+    bytes = std::move(text).str();
+    if (bytes.size() > max_bytes)
+        return (error = name + ": more than the " + std::to_string(max_bytes) + "-byte limit"), false;
+    return true;
+}
+
+}  // namespace matgraph::core
