@@ -11,7 +11,9 @@ namespace matgraph::core {
 
 bool read_file_text(const std::filesystem::path& file, std::string& bytes, std::string& error,
                     std::uintmax_t max_bytes) {
-    const std::string name = "'" + file.string() + "'";
+    std::string name = "'";  // built in steps: "'" + string + "'" trips GCC 12's false -Wrestrict
+    name += file.string();
+    name += '\'';
     std::error_code ec;
     if (std::filesystem::is_directory(file, ec)) return (error = name + ": is a folder, not a file"), false;
     const std::uintmax_t size = std::filesystem::file_size(file, ec);
