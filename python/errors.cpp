@@ -21,7 +21,7 @@ py::object& errors_module() {
 
 bool about_a_file(const std::string& m) {
     static const std::regex re(R"(cannot (open|read|write|create|rename|remove)|no such file|not found|does not exist|)"
-                               R"(permission denied|could not open|unable to open|failed to open)",
+                               R"(permission denied|could not open|unable to open|failed to open|is a folder|is not a folder)",
                                std::regex::icase);
     return std::regex_search(m, re);
 }

@@ -76,6 +76,14 @@ def test_material_load_error_is_io_error(tmp_path):
         mg.Material.load(tmp_path / "nowhere.material")
 
 
+def test_a_folder_given_as_a_file_is_an_io_error(tmp_path):
+    with pytest.raises(mg.IOError, match="is a folder"):
+        mg.Graph.load(tmp_path)
+    (tmp_path / "scene.json").mkdir()
+    with pytest.raises(mg.IOError, match="scene.json"):
+        mg.render(tmp_path / "scene.json")
+
+
 def test_no_bare_runtime_errors_from_the_extension(tmp_path):
     calls = [
         lambda: mg.Graph.load(tmp_path / "x.json"),
