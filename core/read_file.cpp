@@ -4,7 +4,6 @@
 #include <cerrno>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 #include <system_error>
 
 namespace matgraph::core {
@@ -17,8 +16,8 @@ bool read_file_text(const std::filesystem::path& file, std::string& bytes, std::
     std::error_code ec;
     if (std::filesystem::is_directory(file, ec)) return (error = name + ": is a folder, not a file"), false;
     const std::uintmax_t size = std::filesystem::file_size(file, ec);
-    // The size is checked before reading (a huge file is never loaded) and the read bounded after it (a
-    // pipe or /proc file reports no size).
+    // The size is checked before reading (a huge file is never loaded) and the read stops one byte past the
+    // bound (a pipe, /dev/zero or a /proc file report no size).
     if (!ec && size > max_bytes)
         return (error = name + ": " + std::to_string(size) + " bytes, more than the " +
                         std::to_string(max_bytes) + "-byte limit"),
@@ -29,12 +28,16 @@ bool read_file_text(const std::filesystem::path& file, std::string& bytes, std::
         return (error =
                     name + ": cannot open the file: " + (errno ? std::strerror(errno) : "unknown reason")),
                false;
-    std::ostringstream text;
-    text << in.rdbuf();
+    bytes.clear();
+    if (!ec && size > 0) bytes.reserve(size_t(size));
+    char chunk[1 << 16];
+    while (in) {
+        in.read(chunk, sizeof chunk);
+        bytes.append(chunk, size_t(in.gcount()));
+        if (bytes.size() > max_bytes)
+            return (error = name + ": more than the " + std::to_string(max_bytes) + "-byte limit"), false;
+    }
     if (in.bad()) return (error = name + ": cannot read the file"), false;
-    bytes = std::move(text).str();
-    if (bytes.size() > max_bytes)
-        return (error = name + ": more than the " + std::to_string(max_bytes) + "-byte limit"), false;
     return true;
 }
 

@@ -165,7 +165,9 @@ bool write_gltf(const PbrExport& p, const fs::path& file, int size, const std::s
             const fs::path tmp = dir / ("." + png + ".tmp" + std::to_string(std::random_device{}()) + ".png");
             if (!write_png(tmp, img, error)) return false;
             std::string bytes;
-            const bool read = core::read_file_text(tmp, bytes, error);
+            // The PNG this export just wrote: no bound but memory (a 16384^2 texture is far above the
+            // bound for files people give).
+            const bool read = core::read_file_text(tmp, bytes, error, UINTMAX_MAX);
             std::error_code ignored;  // a stray hidden temporary is harmless; the export goes on
             fs::remove(tmp, ignored);
             if (!read) return false;

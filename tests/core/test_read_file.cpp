@@ -47,13 +47,16 @@ TEST(ReadFile, ReadsEveryByteAndNamesTheFileOfEachFailure) {
     EXPECT_TRUE(read_file_text(dir.path / "f.bin", out, error, 21)) << error;
 }
 
-// A file that reports no size (a pipe) is still bounded: by what was read.
+// A file that reports no size (a pipe, a device, /proc) is still bounded: by what was read.
 TEST(ReadFile, AFileWithoutASizeIsBoundedByWhatItHolds) {
     std::string out, error;
     ASSERT_TRUE(read_file_text("/proc/self/status", out, error)) << error;
     EXPECT_TRUE(has(out, "Name:")) << out.substr(0, 80);
     EXPECT_FALSE(read_file_text("/proc/self/status", out, error, 8));
     EXPECT_TRUE(has(error, "more than the 8-byte limit")) << error;
+    // An endless one stops at the bound instead of filling memory.
+    EXPECT_FALSE(read_file_text("/dev/zero", out, error, 1 << 20));
+    EXPECT_TRUE(has(error, "'/dev/zero': more than the 1048576-byte limit")) << error;
 }
 
 TEST(ReadFile, JsonFileReaderSaysWhetherItCouldNotReadOrNotParse) {
