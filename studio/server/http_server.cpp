@@ -5,11 +5,12 @@
 #include <unistd.h>
 
 #include <cstdlib>
-#include <fstream>
 #include <random>
 #include <sstream>
 
 #include <httplib.h>
+
+#include "core/read_file.h"
 
 namespace matgraph::studio {
 namespace fs = std::filesystem;
@@ -292,11 +293,10 @@ void StudioServer::routes() {
                 return send_error(res, 404, "the page is not built: run 'npm ci && npm run build' in studio/web");
             return send_error(res, 404, "not found");
         }
-        std::ifstream in(file, std::ios::binary);
-        std::ostringstream body;
-        body << in.rdbuf();
+        std::string body, error;
+        if (!core::read_file_text(file, body, error)) return send_error(res, 500, error);
         res.set_header("Cache-Control", rel == "index.html" ? "no-store" : "max-age=3600");
-        res.set_content(body.str(), content_type(file));
+        res.set_content(body, content_type(file));
     });
 }
 
