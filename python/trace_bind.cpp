@@ -4,12 +4,11 @@
 // (render/trace/merge.h, the same code as `matgraph merge`). Every long call releases the GIL.
 #include <algorithm>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include "core/read_file.h"
 #include "python/bind.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
@@ -89,9 +88,9 @@ std::shared_ptr<PyScene> load_scene(const std::filesystem::path& file, const py:
         py::gil_scoped_release release;
         if (!tr::load_scene(file, s->scene, error)) {
             error = "render: " + error;
+        } else if (!core::read_file_text(file, s->scene_bytes, error)) {
+            error = "render: scene " + error;
         } else {
-            std::ifstream in(file, std::ios::binary);
-            s->scene_bytes.assign(std::istreambuf_iterator<char>(in), {});
             if (m) {
                 tr::MaterialSlot slot;
                 if (!tr::make_material_slot(*m, "material", slot, error)) {
