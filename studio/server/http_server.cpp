@@ -218,8 +218,10 @@ void StudioServer::routes() {
         const uint64_t before = session_.newest_frame() ? session_.newest_frame()->number : 0;
         std::string error;
         if (!session_.set_param(j["node"], j["param"], j["value"], error)) return send_error(res, 400, error);
-        // The graph's revision with this edit in it: the page shows its value until a graph that new arrives.
-        send_json(res, 200, {{"ok", true}, {"frame", before}, {"revision", session_.graph_revision()}});
+        // The revision with this edit in it (the graph's, or the studio parameters'): the page shows its
+        // value until a state that new arrives.
+        send_json(res, 200,
+                  {{"ok", true}, {"frame", before}, {"revision", session_.param_revision(j["node"])}});
     });
     // Graph edits (a served graph only): one GraphEditor operation per request; the answer carries the
     // edited document so the page need not ask again.

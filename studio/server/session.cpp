@@ -467,8 +467,10 @@ bool Session::set_param(const std::string& node, const std::string& param, const
 
 json Session::graph_json() const { return graph_ ? graph_->to_json(false) : json(nullptr); }
 
-uint64_t Session::graph_revision() const {
-    return graph_ ? graph_->revision() : 0;
+uint64_t Session::param_revision(const std::string& node) const {
+    if (graph_ && node != "preview") return graph_->revision();
+    std::lock_guard<std::mutex> lk(mu_);
+    return params_version_;
 }
 
 bool Session::edit_graph(const json& op, std::vector<std::string>& invalidated, std::string& error) {
@@ -553,6 +555,7 @@ json Session::state_json() const {
               {"light", {{"azimuth", azimuth_}, {"elevation", elevation_}}},
               {"frame", frame_ ? frame_->number : 0},
               {"params", params_},
+              {"params_revision", params_version_},
               {"nodes", decls},
               {"sheet", {{"width", size.x}, {"height", size.y}, {"discs", discs}}},
               {"specular_maps", maps},

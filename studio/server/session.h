@@ -94,8 +94,10 @@ public:
     bool serving_graph() const { return graph_ != nullptr; }
     /// The served graph as state_json's "graph" has it, without the type declarations (null for a folder).
     nlohmann::json graph_json() const;
-    /// The served graph's revision (GraphSource::revision()); 0 for a material folder.
-    uint64_t graph_revision() const;
+    /// The revision that holds an accepted set_param() of `node`: the served graph's
+    /// (GraphSource::revision()) for its nodes, the studio parameters' (state_json's "params_revision") for
+    /// "material" and "preview". Both only grow, so a state at least that new holds the edit.
+    uint64_t param_revision(const std::string& node) const;
 
     /// source, light, frame, params, declarations, sheet layout, last load error.
     nlohmann::json state_json() const;

@@ -152,6 +152,30 @@ TEST_F(StudioTest, ParamChangesTheSheet) {
     EXPECT_EQ(json::parse(get("/api/state")->body)["params"]["preview"]["meso"], "flat");
 }
 
+// A material folder's parameters have a revision as a graph has: /api/param answers with the one that holds
+// the edit, and a state at least that new holds it (the page keeps a moved slider until then).
+TEST_F(StudioTest, EveryAcceptedParamRaisesTheParamsRevision) {
+    auto state = [&] { return json::parse(get("/api/state")->body); };
+    auto revision_of = [](const httplib::Result& r) {
+        return json::parse(r->body)["revision"].get<uint64_t>();
+    };
+    const uint64_t r0 = state()["params_revision"].get<uint64_t>();
+    auto r = post("/api/param", R"({"node": "material", "param": "depth", "value": 0.04})");
+    ASSERT_EQ(r->status, 200) << r->body;
+    const uint64_t r1 = revision_of(r);
+    EXPECT_GT(r1, r0);
+    EXPECT_EQ(post("/api/param", R"({"node": "material", "param": "depth", "value": -5})")->status, 400);
+    EXPECT_EQ(state()["params_revision"].get<uint64_t>(), r1) << "a refused value changes nothing";
+    r = post("/api/param", R"({"node": "preview", "param": "meso", "value": "flat"})");
+    ASSERT_EQ(r->status, 200) << r->body;
+    const uint64_t r2 = revision_of(r);
+    EXPECT_GT(r2, r1) << "the preview's parameters share the revision";
+    const json now = state();
+    EXPECT_GE(now["params_revision"].get<uint64_t>(), r2);
+    EXPECT_EQ(now["params"]["material"]["depth"], 0.04);
+    EXPECT_EQ(now["params"]["preview"]["meso"], "flat");
+}
+
 TEST_F(StudioTest, BadInputIs400WithTheMessageAndTheServerGoesOn) {
     struct Case {
         const char* path;

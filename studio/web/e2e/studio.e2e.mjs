@@ -167,6 +167,31 @@ try {
   await waitNewFrame(n);
   check(await sheetChangesFrom(sheetBefore), 'moving the specular_scale slider changes the sheet');
 
+  // A refresh answered before a material slider's newest value reached the server, delivered after it:
+  // the slider stays where it was moved (by the studio parameters' revision, as a graph's sliders by the
+  // graph's). (A refresh still being fetched when the holding ends is not held: nothing would release it.)
+  const mstate = async () => (await fetch(`${origin}/api/state`, { headers: { Authorization: `Bearer ${token}` } })).json();
+  const scaleNumber = page.locator('[data-testid="material.specular_scale"] + input[type=number]').first();
+  const mHeld = [];
+  let mHolding = true;
+  await page.route('**/api/state', async (route) => {
+    const response = await route.fetch();
+    if (mHolding) await new Promise((r) => mHeld.push(r));
+    await route.fulfill({ response });
+  });
+  await scaleNumber.fill('3');
+  check(await until(async () => mHeld.length, (k) => k >= 1), 'a refresh followed the material edit');
+  await scaleNumber.fill('2.5');
+  check(await until(async () => (await mstate()).params.material.specular_scale, (v) => v === 2.5),
+        'the newest material value reached the server');
+  mHeld.shift()();
+  await page.waitForTimeout(500);
+  const shownScale = await scaleNumber.inputValue();
+  check(Number(shownScale) === 2.5, `an older answer does not move a material slider back (it shows ${shownScale})`);
+  mHolding = false;
+  mHeld.splice(0).forEach((r) => r());
+  await page.unroute('**/api/state');
+
   // A map rewritten on disk (temporary file + rename, as a paint program saves) shows up.
   const doc = JSON.parse(fs.readFileSync(path.join(mat, 'material.json'), 'utf8'));
   const diffuse = path.join(mat, doc.maps.diffuse.file);

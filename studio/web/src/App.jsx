@@ -95,15 +95,18 @@ export default function App() {
   // older than the one shown (by the server's revision) is not taken, or a stale refresh would bring back
   // the connection just undone and switch Redo off again.
   const keepNewest = (shown, next) => (shown && next && next.revision < shown.revision ? shown : next);
-  // Parameter values sent but not yet in a graph the server answered with. An answer made before the edit
+  // Parameter values sent but not yet in a state the server answered with. An answer made before the edit
   // reached the server (a refresh, another edit's) would move the slider back; each value is shown over
-  // the server's until a graph of the revision its request answered with (or newer) arrives.
+  // the server's until a state of the revision its request answered with (or newer) arrives: a graph's
+  // revision for a served graph's nodes ('graph' entries), the studio parameters' params_revision for
+  // 'material' and 'preview' ('params' entries).
   const pending = useRef(new Map());
   const paramKey = (p) => `${p.node}\u0000${p.param}`;
   const withPending = useCallback((graph) => {
     if (!graph) return graph;
     let nodes = graph.document.nodes;
     for (const [key, p] of pending.current) {
+      if (p.kind !== 'graph') continue;
       if (p.revision !== null && graph.revision >= p.revision) {
         pending.current.delete(key);
       } else if (nodes[p.node]) {
@@ -113,12 +116,24 @@ export default function App() {
     }
     return nodes === graph.document.nodes ? graph : { ...graph, document: { ...graph.document, nodes } };
   }, []);
+  const withPendingParams = useCallback((s) => {
+    let params = s.params;
+    for (const [key, p] of pending.current) {
+      if (p.kind !== 'params') continue;
+      if (p.revision !== null && s.params_revision >= p.revision) {
+        pending.current.delete(key);
+      } else if (params?.[p.node]) {
+        params = { ...params, [p.node]: { ...params[p.node], [p.param]: p.value } };
+      }
+    }
+    return params === s.params ? s : { ...s, params };
+  }, []);
   const newest = useCallback((shown, next) => withPending(keepNewest(shown, next)), [withPending]);
   const refresh = useCallback(() => api('/api/state').then((s) => {
-    setState((old) => ({ ...s, graph: s.graph && newest(old?.graph, { ...s.graph, types: undefined }) }));
+    setState((old) => ({ ...withPendingParams(s), graph: s.graph && newest(old?.graph, { ...s.graph, types: undefined }) }));
     setLight(s.light);
     if (s.graph?.types) setTypes(s.graph.types);
-  }), [newest]);
+  }), [newest, withPendingParams]);
   // A served graph: after an edit, the next frame (or, when the new state fails, a moment) brings the
   // evaluation's node reports and errors.
   const stale = useRef(false);
@@ -166,8 +181,10 @@ export default function App() {
     setLight(l);
     sendLight({ ...l, draft });
   }, [sendLight]);
+  const servingGraph = state?.source?.kind === 'graph';
   const onParam = useCallback((node, param, value) => {
-    if (node !== 'preview') pending.current.set(paramKey({ node, param }), { node, param, value, revision: null });
+    const kind = servingGraph && node !== 'preview' ? 'graph' : 'params';
+    pending.current.set(paramKey({ node, param }), { node, param, value, kind, revision: null });
     setState((s) => {
       if (s.graph && s.graph.document.nodes[node]) {
         const n = s.graph.document.nodes[node];
@@ -178,7 +195,7 @@ export default function App() {
     });
     sendParam({ node, param, value });
     if (node !== 'preview') markStale();
-  }, [sendParam, markStale]);
+  }, [sendParam, markStale, servingGraph]);
   const onStroke = useCallback((stroke) => api('/api/paint', stroke).then(() => setError('')).catch((e) => setError(e.message)), []);
   const save = () => api('/api/save', {}).then(() => setError('saved')).catch((e) => setError(e.message));
   const objectDrag = useLightDrag(moveLight);
