@@ -42,6 +42,32 @@ const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'matgraph-e2e-'));
 const mat = path.join(tmp, 'mat');
 execFileSync(bin, ['create', path.join(repo, 'samples/photos/rusty_metal.png'), '-o', mat], { stdio: 'inherit' });
 
+// A refresh answered before a slider's newest value reached the server, delivered after it, leaves the
+// slider where it was moved: /api/state answers are held, the number field is set to `first` (a refresh
+// follows, held) and to `last`; once `serverHas()` says the server holds `last`, the held answer goes
+// through and the field must still show `last`. (A refresh still being fetched when the holding ends is
+// not held: nothing would release it.)
+async function olderAnswerKeepsTheSlider(page, field, first, last, serverHas, what) {
+  const held = [];
+  let holding = true;
+  await page.route('**/api/state', async (route) => {
+    const response = await route.fetch();
+    if (holding) await new Promise((r) => held.push(r));
+    await route.fulfill({ response });
+  });
+  await field.fill(String(first));
+  check(await until(async () => held.length, (k) => k >= 1), `a refresh followed the ${what} edit`);
+  await field.fill(String(last));
+  check(await until(serverHas, (yes) => yes), `the newest ${what} value reached the server`);
+  held.shift()();
+  await page.waitForTimeout(500);
+  const shown = await field.inputValue();
+  check(Number(shown) === last, `an older answer does not move a ${what} slider back (it shows ${shown})`);
+  holding = false;
+  held.splice(0).forEach((r) => r());
+  await page.unroute('**/api/state');
+}
+
 // Starts `matgraph serve SOURCE` and resolves with the URL it prints.
 function startServer(source) {
   const proc = spawn(bin, ['serve', source, '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
@@ -167,30 +193,10 @@ try {
   await waitNewFrame(n);
   check(await sheetChangesFrom(sheetBefore), 'moving the specular_scale slider changes the sheet');
 
-  // A refresh answered before a material slider's newest value reached the server, delivered after it:
-  // the slider stays where it was moved (by the studio parameters' revision, as a graph's sliders by the
-  // graph's). (A refresh still being fetched when the holding ends is not held: nothing would release it.)
+  // The material's sliders hold their moved value as a graph's do (by the studio parameters' revision).
   const mstate = async () => (await fetch(`${origin}/api/state`, { headers: { Authorization: `Bearer ${token}` } })).json();
-  const scaleNumber = page.locator('[data-testid="material.specular_scale"] + input[type=number]').first();
-  const mHeld = [];
-  let mHolding = true;
-  await page.route('**/api/state', async (route) => {
-    const response = await route.fetch();
-    if (mHolding) await new Promise((r) => mHeld.push(r));
-    await route.fulfill({ response });
-  });
-  await scaleNumber.fill('3');
-  check(await until(async () => mHeld.length, (k) => k >= 1), 'a refresh followed the material edit');
-  await scaleNumber.fill('2.5');
-  check(await until(async () => (await mstate()).params.material.specular_scale, (v) => v === 2.5),
-        'the newest material value reached the server');
-  mHeld.shift()();
-  await page.waitForTimeout(500);
-  const shownScale = await scaleNumber.inputValue();
-  check(Number(shownScale) === 2.5, `an older answer does not move a material slider back (it shows ${shownScale})`);
-  mHolding = false;
-  mHeld.splice(0).forEach((r) => r());
-  await page.unroute('**/api/state');
+  await olderAnswerKeepsTheSlider(page, page.locator('[data-testid="material.specular_scale"] + input[type=number]').first(),
+    3, 2.5, async () => (await mstate()).params.material.specular_scale === 2.5, 'material');
 
   // A map rewritten on disk (temporary file + rename, as a paint program saves) shows up.
   const doc = JSON.parse(fs.readFileSync(path.join(mat, 'material.json'), 'utf8'));
@@ -289,27 +295,8 @@ try {
         `two parameters moved at once both reach the server with their last values (depth ${sent.depth.params.value}, `
         + `out_white ${sent.diffuse.params.out_white})`);
 
-  // A refresh answered before a slider's newest value reached the server, delivered after it: the slider
-  // stays where it was moved.
-  // (A refresh still being fetched when the holding ends is not held: nothing would release it.)
-  const heldStates = [];
-  let holding = true;
-  await gpage.route('**/api/state', async (route) => {
-    const response = await route.fetch();
-    if (holding) await new Promise((r) => heldStates.push(r));
-    await route.fulfill({ response });
-  });
-  await numberOf('depth.value').fill('0.09');
-  check(await until(async () => heldStates.length, (n) => n >= 1), 'a refresh followed the edit');
-  await numberOf('depth.value').fill('0.1');
-  check(await until(params, (n) => n.depth.params.value === 0.1), 'the newest value reached the server');
-  heldStates.shift()();
-  await gpage.waitForTimeout(500);
-  const shownDepth = await numberOf('depth.value').inputValue();
-  check(Number(shownDepth) === 0.1, `an older answer does not move the slider back (it shows ${shownDepth})`);
-  holding = false;
-  heldStates.splice(0).forEach((r) => r());
-  await gpage.unroute('**/api/state');
+  await olderAnswerKeepsTheSlider(gpage, numberOf('depth.value'), 0.09, 0.1,
+    async () => (await params()).depth.params.value === 0.1, 'graph');
 
   // Add a node from the menu, then connect it by dragging from its output to the material's depth.
   await gpage.locator('[data-testid=add-type]').selectOption('value.float');
