@@ -7,7 +7,6 @@
 
 #include "apps/cli.h"
 #include "apps/output_check.h"
-#include "core/read_file.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
 #include "render/trace/integrator.h"
@@ -230,12 +229,8 @@ int run_render(const std::vector<std::string>& args) {
     std::signal(SIGINT, previous);
     if (!quiet) std::fprintf(stderr, "\n");
     if (!ok) return fail("render", error);
-    {
-        // The key of the scene as rendered: a part merged with parts of an edited scene is refused.
-        std::string scene_bytes;
-        if (!core::read_file_text(scene_path, scene_bytes, error)) return fail("render", "scene " + error);
-        result.render_key = trace::render_key(scene_bytes, material_dir, opt);
-    }
+    // The key of the scene as rendered: a part merged with parts of an edited scene is refused.
+    result.render_key = trace::render_key(scene.source_bytes, material_dir, opt);
     if (!trace::write_render(result, output, error)) return fail("render", error);
     if (!png.empty() && !trace::write_display(result, png, error)) return fail("render", error);
     if (!quiet) {

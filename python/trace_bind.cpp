@@ -8,7 +8,6 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
-#include "core/read_file.h"
 #include "python/bind.h"
 #include "render/shading.h"
 #include "render/trace/film.h"
@@ -25,7 +24,6 @@ using render::Material;
 /// A scene file loaded once, its first material possibly replaced; read-only afterwards.
 struct PyScene {
     tr::Scene scene;
-    std::string scene_bytes;  ///< the file's text, for the render key
     std::string material_id;  ///< what replaced the first material ("" = the scene's own)
 };
 
@@ -88,8 +86,6 @@ std::shared_ptr<PyScene> load_scene(const std::filesystem::path& file, const py:
         py::gil_scoped_release release;
         if (!tr::load_scene(file, s->scene, error)) {
             error = "render: " + error;
-        } else if (!core::read_file_text(file, s->scene_bytes, error)) {
-            error = "render: scene " + error;
         } else {
             if (m) {
                 tr::MaterialSlot slot;
@@ -165,7 +161,7 @@ std::shared_ptr<PyFilm> render_film(const PyScene& s, int spp, int width, int he
         progress, cancel);
     if (cancelled) raise("CancelledError", "render: cancelled");
     if (!ok) raise("Error", "render: " + error);
-    film->r.render_key = tr::render_key(s.scene_bytes, s.material_id, opt);
+    film->r.render_key = tr::render_key(s.scene.source_bytes, s.material_id, opt);
     return film;
 }
 

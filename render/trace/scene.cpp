@@ -413,6 +413,7 @@ bool load_scene(const std::filesystem::path& file, Scene& out, std::string& erro
     }
     if (!parse_scene(j, file.parent_path(), file.string(), out, error)) return false;
     out.file = file;
+    out.source_bytes = std::move(text);
     return true;
 }
 

@@ -82,6 +82,9 @@ struct Scene {
     Camera camera;
     SceneSettings settings;
     std::filesystem::path file;  ///< the scene file ("" when built in code)
+    /// The file's bytes as load_scene() parsed them: what a render's key is made of, so a part is keyed by
+    /// the scene it rendered even if the file changes on disk afterwards.
+    std::string source_bytes;
 
     /// Every problem that makes the scene unrenderable (zero-size image, no objects, bad material index,
     /// mesh without UVs, non-finite values). Empty = valid.

@@ -995,6 +995,8 @@ TEST(TraceScene, LoadsAFileWithEveryFeature) {
     })";
     Scene s;
     ASSERT_TRUE(load_scene(dir / "scene.json", s, err)) << err;
+    // The render key is made of the bytes parsed, not of a second read of a file that may have changed.
+    EXPECT_EQ(s.source_bytes, test::read_text(dir / "scene.json"));
     EXPECT_EQ(s.objects.size(), 3u);
     EXPECT_EQ(s.materials.size(), 3u);
     EXPECT_NEAR(s.materials[0].diffuse.y, 0.6f, 1e-6f);
