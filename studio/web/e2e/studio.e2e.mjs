@@ -303,17 +303,34 @@ try {
   await gpage.locator('[data-testid=add-node]').click();
   await gpage.waitForSelector('[data-testid=node-value_float]', { timeout: 10000 });
   const handle = (node, id) => gpage.locator(`.react-flow__handle[data-nodeid="${node}"][data-handleid="${id}"]`);
-  // The whole graph panel in the window (pointer events outside it reach nothing), then fitted to it.
-  await gpage.locator('[data-testid=graph]').evaluate((el) => el.scrollIntoView({ block: 'start' }));
+  // The whole graph panel in the window (pointer events outside it reach nothing), then fitted to it. A
+  // short page cannot scroll the panel to the top of the window (how long the page is depends on what the
+  // inspector shows), so the window grows until the panel's bottom is in it.
+  const panelInWindow = async () => {
+    for (let tries = 0; tries < 3; tries += 1) {
+      await gpage.locator('[data-testid=graph]').evaluate((el) => el.scrollIntoView({ block: 'start' }));
+      const panel = await gpage.locator('[data-testid=graph]').boundingBox();
+      const size = gpage.viewportSize();
+      if (!panel || panel.y + panel.height <= size.height) return;
+      await gpage.setViewportSize({ width: size.width, height: Math.ceil(panel.y + panel.height + 40) });
+    }
+  };
+  await panelInWindow();
   await gpage.locator('.react-flow__controls-fitview').click();
-  // The cards settle after the fit (a late evaluation can change their status lines): drag only once both
-  // handles have stood still for 300 ms.
+  // The cards settle after the fit (a late evaluation can change their status lines, a message above can
+  // move the page): drag only once both handles have stood still for 300 ms inside the window.
   const boxes = async () => [await handle('value_float', 'out:value').boundingBox(), await handle('material', 'in:depth').boundingBox()];
+  const inWindow = (b) => b && b.y >= 0 && b.y + b.height <= gpage.viewportSize().height;
   let [from, to] = await boxes();
   for (const end = Date.now() + 10000; Date.now() < end;) {
     await gpage.waitForTimeout(300);
-    const [f, t] = await boxes();
-    const still = f && t && from && to && Math.abs(f.x - from.x) + Math.abs(f.y - from.y) + Math.abs(t.x - to.x) + Math.abs(t.y - to.y) < 0.5;
+    let [f, t] = await boxes();
+    if (!inWindow(f) || !inWindow(t)) {
+      await panelInWindow();
+      [f, t] = await boxes();
+    }
+    const still = inWindow(f) && inWindow(t) && from && to
+      && Math.abs(f.x - from.x) + Math.abs(f.y - from.y) + Math.abs(t.x - to.x) + Math.abs(t.y - to.y) < 0.5;
     [from, to] = [f, t];
     if (still) break;
   }
