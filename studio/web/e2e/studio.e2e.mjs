@@ -318,18 +318,27 @@ try {
   await panelInWindow();
   await gpage.locator('.react-flow__controls-fitview').click();
   // The cards settle after the fit (a late evaluation can change their status lines, a message above can
-  // move the page): drag only once both handles have stood still for 300 ms inside the window.
+  // move the page): drag only once both handles have stood still for 300 ms in view.
   const boxes = async () => [await handle('value_float', 'out:value').boundingBox(), await handle('material', 'in:depth').boundingBox()];
-  const inWindow = (b) => b && b.y >= 0 && b.y + b.height <= gpage.viewportSize().height;
+  // Inside the window and inside the graph panel: on a loaded machine the fit can run before the new card
+  // is measured and leave it outside the view (one run dragged from y 1019 in a 1000-px window); then it is
+  // fitted again.
+  const panelBox = async () => gpage.locator('[data-testid=graph]').boundingBox();
+  const inView = (b, p) => b && p && b.y >= Math.max(0, p.y) && b.x >= p.x && b.x + b.width <= p.x + p.width
+    && b.y + b.height <= Math.min(gpage.viewportSize().height, p.y + p.height);
   let [from, to] = await boxes();
   for (const end = Date.now() + 10000; Date.now() < end;) {
     await gpage.waitForTimeout(300);
     let [f, t] = await boxes();
-    if (!inWindow(f) || !inWindow(t)) {
+    let p = await panelBox();
+    if (!inView(f, p) || !inView(t, p)) {
       await panelInWindow();
+      await gpage.locator('.react-flow__controls-fitview').click();
+      await gpage.waitForTimeout(300);
       [f, t] = await boxes();
+      p = await panelBox();
     }
-    const still = inWindow(f) && inWindow(t) && from && to
+    const still = inView(f, p) && inView(t, p) && from && to
       && Math.abs(f.x - from.x) + Math.abs(f.y - from.y) + Math.abs(t.x - to.x) + Math.abs(t.y - to.y) < 0.5;
     [from, to] = [f, t];
     if (still) break;
@@ -348,7 +357,8 @@ try {
   await gpage.mouse.up();
   const connected = await until(depthSource, (d) => d === 'value_float.value');
   check(connected === 'value_float.value', `dragging a connection connected value_float to material.depth (${connected}; `
-    + `dragged from ${Math.round(from.x)},${Math.round(from.y)} to ${Math.round(to.x)},${Math.round(to.y)})`);
+    + `dragged from ${Math.round(from.x)},${Math.round(from.y)} to ${Math.round(to.x)},${Math.round(to.y)}; `
+    + `panel ${JSON.stringify(await panelBox())}, window ${JSON.stringify(gpage.viewportSize())})`);
   await gwait(k).catch(() => {});
 
   // Undo restores the old connection; save writes the graph file (redo first: the new node stays).
