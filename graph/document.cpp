@@ -5,11 +5,9 @@
 #include "core/read_file.h"
 
 #include <atomic>
-#include <fstream>
 #include <functional>
 #include <regex>
 #include <set>
-#include <sstream>
 
 #include <unistd.h>
 

@@ -1,7 +1,6 @@
 // matgraph — render/preview/sheet.cpp: the specular design sheet and the shading every preview shares.
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <mutex>
 
